@@ -1,0 +1,34 @@
+# Source me: `source scripts/env.sh` gives a shell where `ros2 run <pkg> <exe>` works for every
+# executable of the stack, with DDS discovery restricted to this host.
+_usv_root=$(cd "$(dirname "${BASH_SOURCE[0]:-$0}")/.." && pwd)
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+if [ ! -f "$_usv_root/install/setup.bash" ] || [ ! -x "$_usv_root/.venv/bin/python" ]; then
+  echo "env.sh: not set up yet; run $_usv_root/scripts/setup.sh first" >&2
+  return 1 2>/dev/null || exit 1
+fi
+_usv_nounset=0; case $- in *u*) _usv_nounset=1; set +u;; esac
+[ -f /opt/ros/jazzy/setup.bash ] && source /opt/ros/jazzy/setup.bash
+source "$_usv_root/.venv/bin/activate"
+if [ ! -f /opt/ros/jazzy/setup.bash ]; then
+  # The venv is the ROS prefix (ENVIRONMENT.md); set the library path once instead of letting
+  # every Python re-exec itself to do it.
+  export AMENT_PREFIX_PATH="$VIRTUAL_ENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
+  export CMAKE_PREFIX_PATH="$VIRTUAL_ENV${CMAKE_PREFIX_PATH:+:$CMAKE_PREFIX_PATH}"
+  case ":${LD_LIBRARY_PATH:-}:" in *":$VIRTUAL_ENV/lib:"*) ;; *)
+    for _usv_d in "$VIRTUAL_ENV"/lib/python3*/site-packages/ros_*.libs; do
+      [ -d "$_usv_d" ] && LD_LIBRARY_PATH="$_usv_d${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+    done
+    export LD_LIBRARY_PATH="$VIRTUAL_ENV/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}";;
+  esac
+  export _ROS_WHEELS_BOOTSTRAP_COMPLETE=1
+fi
+source "$_usv_root/install/setup.bash"
+# No ros2cli on these registries: use the small fallback only when no real `ros2` exists.
+if ! command -v ros2 >/dev/null 2>&1; then
+  export PATH="$_usv_root/scripts/bin:$PATH"
+fi
+export USV_ROOT="$_usv_root"
+export MPLBACKEND=Agg
+export PYTHONUNBUFFERED=1
+[ "$_usv_nounset" = 1 ] && set -u
+unset _usv_root _usv_d _usv_nounset

@@ -1,0 +1,54 @@
+"""Shared fixtures: every ROS test gets its own Context and its own ROS_DOMAIN_ID (rclpy's tests'
+pattern), discovery stays on this host, and every spin is bounded."""
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+from typing import Callable
+
+import pytest
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED_DATA = REPO.parent / "shared" / "data"
+
+
+@pytest.fixture
+def domain_id():
+    """A ROS_DOMAIN_ID no other test process on this machine holds (domain_coordinator)."""
+    import domain_coordinator
+    with domain_coordinator.domain_id() as did:
+        yield did
+
+
+@pytest.fixture
+def ros_context(domain_id):
+    """An initialised rclpy Context on its own domain; shut down afterwards."""
+    import rclpy
+    from rclpy.context import Context
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain_id)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+@pytest.fixture
+def ros_env(domain_id) -> dict[str, str]:
+    """Environment for subprocess tests: this test's domain, discovery on localhost only."""
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    return env
+
+
+def spin_until(executor, predicate: Callable[[], bool], timeout: float = 10.0,
+               step: float = 0.02) -> bool:
+    """Spin `executor` until `predicate()` is true or `timeout` (s) passes; return the predicate."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        executor.spin_once(timeout_sec=step)
+    return predicate()

@@ -1,0 +1,42 @@
+"""The Jazzy `main()` every node shares: init, spin, clean exit on Ctrl-C / SIGTERM."""
+from __future__ import annotations
+
+import sys
+from typing import Callable
+
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from usv_core.errors import UsvError
+
+
+def run_node(make_node: Callable[[], Node], name: str, args: list[str] | None = None, *,
+             executor_factory=SingleThreadedExecutor) -> int:
+    """Create the node `name` with `make_node()`, spin it, and return the process exit code.
+
+    Exit 0 on Ctrl-C (SIGINT) or SIGTERM; 1 when the node refuses its parameters or
+    configuration at start (the message names the parameter).
+    """
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = make_node()
+        executor = executor_factory()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ParameterException, UsvError, ValueError) as exc:
+        print(f"[FATAL] [{name}]: refusing to start: {exc}", file=sys.stderr, flush=True)
+        code = 1
+    finally:
+        if node is not None:
+            shutdown_hook = getattr(node, "on_shutdown", None)
+            if callable(shutdown_hook):
+                shutdown_hook()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -1,0 +1,1 @@
+"""Map / ECDIS loader and kinodynamic RRT*-smart planner nodes."""

@@ -1,0 +1,1 @@
+"""Plant simulator, fault injector, MCAP recorder and bag player."""
