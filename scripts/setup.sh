@@ -37,7 +37,9 @@ want=$(echo "$ROS_MODE" | cat - "${REQ_FILES[@]}" | sha256sum | cut -d' ' -f1)
 if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   log "installing Python dependencies ($ROS_MODE mode)"
   if [ "$ROS_MODE" = wheels ]; then
-    pip install --quiet -r requirements-ros.txt -r requirements.txt -c constraints.txt
+    pip install --quiet -r requirements-ros.txt -r requirements.txt -c constraints.txt 2>&1 \
+      | { grep -v "is ignored: it is neither a file nor a directory" || true; }
+    [ "${PIPESTATUS[0]}" = 0 ] || { log "pip install failed"; exit 1; }
   else
     # System ROS: keep its numpy and friends; install only what is missing.
     pip install --quiet -r requirements.txt
@@ -70,9 +72,10 @@ mapfile -t pkg_files < <(find "${PACKAGES[@]}" \( -name package.xml -o -name set
 want=$(hash_files "${pkg_files[@]}")
 if [ "$(cat install/.usv-build 2>/dev/null)" != "$want" ] || [ ! -f install/setup.bash ]; then
   log "building ${PACKAGES[*]} with colcon"
+  mkdir -p log
   colcon build --symlink-install --base-paths "${PACKAGES[@]}" \
     --event-handlers console_direct- --cmake-args -DPython3_EXECUTABLE="$(command -v python)" \
-    -DBUILD_TESTING=OFF > log/colcon-build.txt 2>&1 || { mkdir -p log; cat log/colcon-build.txt 2>/dev/null | tail -40; log "colcon build failed"; exit 1; }
+    -DBUILD_TESTING=OFF > log/colcon-build.txt 2>&1 || { tail -40 log/colcon-build.txt; log "colcon build failed"; exit 1; }
   echo "$want" > install/.usv-build
 else
   log "colcon build up to date"
