@@ -14,6 +14,7 @@ tau_wr] enters additively.
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 
@@ -54,6 +55,20 @@ def rk4_step(state, tau, params: HydroParams, dt: float, tau_w=(0.0, 0.0, 0.0)) 
     k2 = state_derivative(x + 0.5 * dt * k1, tau, params, tau_w)
     k3 = state_derivative(x + 0.5 * dt * k2, tau, params, tau_w)
     k4 = state_derivative(x + dt * k3, tau, params, tau_w)
+    return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def rk4_step_disturbed(state, tau, params: HydroParams, dt: float, t: float,
+                       disturbance: Callable[[float], np.ndarray]) -> np.ndarray:
+    """One RK4 step of `dt` s from time `t` (s) with tau held constant and the time-varying
+    disturbance tau_w = disturbance(time) evaluated at the stage times t, t + dt/2, t + dt
+    (so the step keeps RK4's fourth order for a smooth disturbance)."""
+    x = np.asarray(state, dtype=float)
+    w_start, w_mid, w_end = disturbance(t), disturbance(t + 0.5 * dt), disturbance(t + dt)
+    k1 = state_derivative(x, tau, params, w_start)
+    k2 = state_derivative(x + 0.5 * dt * k1, tau, params, w_mid)
+    k3 = state_derivative(x + 0.5 * dt * k2, tau, params, w_mid)
+    k4 = state_derivative(x + dt * k3, tau, params, w_end)
     return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
