@@ -1,0 +1,288 @@
+"""plant_simulator: the "real" vessel (usv_core.plant.PlantSimulator) on the graph, and the clock.
+
+Lock-step (default): publishes /clock = t_k and /usv/odom at t_k, waits for the /usv/thrust_cmd
+stamped t_k, integrates one control period, publishes /usv/thrust_actual, /usv/disturbance and
+(with a /map) /usv/collision stamped t_k, then /clock = t_{k+1} and /usv/odom at t_{k+1}. Until the
+first command it republishes the odometry every `odom_republish_period` wall seconds; afterwards a
+missing command within `command_timeout` wall seconds means zero thrust, a warning, and the next
+step. Real-time: a wall timer steps every control_period / rate_factor s with the latest command.
+
+The plant is the clock source: its timers run on the steady (wall) clock, never on sim time.
+"""
+from __future__ import annotations
+
+import functools
+
+import rclpy
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import OccupancyGrid, Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from usv_common.geometry import time_to_ns, yaw_to_quaternion
+from usv_common.map_msgs import grid_to_map
+from usv_common.node_main import run_node
+from usv_common.params import ParamDeclarer
+from usv_common.qos import CLOCK, LATCHED, RELIABLE
+from usv_core.errors import UsvError
+from usv_core.faults import FaultError, FaultState, ThrusterFault
+from usv_core.plant import MIN_INTEGRATION_RATE_HZ, CommandError, PlantSimulator, StepResult
+from usv_core.vessel import load_vessel_config
+from usv_interfaces.msg import CollisionStatus, FaultStatus, ThrusterCommand
+
+NAME = "plant_simulator"
+MAP_FRAME, BASE_FRAME = "map", "base_link"
+
+
+def _ns_to_time(ns: int) -> Time:
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+class PlantSimulatorNode(Node):
+    """Thin ROS wrapper of PlantSimulator; see the module docstring for the protocol."""
+
+    def __init__(self, *, on_finished=None, **kwargs):
+        super().__init__(NAME, **kwargs)
+        p = ParamDeclarer(self)
+        self.mode = p.str("mode", "lockstep", "lockstep: one control period per command; realtime: "
+                          "wall-clock timer", choices=("lockstep", "realtime"), read_only=True)
+        vessel_path = p.str("vessel_config", "", "Vessel YAML path (empty = packaged default)",
+                            read_only=True)
+        disturbance = p.bool("disturbance_enabled", True, "Apply the paper's disturbance tau_w(t)",
+                             read_only=True)
+        initial = p.floats("initial_state", [0.0] * 6, "Initial [x (m), y (m), psi (rad), u (m/s), "
+                           "v (m/s), r (rad/s)]", length=6, read_only=True)
+        self.control_period = p.float("control_period", 0.1, "Control period (s of sim time)",
+                                      lo=1e-3, hi=10.0, read_only=True)
+        rate = p.float("integration_rate", MIN_INTEGRATION_RATE_HZ, "Internal RK4 rate (Hz, >= 100)",
+                       lo=MIN_INTEGRATION_RATE_HZ, hi=1e5, read_only=True)
+        self.command_timeout = p.float("command_timeout", 2.0, "Wall s to wait for a command before "
+                                       "applying zero thrust", lo=1e-3, hi=3600.0, read_only=True)
+        self.first_command_timeout = p.float(
+            "first_command_timeout", 0.0, "Wall s to wait for the very first command before "
+            "advancing with zero thrust (0 = wait indefinitely)", lo=0.0, hi=1e6, read_only=True)
+        republish = p.float("odom_republish_period", 0.5, "Wall s between republications of the "
+                            "initial odometry until the first command (lock-step)", lo=0.01, hi=60.0,
+                            read_only=True)
+        self.rate_factor = p.float("rate_factor", 1.0, "Real-time mode: sim seconds per wall second",
+                                   lo=1e-3, hi=1000.0, read_only=True)
+        self.max_sim_time = p.float("max_sim_time", 0.0, "Sim time (s) at which the plant stops and "
+                                    "exits 0 (0 = unlimited)", lo=0.0, hi=1e9, read_only=True)
+
+        vessel = load_vessel_config(vessel_path or None)
+        self.plant = PlantSimulator(vessel, initial, integration_rate=rate,
+                                    disturbance_enabled=disturbance)
+        self._period_ns = int(round(self.control_period * 1e9))
+        self._on_finished = on_finished or self._shutdown
+        self.finished = False
+        self.steps = 0
+        self.rejected_commands = 0
+        self.timeouts = 0
+        self._got_command = False
+        self._latest = None  # realtime: (command, wall ns received)
+
+        self._odom_pub = self.create_publisher(Odometry, "/usv/odom", RELIABLE)
+        self._actual_pub = self.create_publisher(ThrusterCommand, "/usv/thrust_actual", RELIABLE)
+        self._dist_pub = self.create_publisher(WrenchStamped, "/usv/disturbance", RELIABLE)
+        self._collision_pub = self.create_publisher(CollisionStatus, "/usv/collision", RELIABLE)
+        self._clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK)
+        self.create_subscription(ThrusterCommand, "/usv/thrust_cmd",
+                                 self._guarded(self._on_command), RELIABLE)
+        self.create_subscription(FaultStatus, "/usv/fault", self._guarded(self._on_fault), LATCHED)
+        self.create_subscription(OccupancyGrid, "/map", self._guarded(self._on_map), LATCHED)
+
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self._timeout_timer = None
+        self._republish_timer = None
+        self._first_timer = None
+        if self.mode == "lockstep":
+            self._republish_timer = self.create_timer(republish, self._guarded(self._on_republish),
+                                                      clock=self._wall)
+            self._timeout_timer = self.create_timer(self.command_timeout,
+                                                    self._guarded(self._on_command_timeout),
+                                                    clock=self._wall, autostart=False)
+            if self.first_command_timeout > 0:
+                self._first_timer = self.create_timer(self.first_command_timeout,
+                                                      self._guarded(self._on_first_timeout),
+                                                      clock=self._wall)
+        else:
+            self.create_timer(self.control_period / self.rate_factor,
+                              self._guarded(self._on_realtime_tick), clock=self._wall)
+        self._publish_state()
+        self.get_logger().info(
+            f"{self.mode} plant: control_period {self.control_period} s, RK4 at "
+            f"{self.plant.substeps_for(self.control_period) / self.control_period:g} Hz, disturbance "
+            f"{'on' if disturbance else 'off'}, initial state {initial}"
+            + (f", stops at t = {self.max_sim_time} s" if self.max_sim_time > 0 else ""))
+
+    # --- the one place where errors become log lines ------------------------------------------------
+    def _guarded(self, callback):
+        """Wrap a callback: typed errors are logged with their message, anything else with its
+        type; nothing escapes to the executor, the plant keeps running."""
+        @functools.wraps(callback)
+        def wrapper(*args):
+            try:
+                callback(*args)
+            except UsvError as exc:
+                self.get_logger().error(f"{callback.__name__}: {exc}")
+            except Exception as exc:  # noqa: BLE001 - the catch-all: log, keep running
+                self.get_logger().error(f"{callback.__name__}: unexpected {type(exc).__name__}: {exc}")
+        return wrapper
+
+    # --- inputs ----------------------------------------------------------------------------------------
+    def _on_command(self, msg: ThrusterCommand) -> None:
+        if self.finished:
+            return
+        if self.mode == "realtime":
+            self._latest = ((msg.left, msg.right), self._wall.now().nanoseconds)
+            return
+        stamp = time_to_ns(msg.header.stamp)
+        if stamp != self.plant.time_ns:
+            self.get_logger().debug(f"ignoring stale command stamped {stamp} ns (now {self.plant.time_ns} ns)")
+            return
+        if not self._got_command:
+            self._got_command = True
+            for timer in (self._republish_timer, self._first_timer):
+                if timer is not None:
+                    timer.cancel()
+        self._advance((msg.left, msg.right))
+
+    def _on_fault(self, msg: FaultStatus) -> None:
+        faults = FaultState()
+        thrusters = self.plant.vessel.thrusters
+        try:
+            for f in msg.faults:
+                faults = faults.with_fault(ThrusterFault.validated(f.thruster, f.kind, f.effectiveness,
+                                                                   f.max_thrust, thrusters))
+        except FaultError as exc:
+            self.get_logger().error(f"/usv/fault rejected ({exc.field}): {exc}; keeping the previous faults")
+            return
+        if faults != self.plant.faults:
+            self.get_logger().info(f"faults at t = {self.plant.time:.2f} s: "
+                                   f"{[(f.thruster.name, f.kind.name, f.effectiveness, f.max_thrust) for f in faults.faults] or 'healthy'}")
+        self.plant.set_faults(faults)
+
+    def _on_map(self, msg: OccupancyGrid) -> None:
+        occupancy = grid_to_map(msg)
+        self.plant.set_map(occupancy)
+        self.get_logger().info(f"collision checking against a {occupancy.width} x {occupancy.height} map "
+                               f"at {occupancy.resolution} m")
+
+    # --- timers ----------------------------------------------------------------------------------------
+    def _on_republish(self) -> None:
+        if not self._got_command and not self.finished:
+            self._publish_state()
+
+    def _on_first_timeout(self) -> None:
+        if not self._got_command and not self.finished:
+            self.get_logger().warning(f"no command within first_command_timeout = "
+                                      f"{self.first_command_timeout} s: advancing with zero thrust")
+            self._got_command = True
+            for timer in (self._republish_timer, self._first_timer):
+                timer.cancel()
+            self._advance((0.0, 0.0))
+
+    def _on_command_timeout(self) -> None:
+        if self.finished:
+            return
+        self.timeouts += 1
+        self.get_logger().warning(f"no command for t = {self.plant.time:.2f} s within {self.command_timeout} s: "
+                                  "applying zero thrust")
+        self._advance((0.0, 0.0))
+
+    def _on_realtime_tick(self) -> None:
+        if self.finished:
+            return
+        command = (0.0, 0.0)
+        if self._latest is not None:
+            cmd, received_ns = self._latest
+            if self._wall.now().nanoseconds - received_ns <= self.command_timeout * 1e9:
+                command = cmd
+            else:
+                self.get_logger().warning(f"latest command older than {self.command_timeout} s: zero thrust",
+                                          throttle_duration_sec=5.0)
+        self._advance(command)
+
+    # --- the step -------------------------------------------------------------------------------------
+    def _advance(self, command) -> None:
+        """Apply `command` for one control period (zero thrust if it is rejected) and publish."""
+        try:
+            result = self.plant.step(command, self.control_period)
+        except CommandError as exc:
+            self.rejected_commands += 1
+            self.get_logger().warning(f"command for t = {self.plant.time:.2f} s rejected: {exc}; "
+                                      "applying zero thrust")
+            result = self.plant.step((0.0, 0.0), self.control_period)
+        self.steps += 1
+        self._publish_step(result)
+        self._publish_state()
+        if self.max_sim_time > 0 and self.plant.time_ns >= int(round(self.max_sim_time * 1e9)):
+            self._finish()
+
+    def _finish(self) -> None:
+        self.finished = True
+        for timer in (self._timeout_timer, self._republish_timer, self._first_timer):
+            if timer is not None:
+                timer.cancel()
+        self.get_logger().info(f"max_sim_time {self.max_sim_time} s reached after {self.steps} steps "
+                               f"({self.timeouts} timeouts, {self.rejected_commands} rejected commands, "
+                               f"{self.plant.collision_count} collisions); stopping")
+        # a short wall grace so the last messages reach reliable subscribers before we leave
+        self._grace = self.create_timer(0.3, self._on_grace_over, clock=self._wall)
+
+    def _on_grace_over(self) -> None:
+        self._grace.cancel()
+        self._on_finished()
+
+    def _shutdown(self) -> None:
+        rclpy.try_shutdown(context=self.context)
+
+    # --- publishing ---------------------------------------------------------------------------------
+    def _publish_step(self, r: StepResult) -> None:
+        stamp = _ns_to_time(r.t_start_ns)
+        actual = ThrusterCommand()
+        actual.header.stamp = stamp
+        actual.left, actual.right = float(r.delivered[0]), float(r.delivered[1])
+        self._actual_pub.publish(actual)
+        w = WrenchStamped()
+        w.header.stamp, w.header.frame_id = stamp, BASE_FRAME
+        w.wrench.force.x, w.wrench.force.y, w.wrench.torque.z = (float(v) for v in r.disturbance)
+        self._dist_pub.publish(w)
+        if r.collision is not None:
+            c = CollisionStatus()
+            c.header.stamp, c.header.frame_id = stamp, MAP_FRAME
+            c.in_collision = r.collision.in_collision
+            c.clearance = r.collision.clearance
+            c.collision_count = r.collision.collision_count
+            self._collision_pub.publish(c)
+            if r.collision.new_events:
+                self.get_logger().warning(f"collision at t = {r.t_start_ns * 1e-9:.2f} s "
+                                          f"(event {r.collision.collision_count}, clearance "
+                                          f"{r.collision.clearance:.2f} m)")
+
+    def _publish_state(self) -> None:
+        """/clock = now, then /usv/odom at now; (re)arms the lock-step command timeout."""
+        stamp = _ns_to_time(self.plant.time_ns)
+        self._clock_pub.publish(ClockMsg(clock=stamp))
+        x, y, psi, u, v, r = (float(s) for s in self.plant.state)
+        odom = Odometry()
+        odom.header.stamp, odom.header.frame_id = stamp, MAP_FRAME
+        odom.child_frame_id = BASE_FRAME
+        odom.pose.pose.position.x, odom.pose.pose.position.y = x, y
+        odom.pose.pose.orientation = yaw_to_quaternion(psi)
+        odom.twist.twist.linear.x, odom.twist.twist.linear.y = u, v
+        odom.twist.twist.angular.z = r
+        self._odom_pub.publish(odom)
+        if self._timeout_timer is not None and self._got_command and not self.finished:
+            self._timeout_timer.reset()
+
+
+def main(args=None):
+    return run_node(lambda: PlantSimulatorNode(), NAME, args)
+
+
+if __name__ == "__main__":
+    import sys
+    sys.exit(main())
