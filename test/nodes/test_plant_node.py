@@ -1,0 +1,220 @@
+"""plant_simulator in-process: the lock-step protocol, bad commands, timeouts, faults, /map, realtime."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+
+from conftest import spin_until
+from usv_common.geometry import time_to_ns
+from usv_common.map_msgs import map_to_grid
+from usv_common.qos import CLOCK, LATCHED, RELIABLE
+from usv_core.errors import ConfigError
+from usv_core.maps.occupancy import OccupancyMap
+from usv_core.vessel import DEFAULT_VESSEL_CONFIG
+from usv_interfaces.msg import CollisionStatus, FaultStatus, ThrusterCommand, ThrusterFault
+from usv_sim_pkg.plant_simulator_node import PlantSimulatorNode
+from nav_msgs.msg import OccupancyGrid
+
+PERIOD_NS = 100_000_000
+
+
+class Harness:
+    """The plant plus a test node that sees every output and sends commands."""
+
+    def __init__(self, ctx, **params):
+        overrides = [Parameter(k, value=v) for k, v in params.items()]
+        self.finished = []
+        self.plant = PlantSimulatorNode(context=ctx, parameter_overrides=overrides,
+                                        on_finished=lambda: self.finished.append(True))
+        self.node = Node("plant_test_peer", context=ctx)
+        self.odom: list[Odometry] = []
+        self.actual: list[ThrusterCommand] = []
+        self.clock: list[int] = []
+        self.collision: list[CollisionStatus] = []
+        self.node.create_subscription(Odometry, "/usv/odom", self.odom.append, RELIABLE)
+        self.node.create_subscription(ThrusterCommand, "/usv/thrust_actual", self.actual.append, RELIABLE)
+        self.node.create_subscription(Clock, "/clock", lambda m: self.clock.append(time_to_ns(m.clock)), CLOCK)
+        self.node.create_subscription(CollisionStatus, "/usv/collision", self.collision.append, RELIABLE)
+        self.cmd_pub = self.node.create_publisher(ThrusterCommand, "/usv/thrust_cmd", RELIABLE)
+        self.executor = SingleThreadedExecutor(context=ctx)
+        self.executor.add_node(self.plant)
+        self.executor.add_node(self.node)
+
+    def spin_until(self, predicate, timeout=10.0):
+        return spin_until(self.executor, predicate, timeout)
+
+    def command(self, stamp_ns: int, left: float, right: float):
+        msg = ThrusterCommand()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        msg.left, msg.right = left, right
+        self.cmd_pub.publish(msg)
+
+    def stamps(self, msgs):
+        return [time_to_ns(m.header.stamp) for m in msgs]
+
+    def close(self):
+        self.executor.shutdown()
+        self.plant.destroy_node()
+        self.node.destroy_node()
+
+
+@pytest.fixture
+def harness(ros_context, request):
+    h = Harness(ros_context, **getattr(request, "param", {}))
+    yield h
+    h.close()
+
+
+@pytest.mark.parametrize("harness", [dict(odom_republish_period=0.05, command_timeout=30.0)], indirect=True)
+def test_lockstep_protocol(harness):
+    h = harness
+    # before any command: the odometry of t0 is republished
+    assert h.spin_until(lambda: len(h.odom) >= 3)
+    assert set(h.stamps(h.odom)) == {0}
+    assert h.odom[0].header.frame_id == "map" and h.odom[0].child_frame_id == "base_link"
+    h.odom.clear()
+    # a stale command (wrong stamp) is ignored
+    h.command(5 * PERIOD_NS, 80.0, 80.0)
+    h.spin_until(lambda: False, timeout=0.3)
+    assert h.plant.steps == 0
+    # each command stamped t_k advances exactly one period
+    for k in range(20):
+        h.command(k * PERIOD_NS, 80.0, 80.0)
+        assert h.spin_until(lambda: h.plant.steps == k + 1 and any(time_to_ns(o.header.stamp) == (k + 1) * PERIOD_NS
+                                                                  for o in h.odom))
+    assert h.spin_until(lambda: len(h.actual) == 20)
+    assert h.stamps(h.actual) == [k * PERIOD_NS for k in range(20)]
+    assert all(a.left == 80.0 and a.right == 80.0 for a in h.actual)
+    odom_stamps = [s for s in h.stamps(h.odom) if s > 0]
+    assert odom_stamps == [k * PERIOD_NS for k in range(1, 21)]  # no republication after the first command
+    assert h.spin_until(lambda: 20 * PERIOD_NS in h.clock)
+    assert h.clock == sorted(h.clock) and set(range(0, 21 * PERIOD_NS, PERIOD_NS)) == set(h.clock)
+    last = h.odom[-1]
+    assert last.twist.twist.linear.x > 0.3 and last.pose.pose.position.x > 0.2
+    assert h.plant.timeouts == 0
+
+
+@pytest.mark.parametrize("harness", [dict(command_timeout=30.0)], indirect=True)
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_non_finite_command_is_rejected_with_zero_thrust_and_the_plant_keeps_running(harness, bad):
+    h = harness
+    assert h.spin_until(lambda: len(h.odom) >= 1)
+    h.command(0, 50.0, 50.0)
+    assert h.spin_until(lambda: h.plant.steps == 1)
+    h.command(PERIOD_NS, bad, 50.0)
+    assert h.spin_until(lambda: h.plant.steps == 2 and len(h.actual) == 2)
+    assert h.plant.rejected_commands == 1
+    assert (h.actual[1].left, h.actual[1].right) == (0.0, 0.0)
+    h.command(2 * PERIOD_NS, 50.0, 50.0)  # and the next good command is applied
+    assert h.spin_until(lambda: len(h.actual) == 3)
+    assert (h.actual[2].left, h.actual[2].right) == (50.0, 50.0)
+    assert all(math.isfinite(v) for o in h.odom for v in (o.pose.pose.position.x, o.twist.twist.linear.x))
+
+
+@pytest.mark.parametrize("harness", [dict(command_timeout=0.1, max_sim_time=0.6)], indirect=True)
+def test_a_silent_controller_never_hangs_the_plant(harness):
+    h = harness
+    assert h.spin_until(lambda: len(h.odom) >= 1)
+    h.command(0, 100.0, 100.0)  # one command, then silence
+    assert h.spin_until(lambda: bool(h.finished), timeout=10.0)
+    assert h.plant.steps == 6 and h.plant.timeouts == 5
+    assert h.spin_until(lambda: len(h.actual) == 6)
+    assert [(a.left, a.right) for a in h.actual] == [(100.0, 100.0)] + [(0.0, 0.0)] * 5
+    assert h.plant.plant.time_ns == 6 * PERIOD_NS
+
+
+@pytest.mark.parametrize("harness", [dict(first_command_timeout=0.2, command_timeout=0.05, max_sim_time=0.3)],
+                         indirect=True)
+def test_first_command_timeout_starts_without_a_controller(harness):
+    h = harness
+    assert h.spin_until(lambda: bool(h.finished), timeout=10.0)
+    assert h.plant.steps == 3
+
+
+@pytest.mark.parametrize("harness", [dict(command_timeout=30.0, disturbance_enabled=False)], indirect=True)
+def test_faults_on_usv_fault_shape_the_delivered_thrust(harness):
+    h = harness
+    fault_pub = h.node.create_publisher(FaultStatus, "/usv/fault", LATCHED)
+    status = FaultStatus()
+    status.faults = [ThrusterFault(thruster=ThrusterFault.RIGHT, kind=ThrusterFault.PROPORTIONAL, effectiveness=0.5),
+                     ThrusterFault(thruster=ThrusterFault.LEFT, kind=ThrusterFault.LIMITING, max_thrust=40.0)]
+    fault_pub.publish(status)
+    assert h.spin_until(lambda: len(h.plant.plant.faults.faults) == 2 and len(h.odom) >= 1)
+    h.command(0, 90.0, 90.0)
+    assert h.spin_until(lambda: len(h.actual) == 1)
+    assert (h.actual[0].left, h.actual[0].right) == (40.0, 45.0)
+    # an invalid fault message is refused and the previous faults stay
+    bad = FaultStatus()
+    bad.faults = [ThrusterFault(thruster=ThrusterFault.RIGHT, kind=ThrusterFault.PROPORTIONAL, effectiveness=1.5)]
+    fault_pub.publish(bad)
+    h.spin_until(lambda: False, timeout=0.3)
+    assert len(h.plant.plant.faults.faults) == 2
+    # healthy again
+    fault_pub.publish(FaultStatus())
+    assert h.spin_until(lambda: not h.plant.plant.faults.faults)
+
+
+@pytest.mark.parametrize("harness", [dict(command_timeout=30.0, disturbance_enabled=False,
+                                          initial_state=[5.0, 10.0, 0.0, 0.9, 0.0, 0.0])], indirect=True)
+def test_collisions_against_the_map_are_reported(harness):
+    h = harness
+    occ = np.zeros((40, 80), dtype=bool)
+    occ[:, 16:18] = True  # a wall at x in [8, 9) m, 0.5 m cells
+    grid_pub = h.node.create_publisher(OccupancyGrid, "/map", LATCHED)
+    grid_pub.publish(map_to_grid(OccupancyMap(occ, 0.5)))
+    assert h.spin_until(lambda: h.plant.plant.occupancy is not None and len(h.odom) >= 1)
+    k = 0
+    while h.plant.plant.time < 8.0:
+        h.command(k * PERIOD_NS, 50.0, 50.0)
+        k += 1
+        assert h.spin_until(lambda: h.plant.steps == k)
+    assert h.spin_until(lambda: len(h.collision) == k)
+    assert h.collision[0].clearance > 0 and not h.collision[0].in_collision
+    assert any(c.in_collision for c in h.collision)
+    assert h.collision[-1].collision_count == 1
+
+
+@pytest.mark.parametrize("harness", [dict(mode="realtime", rate_factor=10.0, command_timeout=5.0)], indirect=True)
+def test_realtime_mode_advances_on_its_own_with_the_latest_command(harness):
+    h = harness
+    assert h.spin_until(lambda: len(h.odom) >= 1)
+    h.command(0, 60.0, 60.0)  # realtime: the stamp does not matter
+    assert h.spin_until(lambda: h.plant.steps >= 15, timeout=10.0)
+    assert h.spin_until(lambda: any(a.left == 60.0 for a in h.actual))
+    stamps = h.stamps(h.odom)
+    assert stamps == sorted(stamps) and stamps[-1] >= 10 * PERIOD_NS
+
+
+@pytest.mark.parametrize("params, name", [
+    (dict(control_period=0.0), "control_period"),
+    (dict(control_period=-0.1), "control_period"),
+    (dict(control_period=math.nan), "control_period"),
+    (dict(integration_rate=10.0), "integration_rate"),
+    (dict(initial_state=[0.0, 0.0, math.nan, 0.0, 0.0, 0.0]), "initial_state"),
+    (dict(initial_state=[0.0, 0.0]), "initial_state"),
+    (dict(mode="fast"), "mode"),
+    (dict(command_timeout=0.0), "command_timeout"),
+])
+def test_invalid_parameters_are_refused_at_start_naming_the_parameter(ros_context, params, name):
+    with pytest.raises(Exception, match=name) as info:
+        PlantSimulatorNode(context=ros_context,
+                           parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+    assert isinstance(info.value, (ValueError, ConfigError)) or "Parameter" in type(info.value).__name__
+
+
+@pytest.mark.parametrize("key", ["m11", "m33"])
+def test_non_positive_mass_in_the_vessel_file_is_refused(ros_context, tmp_path, key):
+    raw = yaml.safe_load(DEFAULT_VESSEL_CONFIG.read_text())
+    raw["real_plant"][key] = -5.0
+    path = tmp_path / "vessel.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    with pytest.raises(ConfigError, match=f"real_plant.{key}"):
+        PlantSimulatorNode(context=ros_context, parameter_overrides=[Parameter("vessel_config", value=str(path))])
