@@ -1,0 +1,104 @@
+"""Reading bags (rosbags AnyReader): topics with their QoS, raw or decoded messages in log-time order.
+
+Types are rebuilt from the definitions stored in the bag, so project types (usv_interfaces) decode
+without any installed package.
+"""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any, Iterator, Sequence
+
+from rosbags.highlevel import AnyReader, AnyReaderError
+from rosbags.rosbag2 import ReaderError
+from rosbags.typesys import Stores, get_typestore
+
+from usv_core.recording.errors import RecordingError
+from usv_core.recording.metadata import qos_dict
+
+
+@dataclasses.dataclass(frozen=True)
+class BagTopic:
+    name: str
+    type: str
+    message_count: int
+    qos_profiles: list[dict[str, Any]]  # rosbag2 v9 form (see metadata.qos_dict)
+
+
+@dataclasses.dataclass(frozen=True)
+class RawMessage:
+    topic: str
+    type: str
+    log_time_ns: int
+    data: bytes
+
+
+def _qos_to_dict(q) -> dict[str, Any]:
+    def ns(t) -> int:
+        return int(t.sec) * 1_000_000_000 + int(t.nsec)
+    return qos_dict(q.history.name.lower(), q.depth, q.reliability.name.lower(), q.durability.name.lower(),
+                    q.liveliness.name.lower(), ns(q.deadline), ns(q.lifespan), ns(q.liveliness_lease_duration),
+                    q.avoid_ros_namespace_conventions)
+
+
+class BagReader:
+    """`with BagReader(path) as bag:` topics(), raw(topics), decoded(topics)."""
+
+    def __init__(self, bag_dir: str | Path):
+        self.path = Path(bag_dir)
+        if not (self.path / "metadata.yaml").is_file():
+            raise RecordingError(f"{self.path} is not a rosbag2 bag (no metadata.yaml); if the recorder was "
+                                 f"killed, run: python -m usv_core.recording.recover {self.path}")
+        self._reader = AnyReader([self.path], default_typestore=get_typestore(Stores.ROS2_JAZZY))
+
+    def __enter__(self) -> "BagReader":
+        try:
+            self._reader.open()
+        except (AnyReaderError, ReaderError) as exc:
+            raise RecordingError(f"cannot read bag {self.path}: {exc}") from None
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._reader.close()
+
+    @property
+    def start_time_ns(self) -> int:
+        return self._reader.start_time
+
+    @property
+    def end_time_ns(self) -> int:
+        return self._reader.end_time
+
+    def topics(self) -> dict[str, BagTopic]:
+        out = {}
+        for c in self._reader.connections:
+            qos = [_qos_to_dict(q) for q in getattr(c.ext, "offered_qos_profiles", [])]
+            prev = out.get(c.topic)
+            count = c.msgcount + (prev.message_count if prev else 0)
+            out[c.topic] = BagTopic(c.topic, c.msgtype, count, qos or (prev.qos_profiles if prev else []))
+        return out
+
+    def _connections(self, topics: Sequence[str] | None):
+        if topics is None:
+            return list(self._reader.connections)
+        known = {c.topic for c in self._reader.connections}
+        missing = [t for t in topics if t not in known]
+        if missing:
+            raise RecordingError(f"bag {self.path} has no topic(s) {missing}; it has {sorted(known)}")
+        return [c for c in self._reader.connections if c.topic in set(topics)]
+
+    def raw(self, topics: Sequence[str] | None = None) -> Iterator[RawMessage]:
+        """Serialized messages of `topics` (None = all) in log-time order."""
+        for conn, t, data in self._reader.messages(connections=self._connections(topics)):
+            yield RawMessage(conn.topic, conn.msgtype, t, bytes(data))
+
+    def decoded(self, topics: Sequence[str] | None = None) -> Iterator[tuple[str, int, Any]]:
+        """(topic, log time ns, message object) in log-time order."""
+        for conn, t, data in self._reader.messages(connections=self._connections(topics)):
+            yield conn.topic, t, self._reader.deserialize(data, conn.msgtype)
+
+
+def read_messages(bag_dir: str | Path, topic: str) -> list[tuple[int, Any]]:
+    """All (log time ns, decoded message) of one topic."""
+    with BagReader(bag_dir) as bag:
+        return [(t, m) for _, t, m in bag.decoded([topic])]

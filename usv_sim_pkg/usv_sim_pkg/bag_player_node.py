@@ -1,0 +1,163 @@
+"""bag_player: replays a rosbag2 bag onto the graph, paced by its log times / `rate`.
+
+Each selected topic gets a publisher with the QoS the bag recorded (reliability, durability,
+depth of the first offered profile), so latched topics are latched again. With `publish_clock`
+(default) the player is the clock source: the bag's own /clock messages are replayed as the
+clock when it has them, otherwise a rosgraph_msgs/Clock with the bag's log time is published
+before each message whose log time advanced. `loop` restarts at the end; without it the player
+logs a summary and exits 0. Raw CDR is republished as recorded (no deserialisation).
+"""
+from __future__ import annotations
+
+import functools
+
+import rclpy
+from builtin_interfaces.msg import Time
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from usv_common.node_main import run_node
+from usv_common.params import ParamDeclarer
+from usv_common.qos import CLOCK
+from usv_core.errors import ConfigError, UsvError
+from usv_core.recording.reader import BagReader
+from usv_sim_pkg.recorder_node import message_class
+
+NAME = "bag_player"
+CLOCK_TOPIC = "/clock"
+
+
+def qos_from_dict(profiles: list[dict]) -> QoSProfile:
+    """A publisher QoS reproducing the first recorded profile (reliable, volatile, 10 if none)."""
+    q = profiles[0] if profiles else {}
+    reliability = ReliabilityPolicy.BEST_EFFORT if q.get("reliability") == "best_effort" else ReliabilityPolicy.RELIABLE
+    durability = DurabilityPolicy.TRANSIENT_LOCAL if q.get("durability") == "transient_local" \
+        else DurabilityPolicy.VOLATILE
+    depth = int(q.get("depth") or 10)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(1, min(depth, 10000)),
+                      reliability=reliability, durability=durability)
+
+
+class BagPlayerNode(Node):
+    def __init__(self, *, on_finished=None, **kwargs):
+        super().__init__(NAME, **kwargs)
+        p = ParamDeclarer(self)
+        bag = p.str("bag", "", "Bag directory to replay (required)", read_only=True)
+        self.rate = p.float("rate", 1.0, "Playback speed factor (bag seconds per wall second)", lo=1e-3,
+                            hi=1000.0, read_only=True)
+        wanted = p.strs("topics", [], "Topics to replay (empty = all)", read_only=True)
+        self.loop = p.bool("loop", False, "Restart at the end of the bag", read_only=True)
+        self.publish_clock = p.bool("publish_clock", True, "Publish /clock from the bag (its recorded "
+                                    "/clock, else its log times)", read_only=True)
+        start_delay = p.float("start_delay", 0.5, "Wall s to wait before playing (lets subscribers match)",
+                              lo=0.0, hi=3600.0, read_only=True)
+        tick = p.float("tick_period", 0.002, "Wall s between publishing rounds", lo=1e-4, hi=1.0,
+                       read_only=True)
+        if not bag:
+            raise ConfigError("parameter 'bag' is required: the bag directory to replay")
+        self._reader = BagReader(bag).__enter__()
+        topics = self._reader.topics()
+        missing = [t for t in wanted if t not in topics]
+        if missing:
+            raise ConfigError(f"parameter 'topics': {missing} not in the bag (it has {sorted(topics)})")
+        selected = list(wanted) if wanted else sorted(topics)
+        self._clock_from_bag = self.publish_clock and CLOCK_TOPIC in topics
+        if self.publish_clock:
+            selected = [t for t in selected if t != CLOCK_TOPIC]
+        self._topic_pubs = {}
+        for name in selected:
+            info = topics[name]
+            try:
+                cls = message_class(info.type)
+            except (ImportError, AttributeError, ValueError) as exc:
+                raise ConfigError(f"cannot replay {name}: type {info.type} is not installed ({exc})") from None
+            self._topic_pubs[name] = self.create_publisher(cls, name, qos_from_dict(info.qos_profiles))
+        self._clock_pub = self.create_publisher(ClockMsg, CLOCK_TOPIC, CLOCK) if self.publish_clock else None
+        self._play_topics = selected + ([CLOCK_TOPIC] if self._clock_from_bag else [])
+        self._on_finished = on_finished or (lambda: rclpy.try_shutdown(context=self.context))
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.published = 0
+        self.loops = 0
+        self._published_at_loop_start = 0
+        self.finished = False
+        self._iter = None
+        self._pending = None
+        self._last_clock_ns = None
+        self._start_wall_ns = self._wall.now().nanoseconds + int(start_delay * 1e9)
+        self._bag_start_ns = self._reader.start_time_ns
+        self._timer = self.create_timer(tick, self._guarded(self._on_tick), clock=self._wall)
+        self.get_logger().info(f"playing {bag} ({len(selected)} topics, clock "
+                               f"{'recorded' if self._clock_from_bag else 'from log times' if self.publish_clock else 'off'})"
+                               f" at rate {self.rate}{', looping' if self.loop else ''}")
+
+    def _guarded(self, callback):
+        @functools.wraps(callback)
+        def wrapper(*args):
+            try:
+                callback(*args)
+            except UsvError as exc:
+                self.get_logger().error(f"{callback.__name__}: {exc}")
+            except Exception as exc:  # noqa: BLE001 - the catch-all: log, keep running
+                self.get_logger().error(f"{callback.__name__}: unexpected {type(exc).__name__}: {exc}")
+        return wrapper
+
+    def _on_tick(self) -> None:
+        if self.finished:
+            return
+        now = self._wall.now().nanoseconds
+        if now < self._start_wall_ns:
+            return
+        if self._iter is None:
+            self._iter = self._reader.raw(self._play_topics)
+            self._pending = next(self._iter, None)
+        # publish every message whose scheduled wall time has come
+        while self._pending is not None:
+            due = self._start_wall_ns + (self._pending.log_time_ns - self._bag_start_ns) / self.rate
+            if due > now:
+                return
+            self._publish(self._pending)
+            self._pending = next(self._iter, None)
+        self._end_of_bag(now)
+
+    def _publish(self, m) -> None:
+        if m.topic == CLOCK_TOPIC and self._clock_from_bag:
+            self._clock_pub.publish(m.data)
+        else:
+            if self._clock_pub is not None and not self._clock_from_bag and m.log_time_ns != self._last_clock_ns:
+                self._last_clock_ns = m.log_time_ns
+                self._clock_pub.publish(ClockMsg(clock=Time(sec=m.log_time_ns // 1_000_000_000,
+                                                            nanosec=m.log_time_ns % 1_000_000_000)))
+            self._topic_pubs[m.topic].publish(m.data)
+        self.published += 1
+
+    def _end_of_bag(self, now: int) -> None:
+        if self.loop and self.published > self._published_at_loop_start:
+            self._published_at_loop_start = self.published
+            self.loops += 1
+            self._iter = None
+            self._last_clock_ns = None
+            self._start_wall_ns = now
+            self.get_logger().info(f"end of bag after {self.published} messages: loop {self.loops}")
+            return
+        self.finished = True
+        self._timer.cancel()
+        self.get_logger().info(f"played {self.published} messages; done")
+        self._grace = self.create_timer(0.3, self._on_grace_over, clock=self._wall)
+
+    def _on_grace_over(self) -> None:
+        self._grace.cancel()
+        self._on_finished()
+
+    def on_shutdown(self) -> None:
+        self._reader.__exit__(None, None, None)
+
+
+def main(args=None):
+    return run_node(lambda: BagPlayerNode(), NAME, args)
+
+
+if __name__ == "__main__":
+    import sys
+    sys.exit(main())

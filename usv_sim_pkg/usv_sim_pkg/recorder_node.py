@@ -1,0 +1,168 @@
+"""recorder: every topic of the graph (or the `topics` list) to a rosbag2 MCAP bag, raw CDR.
+
+A steady-clock timer polls the graph every `discovery_period` s and subscribes (raw=True) to each
+new topic that has a publisher, with a QoS compatible with all its publishers: reliable only if
+every publisher is, transient-local only if every publisher is (so latched /map, /usv/fault and
+/usv/reference_path are caught even when published before the recorder started). The publishers'
+offered QoS profiles go into the bag. A second timer flushes the bag every `flush_period` s
+(crash safety: see usv_core.recording.writer); SIGINT / SIGTERM close it cleanly (on_shutdown).
+Log times are the node clock's (wall time by default; sim time with use_sim_time:=true).
+"""
+from __future__ import annotations
+
+import datetime
+import functools
+import importlib
+import os
+from pathlib import Path
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from usv_common.node_main import run_node
+from usv_common.params import ParamDeclarer
+from usv_core.errors import UsvError
+from usv_core.recording.metadata import qos_dict
+from usv_core.recording.writer import COMPRESSION, MAX_FLUSH_PERIOD, BagWriter
+
+NAME = "recorder"
+
+
+def message_class(type_name: str):
+    """The Python class of 'pkg/msg/Type' (ImportError / AttributeError if not installed)."""
+    pkg, sub, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{sub}"), name)
+
+
+def qos_to_dict(q: QoSProfile) -> dict:
+    """rclpy QoSProfile -> the rosbag2 v9 dictionary."""
+    return qos_dict(q.history.name.lower(), q.depth, q.reliability.name.lower(), q.durability.name.lower(),
+                    q.liveliness.name.lower(), q.deadline.nanoseconds, q.lifespan.nanoseconds,
+                    q.liveliness_lease_duration.nanoseconds, q.avoid_ros_namespace_conventions)
+
+
+def subscription_qos(offered: list[QoSProfile], depth: int) -> QoSProfile:
+    """A subscription QoS that matches every offered profile (rosbag2's adaptation rule)."""
+    reliable = bool(offered) and all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
+    latched = bool(offered) and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+def default_output() -> Path:
+    """runs/<timestamp>/ under $USV_ROOT (or the current directory), made unique."""
+    root = Path(os.environ.get("USV_ROOT") or os.getcwd())
+    base = root / "runs" / datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    path, n = base, 1
+    while path.exists():
+        path, n = base.with_name(f"{base.name}-{n}"), n + 1
+    return path
+
+
+class RecorderNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__(NAME, **kwargs)
+        p = ParamDeclarer(self)
+        output = p.str("output", "", "Bag directory (must not exist or be empty; empty = "
+                       "runs/<timestamp>/ under $USV_ROOT or the current directory)", read_only=True)
+        self.selected = set(p.strs("topics", [], "Topics to record (empty = every topic)", read_only=True))
+        discovery = p.float("discovery_period", 0.5, "Wall s between graph polls for new topics",
+                            lo=0.05, hi=60.0, read_only=True)
+        flush = p.float("flush_period", 0.1, "Wall s between bag flushes (crash safety)", lo=0.01,
+                        hi=MAX_FLUSH_PERIOD, read_only=True)
+        compression = p.str("compression", "zstd", "MCAP chunk compression", choices=tuple(COMPRESSION),
+                            read_only=True)
+        self.depth = p.int("queue_depth", 1000, "Subscription queue depth (messages) per topic",
+                           lo=1, hi=100000, read_only=True)
+        self.writer = BagWriter(output or default_output(), flush_period=flush, compression=compression)
+        self.subscribed: dict[str, str] = {}  # topic -> type
+        self._skipped: set[str] = set()       # topics we cannot record (logged once)
+        wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(discovery, self._guarded(self._on_discover), clock=wall)
+        self.create_timer(flush, self._guarded(self._on_flush), clock=wall)
+        self.get_logger().info(f"recording {'all topics' if not self.selected else sorted(self.selected)} "
+                               f"to {self.writer.path}")
+        self._on_discover()
+
+    # --- the one place where errors become log lines ---------------------------------------------
+    def _guarded(self, callback):
+        @functools.wraps(callback)
+        def wrapper(*args):
+            try:
+                callback(*args)
+            except UsvError as exc:
+                self.get_logger().error(f"{callback.__name__}: {exc}")
+            except Exception as exc:  # noqa: BLE001 - the catch-all: log, keep recording
+                self.get_logger().error(f"{callback.__name__}: unexpected {type(exc).__name__}: {exc}")
+        return wrapper
+
+    @property
+    def bag_path(self) -> Path:
+        return self.writer.path
+
+    # --- discovery ---------------------------------------------------------------------------------
+    def _on_discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.subscribed or topic in self._skipped:
+                continue
+            if self.selected and topic not in self.selected:
+                continue
+            if any(part.startswith("_") for part in topic.split("/")):
+                continue  # hidden topics
+            self._try_subscribe(topic, types)
+
+    def _skip(self, topic: str, reason: str) -> None:
+        self._skipped.add(topic)
+        self.get_logger().warning(f"not recording {topic}: {reason}")
+
+    def _try_subscribe(self, topic: str, types: list[str]) -> None:
+        if len(types) != 1:
+            self._skip(topic, f"it has {len(types)} types {types}")
+            return
+        type_name = types[0]
+        offered = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
+        if not offered:
+            return  # subscribers only so far: try again when a publisher appears
+        try:
+            msg_type = message_class(type_name)
+        except (ImportError, AttributeError, ValueError) as exc:
+            self._skip(topic, f"type {type_name} is not importable ({exc})")
+            return
+        try:
+            self.writer.add_topic(topic, type_name, [qos_to_dict(q) for q in offered])
+        except UsvError as exc:
+            self._skip(topic, str(exc))
+            return
+        qos = subscription_qos(offered, self.depth)
+        self.create_subscription(msg_type, topic, functools.partial(self._guarded(self._on_message), topic),
+                                 qos, raw=True)
+        self.subscribed[topic] = type_name
+        self.get_logger().info(f"recording {topic} [{type_name}] ({qos.reliability.name.lower()}, "
+                               f"{qos.durability.name.lower()})")
+
+    # --- data ----------------------------------------------------------------------------------------
+    def _on_message(self, topic: str, data: bytes, info: dict) -> None:
+        now = self.get_clock().now().nanoseconds
+        self.writer.write(topic, now, data, info.get("source_timestamp", now))
+
+    def _on_flush(self) -> None:
+        self.writer.flush_if_due()
+
+    def on_shutdown(self) -> None:
+        """Called by run_node on SIGINT / SIGTERM: finish the bag."""
+        if not self.writer.closed:
+            self.writer.close()
+            counts = ", ".join(f"{t.name}: {t.message_count}" for t in self.writer.topics.values())
+            self.get_logger().info(f"bag closed: {self.writer.path} ({self.writer.message_count} messages; "
+                                   f"{counts or 'no topics'})")
+
+
+def main(args=None):
+    return run_node(lambda: RecorderNode(), NAME, args)
+
+
+if __name__ == "__main__":
+    import sys
+    sys.exit(main())
