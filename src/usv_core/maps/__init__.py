@@ -1,2 +1,9 @@
-"""Occupancy maps: the map type and its queries (occupancy.py), and the loaders."""
+"""Occupancy maps: the map type and its queries (occupancy.py), and the loaders.
+
+One entry point loads any map: `load_map_url(url)` (url.py) for ``benchmark:<seed>``,
+``scenario:<name>``, an S-57 ``.000`` cell or a Nav2 map YAML. Errors are MapError subclasses
+(errors.py), one per LoadMap result code.
+"""
 from usv_core.maps.occupancy import OccupancyMap, MapError  # noqa: F401
+from usv_core.maps.errors import (MapDataError, MapMetadataError, MapNotFoundError,  # noqa: F401
+                                  MapTooLargeError, MapUrlError, MapWindowError)
