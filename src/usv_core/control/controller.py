@@ -1,0 +1,217 @@
+"""The path-tracking controller: reference + (RBF-)MPC + fault-tolerant strategy + safe fallbacks.
+
+Modes (SPEC §5-6):
+* "traditional": the MPC on the nominal model only (no network, no strategy);
+* "rbf": the MPC on the nominal model + the online-trained RBF network;
+* "rbf_ftc": "rbf" plus the fault-tolerant strategy (lam in the model, reduced bounds).
+The MPC weights are the same in every mode.
+
+Each control step `compute(t, state)`:
+1. checks the state (finite) and that a path is set, else zero thrust with an error;
+2. trains the network on the transition since the previous step (modes rbf / rbf_ftc): the
+   previous state and the command sent then -> this state, target per `rbf` module docstring;
+3. builds the reference horizon, applies the strategy, solves the MPC (warm-started);
+4. on a solver failure applies the previous plan shifted by the steps since it was computed, for
+   at most `max_fallback_steps` steps, then zero thrust; the output says which (`fallback`).
+The ROS node only converts messages; everything testable lives here.
+"""
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+
+import numpy as np
+
+from usv_core.control.ftc import fault_tolerant_strategy, healthy_strategy
+from usv_core.control.model import NominalModel
+from usv_core.control.mpc import MPCConfig, TrackingMPC
+from usv_core.control.rbf import RBFConfig, RBFError, RBFNetwork
+from usv_core.control.reference import ReferenceConfig, ReferenceGenerator
+from usv_core.errors import UsvError
+from usv_core.faults import FaultState
+from usv_core.vessel import VesselConfig
+
+MODES = ("traditional", "rbf", "rbf_ftc")
+
+
+class ControllerError(UsvError, ValueError):
+    """Invalid controller configuration; the message names the setting."""
+
+
+class Fallback(enum.IntEnum):
+    """Equal to usv_interfaces/ControllerStatus FALLBACK_* constants."""
+
+    NONE = 0      # the optimiser's solution was applied
+    SHIFTED = 1   # solver failed: the shifted previous solution was applied
+    ZERO = 2      # no usable solution / bad input: zero thrust was applied
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerConfig:
+    mode: str = "rbf_ftc"
+    mpc: MPCConfig = MPCConfig()
+    rbf: RBFConfig = RBFConfig()
+    reference: ReferenceConfig = ReferenceConfig()
+    max_fallback_steps: int = 5        # steps of the shifted previous plan before zero thrust
+    max_transition_dt: float = 1.0     # s, longer gaps between steps are not used for training
+    train: bool = True                 # train the network online (modes rbf, rbf_ftc)
+
+    def validate(self) -> "ControllerConfig":
+        if self.mode not in MODES:
+            raise ControllerError(f"controller mode must be one of {MODES}, got {self.mode!r}")
+        if not 0 <= self.max_fallback_steps <= self.mpc.horizon - 1:
+            raise ControllerError(f"max_fallback_steps must be in [0, N-1 = {self.mpc.horizon - 1}], "
+                                  f"got {self.max_fallback_steps}")
+        if not (math.isfinite(self.max_transition_dt) and self.max_transition_dt > 0):
+            raise ControllerError(f"max_transition_dt must be > 0 s, got {self.max_transition_dt}")
+        self.mpc.validate()
+        self.rbf.validate()
+        self.reference.validate()
+        return self
+
+    @property
+    def uses_network(self) -> bool:
+        return self.mode in ("rbf", "rbf_ftc")
+
+    @property
+    def uses_strategy(self) -> bool:
+        return self.mode == "rbf_ftc"
+
+
+@dataclasses.dataclass(frozen=True)
+class ControlOutput:
+    thrust: np.ndarray            # (2,) N, the command to send [T_l, T_r]
+    ok: bool                      # False when a fallback or an error decided the command
+    message: str                  # why not ok ("" when ok)
+    fallback: Fallback
+    solver_status: str
+    solve_time: float             # s
+    cost: float
+    prediction: np.ndarray        # (N+1, 6) the MPC's predicted states ((0, 6) when none)
+    cross_track: float = math.nan  # m, positive = left of the path
+    heading_error: float = math.nan  # rad
+    progress: float = math.nan    # m
+    goal_reached: bool = False
+    nn_residual: float = 0.0      # m/s, rad/s: RMS one-step velocity prediction error
+
+
+class TrackingController:
+    """See the module docstring."""
+
+    def __init__(self, vessel: VesselConfig, config: ControllerConfig = ControllerConfig()):
+        self.config = config.validate()
+        self.vessel = vessel
+        self.model = NominalModel(vessel.nominal_model, vessel.thrusters, config.mpc.abs_eps)
+        self.network = RBFNetwork(config.rbf) if config.uses_network else None
+        self.mpc = TrackingMPC(self.model, config.mpc, self.network)
+        self.faults = FaultState()
+        self._reference: ReferenceGenerator | None = None
+        self._last = None          # (t, state, command, effectiveness) of the previous step
+        self._plan = None          # inputs (N, 2) of the last successful solve
+        self._plan_age = 0         # steps since that plan was computed
+        self.training_errors = 0
+
+    # --- inputs ----------------------------------------------------------------------------
+    def set_path(self, path) -> None:
+        """Track `path` (a reference.StraightLine or PolylinePath) from now on."""
+        self._reference = ReferenceGenerator(path, self.config.reference)
+        self.mpc.reset()
+
+    def clear_path(self) -> None:
+        """No reference from now on (every step answers zero thrust)."""
+        self._reference = None
+        self.mpc.reset()
+
+    @property
+    def has_path(self) -> bool:
+        return self._reference is not None
+
+    def path_length(self) -> float:
+        """Length (m) of the current path (inf for a line, 0 without a path)."""
+        return float(self._reference.path.length) if self._reference is not None else 0.0
+
+    def set_faults(self, faults: FaultState) -> None:
+        """The active faults as announced on /usv/fault (used by mode rbf_ftc only)."""
+        self.faults = faults
+
+    def strategy(self):
+        if self.config.uses_strategy:
+            return fault_tolerant_strategy(self.faults, self.vessel.thrusters)
+        return healthy_strategy(self.vessel.thrusters)
+
+    # --- one control step ------------------------------------------------------------------
+    def zero_output(self, message: str, reset: bool = True, **errors) -> ControlOutput:
+        """Zero thrust with an error message (bad input, no reference, stale odometry...).
+
+        `reset` (default) also forgets the previous step (no training transition and no shifted
+        plan through this gap); False leaves the controller's state untouched.
+        """
+        if reset:
+            self._last = None
+            self._plan = None
+        return ControlOutput(thrust=np.zeros(2), ok=False, message=message, fallback=Fallback.ZERO,
+                             solver_status="not solved", solve_time=0.0, cost=math.nan,
+                             prediction=np.zeros((0, 6)), nn_residual=self.nn_residual(), **errors)
+
+    def compute(self, t: float, state) -> ControlOutput:
+        """The command for the measured `state` [X, Y, psi, u, v, r] at sim time t (s)."""
+        state = np.asarray(state, dtype=float).reshape(-1)
+        if state.shape != (6,) or not np.all(np.isfinite(state)) or not math.isfinite(t):
+            return self.zero_output(f"invalid state (not 6 finite numbers): {state.tolist()} at t={t}")
+        if self._reference is None:
+            return self.zero_output("no reference path")
+        strat = self.strategy()
+        self._train_on_transition(t, state)
+
+        n, dt = self.config.mpc.horizon, self.config.mpc.dt
+        ref = self._reference.horizon(state, n, dt)
+        errors = dict(cross_track=ref.cross_track, heading_error=ref.heading_error,
+                      progress=ref.progress, goal_reached=ref.goal_reached)
+        u_prev = self._last[2] if self._last is not None else np.zeros(2)
+        weights = self.network.weights_flat() if self.network is not None else None
+        sol = self.mpc.solve(state, ref.xy, ref.tangent, ref.speed, strat.effectiveness,
+                             strat.lower, strat.upper, u_prev, weights)
+        if sol.ok:
+            self._plan, self._plan_age = sol.inputs, 0
+            out = ControlOutput(thrust=sol.thrust, ok=True, message="", fallback=Fallback.NONE,
+                                solver_status=sol.status, solve_time=sol.solve_time, cost=sol.cost,
+                                prediction=sol.states, nn_residual=self.nn_residual(), **errors)
+        else:
+            out = self._fallback(sol, strat, errors)
+        self._last = (t, state, out.thrust.copy(), strat.effectiveness.copy())
+        return out
+
+    def _fallback(self, sol, strat, errors) -> ControlOutput:
+        if self._plan is not None and self._plan_age < self.config.max_fallback_steps:
+            self._plan_age += 1
+            thrust = np.clip(self._plan[self._plan_age], strat.lower, strat.upper)
+            return ControlOutput(thrust=thrust, ok=False, fallback=Fallback.SHIFTED,
+                                 message=f"solver failed ({sol.status}); shifted previous plan, "
+                                         f"step {self._plan_age}/{self.config.max_fallback_steps}",
+                                 solver_status=sol.status, solve_time=sol.solve_time, cost=math.nan,
+                                 prediction=np.zeros((0, 6)), nn_residual=self.nn_residual(), **errors)
+        self._plan = None
+        return ControlOutput(thrust=np.zeros(2), ok=False, fallback=Fallback.ZERO,
+                             message=f"solver failed ({sol.status}); no usable previous plan: zero thrust",
+                             solver_status=sol.status, solve_time=sol.solve_time, cost=math.nan,
+                             prediction=np.zeros((0, 6)), nn_residual=self.nn_residual(), **errors)
+
+    # --- online learning -------------------------------------------------------------------
+    def _train_on_transition(self, t: float, state: np.ndarray) -> None:
+        """Feed (previous state, command) -> state to the network: y = (nu - F_nom(...)_nu) / dt."""
+        if self.network is None or not self.config.train or self._last is None:
+            return
+        t_prev, x_prev, command, lam = self._last
+        dt = t - t_prev
+        if not 0.0 < dt <= self.config.max_transition_dt:
+            return
+        predicted = np.asarray(self.model.step(x_prev, command, lam, dt)).reshape(-1)
+        target = (state[3:] - predicted[3:]) / dt
+        try:
+            self.network.train(np.concatenate([x_prev[3:], command]), target, dt)
+        except RBFError:
+            self.training_errors += 1
+
+    def nn_residual(self) -> float:
+        return self.network.residual() if self.network is not None else 0.0

@@ -1,0 +1,89 @@
+"""Gauss-Newton SQP / real-time iteration for a least-squares NLP (Diehl's RTI scheme).
+
+Problem:  min_w ||r(w, p)||^2   s.t.  g(w, p) = 0,  lbx <= w <= ubx.
+
+Each iteration linearises at the current iterate w and solves the convex QP
+
+    min_d  1/2 d^T H d + b^T d   s.t.  A d = -g(w),  lbx - w <= d <= ubx - w
+    H = 2 J_r^T J_r + mu I,  b = 2 J_r^T r,  J_r = dr/dw,  A = dg/dw
+
+then takes the full step w <- w + d. The Gauss-Newton Hessian is positive semi-definite by
+construction (mu > 0 makes it definite), so any convex QP solver works; no multipliers are needed
+to build it. The real-time iteration does ONE such step per control period from the previous
+solution shifted by a step, which tracks the optimum when it moves slowly (the usual MPC case).
+`max_iter > 1` iterates to convergence (step norm below `tol`).
+
+The linearisation is one expanded (SX) CasADi Function; the QP is solved by a CasADi conic
+plugin (`qpsol`: "qrqp", "osqp", "qpoases", "daqp", ...).
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import casadi as ca
+import numpy as np
+
+
+@dataclasses.dataclass(frozen=True)
+class GNResult:
+    w: np.ndarray
+    cost: float          # ||r||^2 at the returned iterate's linearisation point (before the step)
+    constraint_violation: float  # max |g| before the last step (m, rad, m/s ...)
+    step_norm: float     # max |d| of the last step
+    iterations: int
+    qp_status: str
+    success: bool        # every QP solved
+    solve_time: float    # s
+
+
+class GaussNewtonRTI:
+    """See the module docstring."""
+
+    def __init__(self, w: ca.MX, p: ca.MX, residuals: ca.MX, constraints: ca.MX,
+                 qpsol: str = "qrqp", max_iter: int = 1, tol: float = 1e-6, mu: float = 1e-6):
+        jr = ca.jacobian(residuals, w)
+        a = ca.jacobian(constraints, w)
+        h = 2.0 * ca.mtimes(jr.T, jr) + mu * ca.DM.eye(w.shape[0])
+        b = 2.0 * ca.mtimes(jr.T, residuals)
+        lin = ca.Function("gn_lin", [w, p], [h, b, a, constraints, ca.sumsqr(residuals)])
+        self._lin = lin.expand()
+        self._cost = ca.Function("gn_cost", [w, p], [ca.sumsqr(residuals)]).expand()
+        opts = {"error_on_fail": False}
+        if qpsol == "qrqp":
+            opts.update({"print_iter": False, "print_header": False, "print_info": False})
+        elif qpsol == "osqp":
+            opts.update({"osqp": {"verbose": False, "eps_abs": 1e-6, "eps_rel": 1e-6,
+                                  "polish": True, "max_iter": 4000}, "warm_start_primal": True})
+        elif qpsol == "qpoases":
+            opts.update({"printLevel": "none"})
+        self._qp = ca.conic("gn_qp", qpsol, {"h": h.sparsity(), "a": a.sparsity()}, opts)
+        self.qpsol = qpsol
+        self.max_iter = max_iter
+        self.tol = tol
+
+    def solve(self, w0, p, lbx, ubx) -> GNResult:
+        t0 = time.perf_counter()
+        w = np.array(w0, dtype=float)
+        status, success, step, cost, viol, it = "not run", True, np.inf, np.nan, np.nan, 0
+        for it in range(1, self.max_iter + 1):
+            h, b, a, g, cost = self._lin(w, p)
+            g = np.asarray(g).reshape(-1)
+            viol = float(np.max(np.abs(g))) if g.size else 0.0
+            sol = self._qp(h=h, g=b, a=a, lba=-g, uba=-g, lbx=lbx - w, ubx=ubx - w)
+            st = self._qp.stats()
+            status = str(st.get("return_status", ""))
+            if not st.get("success", False):
+                success = False
+                break
+            d = np.asarray(sol["x"]).reshape(-1)
+            w = w + d
+            step = float(np.max(np.abs(d)))
+            if step < self.tol:
+                break
+        return GNResult(w=w, cost=float(cost), constraint_violation=viol, step_norm=step,
+                        iterations=it, qp_status=status, success=success,
+                        solve_time=time.perf_counter() - t0)
+
+    def cost(self, w, p) -> float:
+        return float(self._cost(w, p))

@@ -1,0 +1,326 @@
+"""Path-tracking MPC in CasADi: multiple shooting over the (learned) prediction model (SPEC §5).
+
+Decision variables w = [x_0, u_0, x_1, u_1, ..., u_{N-1}, x_N] (x = [X, Y, psi, u, v, r],
+u = [T_l, T_r] in N). Problem, for the reference of `reference.ReferenceHorizon`:
+
+    min   sum_{i=1..N} ( w_ct e_ct,i^2 + w_at e_at,i^2 + w_psi e_psi,i^2 + w_u (u_i - u_ref,i)^2
+                         + w_v v_i^2 + w_r r_i^2 ) * (terminal_factor at i = N)
+        + sum_{i=0..N-1} ( w_T ||u_i||^2 + w_dT ||u_i - u_{i-1}||^2 )   (u_{-1}: last command)
+    s.t.  x_0 = measured state
+          x_{i+1} = F_nom(x_i, lam .* u_i; dt) + dt B_d nn(q_i; W)    (eq. 21, 31)
+          u_min <= u_i <= u_max                                       (eq. 23, 34)
+
+e_ct / e_at: the position error to reference point i in the path frame (cross / along track);
+e_psi = psi_i - psi_t,i + atan(e_ct,i / look_ahead): the heading error to the LOS direction.
+lam (effectiveness, eq. 31), the bounds (eq. 34), the reference, the network weights W and the
+last command are run-time values (NLP parameters / variable bounds): one build serves every
+fault and every step. `with_network=False` builds the traditional MPC (no network terms).
+
+Solvers (`solver`): "sqp_rti" (default: CasADi sqpmethod + qrqp, one SQP iteration per control
+step from the shifted previous solution — the real-time iteration), "sqp" (sqpmethod + qrqp to
+convergence), "ipopt". See scripts/benchmark_mpc.py and the README for the measured times.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import casadi as ca
+import numpy as np
+
+from usv_core.control.gn_rti import GaussNewtonRTI
+from usv_core.control.model import NU, NX, NominalModel
+from usv_core.control.rbf import N_OUTPUTS, RBFNetwork
+from usv_core.errors import UsvError
+
+SOLVERS = ("gn_rti", "gn_sqp", "sqp_rti", "sqp", "ipopt")
+QP_SOLVERS = ("qrqp", "osqp", "qpoases", "daqp")
+
+
+class MPCError(UsvError, ValueError):
+    """Invalid MPC configuration or input; the message names it."""
+
+
+@dataclasses.dataclass(frozen=True)
+class MPCWeights:
+    """Stage weights (same for every controller mode)."""
+
+    cross_track: float = 2.0      # 1/m^2
+    along_track: float = 0.5      # 1/m^2
+    heading: float = 20.0         # 1/rad^2, to the LOS direction
+    surge: float = 20.0           # s^2/m^2, (u - u_ref)^2
+    sway: float = 0.0             # s^2/m^2, v^2
+    yaw_rate: float = 2.0         # s^2/rad^2, r^2
+    thrust: float = 1e-5          # 1/N^2, ||T||^2
+    thrust_rate: float = 1e-3     # 1/N^2, ||T_i - T_{i-1}||^2
+    terminal_factor: float = 5.0  # multiplies the stage-N state terms
+
+    def validate(self) -> "MPCWeights":
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if not (math.isfinite(v) and v >= 0):
+                raise MPCError(f"mpc weight {f.name} must be finite and >= 0, got {v}")
+        return self
+
+
+@dataclasses.dataclass(frozen=True)
+class MPCConfig:
+    horizon: int = 20           # N, steps
+    dt: float = 0.1             # s, prediction step
+    look_ahead: float = 5.0     # m, LOS look-ahead of the heading term
+    solver: str = "gn_rti"
+    qpsol: str = "qrqp"         # QP solver of the Gauss-Newton solvers
+    max_iter: int = 20          # SQP iterations for "gn_sqp" / "sqp", x5 for "ipopt"
+    tol: float = 1e-6
+    abs_eps: float = 1e-3       # smooth |.| of the drag terms
+    weights: MPCWeights = MPCWeights()
+
+    def validate(self) -> "MPCConfig":
+        if not 1 <= self.horizon <= 200:
+            raise MPCError(f"mpc horizon N must be in [1, 200], got {self.horizon}")
+        if not (math.isfinite(self.dt) and 1e-3 <= self.dt <= 5.0):
+            raise MPCError(f"mpc dt must be in [0.001, 5] s, got {self.dt}")
+        if not (math.isfinite(self.look_ahead) and self.look_ahead > 0):
+            raise MPCError(f"mpc look_ahead must be > 0 m, got {self.look_ahead}")
+        if self.solver not in SOLVERS:
+            raise MPCError(f"mpc solver must be one of {SOLVERS}, got {self.solver!r}")
+        if self.qpsol not in QP_SOLVERS:
+            raise MPCError(f"mpc qpsol must be one of {QP_SOLVERS}, got {self.qpsol!r}")
+        if not 1 <= self.max_iter <= 1000:
+            raise MPCError(f"mpc max_iter must be in [1, 1000], got {self.max_iter}")
+        self.weights.validate()
+        return self
+
+
+@dataclasses.dataclass(frozen=True)
+class MPCSolution:
+    """One solve. `ok` is the explicit check of the solver status and of the result's finiteness."""
+
+    ok: bool
+    status: str               # the solver's own return status
+    thrust: np.ndarray        # (2,) N, u_0
+    inputs: np.ndarray        # (N, 2) N, u_0..u_{N-1}
+    states: np.ndarray        # (N+1, 6) predicted states
+    cost: float
+    solve_time: float         # s, wall clock of the solver call
+    iterations: int
+
+
+class TrackingMPC:
+    """The MPC of the module docstring; build once, then `solve(...)` every control step."""
+
+    #: Largest shooting gap (max |g|) at the linearisation point accepted as a usable solution.
+    MAX_CONSTRAINT_VIOLATION = 1.0
+
+    def __init__(self, model: NominalModel, config: MPCConfig = MPCConfig(),
+                 network: RBFNetwork | None = None):
+        self.config = config.validate()
+        self.model = model
+        self.network = network
+        self.with_network = network is not None
+        n = config.horizon
+        self._nw = NX * (n + 1) + NU * n
+        self._build(model, network)
+        self._w0 = None
+        self._lam_g0 = None
+        self._lam_x0 = None
+
+    # --- problem construction --------------------------------------------------------------
+    def _build(self, model: NominalModel, network: RBFNetwork | None) -> None:
+        cfg, wts = self.config, self.config.weights
+        n, dt = cfg.horizon, cfg.dt
+        w = ca.MX.sym("w", self._nw)
+        xs = [w[i * (NX + NU): i * (NX + NU) + NX] for i in range(n + 1)]
+        us = [w[i * (NX + NU) + NX: i * (NX + NU) + NX + NU] for i in range(n)]
+        x0 = ca.MX.sym("x0", NX)
+        ref = ca.MX.sym("ref", 5, n)     # rows: X_r, Y_r, psi_t (unwrapped), u_r, unused(0)
+        lam = ca.MX.sym("lam", NU)
+        u_prev = ca.MX.sym("u_prev", NU)
+        params = [x0, ca.vec(ref), lam, u_prev]
+        if network is not None:
+            weights = ca.MX.sym("W", network.num_weights, N_OUTPUTS)
+            params.append(ca.vec(weights))
+            q = ca.SX.sym("q", 5)
+            Wsx = ca.SX.sym("W", network.num_weights, N_OUTPUTS)
+            nn_fun = ca.Function("nn", [q, Wsx], [network.symbolic(q, Wsx)])
+        p = ca.vertcat(*params)
+        self._np = p.shape[0]
+
+        # Stage functions in SX (fast to evaluate and differentiate), mapped over the horizon.
+        xk = ca.SX.sym("x", NX)
+        uk = ca.SX.sym("u", NU)
+        lk = ca.SX.sym("lam", NU)
+        step = model.step(xk, uk, lk, dt)
+        if network is not None:
+            Wk = ca.SX.sym("W", network.num_weights, N_OUTPUTS)
+            qk = ca.vertcat(xk[3], xk[4], xk[5], uk[0], uk[1])
+            step = step + ca.vertcat(0, 0, 0, dt * nn_fun(qk, Wk))
+            step_fun = ca.Function("F", [xk, uk, lk, Wk], [step])
+        else:
+            step_fun = ca.Function("F", [xk, uk, lk], [step])
+
+        rk = ca.SX.sym("r", 5)
+        c, s = ca.cos(rk[2]), ca.sin(rk[2])
+        dx, dy = xk[0] - rk[0], xk[1] - rk[1]
+        e_at = c * dx + s * dy
+        e_ct = -s * dx + c * dy
+        e_psi = xk[2] - rk[2] + ca.atan(e_ct / cfg.look_ahead)
+        fac = ca.SX.sym("fac")  # sqrt of the stage's weight factor (terminal_factor at i = N)
+        stage_res = fac * ca.vertcat(math.sqrt(wts.cross_track) * e_ct, math.sqrt(wts.along_track) * e_at,
+                                     math.sqrt(wts.heading) * e_psi, math.sqrt(wts.surge) * (xk[3] - rk[3]),
+                                     math.sqrt(wts.sway) * xk[4], math.sqrt(wts.yaw_rate) * xk[5])
+        stage_fun = ca.Function("l_res", [xk, rk, fac], [stage_res])
+        ul = ca.SX.sym("u_last", NU)
+        input_fun = ca.Function("u_res", [uk, ul], [ca.vertcat(math.sqrt(wts.thrust) * uk,
+                                                               math.sqrt(wts.thrust_rate) * (uk - ul))])
+
+        g = [xs[0] - x0]
+        res = []
+        u_last = u_prev
+        for i in range(n):
+            if network is not None:
+                x_next = step_fun(xs[i], us[i], lam, weights)
+            else:
+                x_next = step_fun(xs[i], us[i], lam)
+            g.append(xs[i + 1] - x_next)
+            factor = math.sqrt(wts.terminal_factor) if i == n - 1 else 1.0
+            res.append(stage_fun(xs[i + 1], ref[:, i], factor))
+            res.append(input_fun(us[i], u_last))
+            u_last = us[i]
+        g = ca.vertcat(*g)
+        res = ca.vertcat(*res)
+        cost = ca.sumsqr(res)
+        self._ng = g.shape[0]
+        if cfg.solver.startswith("gn_"):
+            self._gn = GaussNewtonRTI(w, p, res, g, qpsol=cfg.qpsol,
+                                      max_iter=1 if cfg.solver == "gn_rti" else cfg.max_iter,
+                                      tol=cfg.tol)
+            self._solver = None
+        else:
+            self._gn = None
+            self._solver = self._make_solver({"x": w, "p": p, "f": cost, "g": g})
+
+    def _make_solver(self, nlp):
+        cfg = self.config
+        if cfg.solver == "ipopt":
+            opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+                    "ipopt.max_iter": cfg.max_iter * 5, "ipopt.tol": cfg.tol,
+                    "ipopt.warm_start_init_point": "yes"}
+            return ca.nlpsol("mpc", "ipopt", nlp, opts)
+        opts = {"qpsol": "qrqp", "print_time": False, "print_header": False,
+                "print_iteration": False, "print_status": False, "error_on_fail": False,
+                "qpsol_options": {"print_iter": False, "print_header": False, "print_info": False,
+                                  "error_on_fail": False},
+                "hessian_approximation": "exact",
+                "max_iter": 1 if cfg.solver == "sqp_rti" else cfg.max_iter,
+                "tol_pr": cfg.tol, "tol_du": cfg.tol, "min_step_size": 1e-12}
+        return ca.nlpsol("mpc", "sqpmethod", nlp, opts)
+
+    # --- one control step ------------------------------------------------------------------
+    def reset(self) -> None:
+        """Drop the warm start (the next solve starts from a constant-state guess)."""
+        self._w0 = self._lam_g0 = self._lam_x0 = None
+
+    def solve(self, state, ref_xy, ref_tangent, ref_speed, lam, lower, upper, u_prev,
+              weights: np.ndarray | None = None) -> MPCSolution:
+        """Solve for the measured `state`; reference arrays have N rows; lam, lower, upper, u_prev (2,)."""
+        cfg = self.config
+        n = cfg.horizon
+        state = np.array(state, dtype=float).reshape(NX)
+        ref = np.zeros((5, n))
+        ref[0:2] = np.asarray(ref_xy, float).reshape(n, 2).T
+        ref[2] = np.asarray(ref_tangent, float).reshape(n)
+        if self._w0 is not None and math.isfinite(state[2]):
+            # Keep the yaw continuous with the warm start (odometry wraps it to [-pi, pi)).
+            psi_guess = self._w0[NX + NU + 2]
+            unwrapped = psi_guess + (state[2] - psi_guess + math.pi) % (2 * math.pi) - math.pi
+            ref[2] += unwrapped - state[2]
+            state[2] = unwrapped
+        ref[3] = np.asarray(ref_speed, float).reshape(n)
+        lower, upper = np.asarray(lower, float), np.asarray(upper, float)
+        u_prev = np.clip(np.asarray(u_prev, float), lower, upper)
+        p = [state, ref.flatten(order="F"), np.asarray(lam, float), u_prev]
+        if self.with_network:
+            if weights is None:
+                raise MPCError("this MPC has a network: solve() needs its weights")
+            p.append(np.asarray(weights, float).reshape(-1))
+        p = np.concatenate(p)
+        if not np.all(np.isfinite(p)):
+            raise MPCError("MPC input is not finite (state, reference, lam, bounds or weights)")
+
+        lbx = np.full(self._nw, -np.inf)
+        ubx = np.full(self._nw, np.inf)
+        for i in range(n):
+            k = i * (NX + NU) + NX
+            lbx[k:k + NU], ubx[k:k + NU] = lower, upper
+        w0 = self._initial_guess(state, u_prev, lower, upper)
+        if self._gn is not None:
+            res = self._gn.solve(w0, p, lbx, ubx)
+            w_opt, solve_time, iters = res.w, res.solve_time, res.iterations
+            status = res.qp_status
+            # The cost of the applied plan (re-evaluated at the new iterate).
+            cost = self._gn.cost(w_opt, p) if res.success else float("nan")
+            ok = res.success
+            g_viol = res.constraint_violation
+        else:
+            args = {"x0": w0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": 0.0, "ubg": 0.0}
+            if self._lam_g0 is not None:
+                args["lam_g0"] = self._lam_g0
+                args["lam_x0"] = self._lam_x0
+            t0 = time.perf_counter()
+            sol = self._solver(**args)
+            solve_time = time.perf_counter() - t0
+            stats = self._solver.stats()
+            status = str(stats.get("return_status", "unknown"))
+            iters = int(stats.get("iter_count", 0))
+            w_opt = np.asarray(sol["x"]).reshape(-1)
+            cost = float(sol["f"])
+            ok = self._status_ok(stats)
+            g_viol = float(np.max(np.abs(np.asarray(sol["g"]))))
+            if ok:
+                self._lam_g0 = np.asarray(sol["lam_g"]).reshape(-1)
+                self._lam_x0 = np.asarray(sol["lam_x"]).reshape(-1)
+        ok = bool(ok and np.all(np.isfinite(w_opt)) and math.isfinite(cost))
+        # The shooting gaps of the linearisation point: an RTI iterate is not converged, but a
+        # large gap means the linearisation is not to be trusted.
+        if ok and not g_viol < self.MAX_CONSTRAINT_VIOLATION:
+            ok = False
+            status = f"{status} (shooting gap {g_viol:.3g})"
+        states, inputs = self._unpack(w_opt)
+        if ok:
+            self._w0 = w_opt
+        else:
+            self.reset()
+        return MPCSolution(ok=ok, status=status, thrust=inputs[0].copy(), inputs=inputs,
+                           states=states, cost=cost, solve_time=solve_time, iterations=iters)
+
+    def _status_ok(self, stats) -> bool:
+        if stats.get("success", False):
+            return True
+        status = stats.get("return_status", "")
+        # One SQP iteration is the real-time iteration's design, not a failure.
+        return self.config.solver == "sqp_rti" and status.lower() == "maximum_iterations_exceeded"
+
+    def _initial_guess(self, state, u_prev, lower, upper) -> np.ndarray:
+        """The previous solution shifted by one step, with x_0 = the measured state."""
+        n = self.config.horizon
+        if self._w0 is None:
+            w0 = np.tile(np.concatenate([state, u_prev]), n + 1)[: self._nw]
+            return w0
+        states, inputs = self._unpack(self._w0)
+        states = np.vstack([states[1:], states[-1:]])
+        inputs = np.vstack([inputs[1:], inputs[-1:]])
+        states[0] = state
+        inputs = np.clip(inputs, lower, upper)
+        return self._pack(states, inputs)
+
+    def _unpack(self, w):
+        n = self.config.horizon
+        blocks = w[: n * (NX + NU)].reshape(n, NX + NU)
+        states = np.vstack([blocks[:, :NX], w[n * (NX + NU):].reshape(1, NX)])
+        return states, blocks[:, NX:].copy()
+
+    def _pack(self, states, inputs):
+        n = self.config.horizon
+        return np.concatenate([np.hstack([states[:n], inputs]).reshape(-1), states[n]])

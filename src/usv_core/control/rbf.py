@@ -1,0 +1,214 @@
+"""RBF neural network that learns the nominal model's error online (SPEC §5; paper eq. 21-27).
+
+Features q = [u, v, r, T_l, T_r] (m/s, m/s, rad/s, N, N). Each feature is normalised to
+z = (q - mid) / half_range over the operating box `feature_low .. feature_high`, and
+
+    h_j(q) = exp(-||z - c_j||^2 / (2 sigma_j^2)),   j = 1..m        (eq. 25, Gaussian units)
+    nn(q)  = W^T [h(q); 1]                                          (eq. 26-27, with a bias row)
+
+The output corrects the velocity states only (B_d selects u, v, r). It is expressed as an
+acceleration error (m/s^2, m/s^2, rad/s^2): the prediction model is
+
+    x_{k+1} = F_nom(x_k, u_k) + dt * B_d nn(q_k)
+
+and the training target of a measured transition (x_k, u_k) -> x_{k+1} over dt seconds is
+
+    y_k = B_d^+ (x_{k+1} - F_nom(x_k, u_k)) / dt                    (eq. 24)
+
+which is SPEC §5's form divided by dt (so the same network serves any MPC step).
+
+Training rules (`rule`):
+* "rls" (default): recursive least squares with exponential forgetting factor `forgetting`
+  (memory ~ 1 / (1 - forgetting) transitions, so it tracks a changed plant) and the step scaled
+  by `learning_rate` (1 = plain RLS). The covariance trace is capped at `max_covariance_trace`
+  to prevent wind-up when the excitation is poor.
+* "gradient": one normalised gradient step per transition on the mean squared error over the
+  buffer of recent transitions, W <- W + eta * mean_k phi_k e_k^T / (1 + ||phi_k||^2) (eta =
+  `learning_rate`); the bounded buffer is its forgetting.
+
+Either way the last `buffer_size` transitions are kept (bounded deque) with the a-priori error of
+each (its prediction error before training on it): `residual()` is the RMS of those errors
+multiplied by dt, i.e. the RMS one-step velocity prediction error (m/s, rad/s).
+Centres default to a scrambled Halton design over the normalised box, seeded by `seed`.
+"""
+from __future__ import annotations
+
+import collections
+import dataclasses
+import math
+
+import casadi as ca
+import numpy as np
+
+from usv_core.errors import UsvError
+
+N_FEATURES = 5
+N_OUTPUTS = 3
+FEATURE_NAMES = ("u", "v", "r", "T_l", "T_r")
+RULES = ("rls", "gradient")
+
+
+class RBFError(UsvError, ValueError):
+    """An invalid network configuration or training sample; the message names it."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RBFConfig:
+    num_centres: int = 24
+    width: float = 3.0                 # sigma in normalised feature units (box half-width = 1)
+    feature_low: tuple = (-0.2, -0.4, -0.4, -50.0, -50.0)   # m/s, m/s, rad/s, N, N
+    feature_high: tuple = (1.2, 0.4, 0.4, 100.0, 100.0)
+    centres: tuple = ()                # explicit centres (m x 5, normalised units), flattened; () = Halton
+    seed: int = 1                      # seed of the Halton scrambling
+    rule: str = "rls"
+    learning_rate: float = 1.0         # RLS step scale / gradient step eta
+    forgetting: float = 0.995          # RLS forgetting factor (0, 1]
+    initial_covariance: float = 1e3    # RLS P_0 = p0 I
+    max_covariance_trace: float = 1e5
+    buffer_size: int = 200             # transitions kept (residual; gradient rule's batch)
+
+    def validate(self) -> "RBFConfig":
+        if not 1 <= self.num_centres <= 1000:
+            raise RBFError(f"rbf.num_centres must be in [1, 1000], got {self.num_centres}")
+        if not (math.isfinite(self.width) and self.width > 0):
+            raise RBFError(f"rbf.width must be > 0, got {self.width}")
+        lo, hi = np.asarray(self.feature_low, float), np.asarray(self.feature_high, float)
+        if lo.shape != (N_FEATURES,) or hi.shape != (N_FEATURES,):
+            raise RBFError(f"rbf.feature_low/high need {N_FEATURES} values {FEATURE_NAMES}")
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)):
+            raise RBFError(f"rbf.feature_high must exceed rbf.feature_low in every feature, "
+                           f"got low {lo.tolist()} high {hi.tolist()}")
+        if self.centres and len(self.centres) != N_FEATURES * self.num_centres:
+            raise RBFError(f"rbf.centres must hold num_centres x {N_FEATURES} = "
+                           f"{N_FEATURES * self.num_centres} numbers, got {len(self.centres)}")
+        if self.rule not in RULES:
+            raise RBFError(f"rbf.rule must be one of {RULES}, got {self.rule!r}")
+        if not (math.isfinite(self.learning_rate) and 0 < self.learning_rate <= 10):
+            raise RBFError(f"rbf.learning_rate must be in (0, 10], got {self.learning_rate}")
+        if not 0.5 <= self.forgetting <= 1.0:
+            raise RBFError(f"rbf.forgetting must be in [0.5, 1], got {self.forgetting}")
+        if not self.initial_covariance > 0 or not self.max_covariance_trace >= self.initial_covariance:
+            raise RBFError("rbf.initial_covariance must be > 0 and <= rbf.max_covariance_trace")
+        if not 1 <= self.buffer_size <= 100000:
+            raise RBFError(f"rbf.buffer_size must be in [1, 100000], got {self.buffer_size}")
+        return self
+
+
+def halton_centres(num: int, seed: int) -> np.ndarray:
+    """`num` centres in the normalised box [-1, 1]^5 from a scrambled Halton sequence."""
+    from scipy.stats import qmc
+    return 2.0 * qmc.Halton(d=N_FEATURES, scramble=True, seed=seed).random(num) - 1.0
+
+
+class RBFNetwork:
+    """Gaussian RBF network with online training; see the module docstring."""
+
+    def __init__(self, config: RBFConfig = RBFConfig()):
+        self.config = config.validate()
+        m = config.num_centres
+        lo, hi = np.asarray(config.feature_low, float), np.asarray(config.feature_high, float)
+        self._mid, self._half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        self.centres = (np.asarray(config.centres, float).reshape(m, N_FEATURES) if config.centres
+                        else halton_centres(m, config.seed))
+        self.widths = np.full(m, config.width)
+        self._inv_2s2 = 1.0 / (2.0 * self.widths ** 2)
+        self.buffer: collections.deque = collections.deque(maxlen=config.buffer_size)
+        self.reset()
+
+    @property
+    def num_weights(self) -> int:
+        """Rows of W: the m hidden units plus the bias."""
+        return self.config.num_centres + 1
+
+    def reset(self) -> None:
+        """Forget everything: zero weights (nn = 0, the nominal model), fresh covariance."""
+        self.W = np.zeros((self.num_weights, N_OUTPUTS))
+        self.P = self.config.initial_covariance * np.eye(self.num_weights)
+        self.buffer.clear()
+        self.updates = 0
+
+    # --- evaluation ---------------------------------------------------------------------------
+    def regressor(self, q) -> np.ndarray:
+        """phi(q) = [h_1..h_m, 1] for one feature vector q (5,) or a batch (k, 5)."""
+        z = (np.asarray(q, float) - self._mid) / self._half
+        d2 = ((z[..., None, :] - self.centres) ** 2).sum(-1)
+        h = np.exp(-d2 * self._inv_2s2)
+        return np.concatenate([h, np.ones(h.shape[:-1] + (1,))], axis=-1)
+
+    def predict(self, q) -> np.ndarray:
+        """nn(q) (m/s^2, m/s^2, rad/s^2) for q (5,) or (k, 5)."""
+        return self.regressor(q) @ self.W
+
+    def symbolic(self, q, weights):
+        """nn(q) as a CasADi expression; `weights` is a symbolic (m+1) x 3 matrix (the MPC's parameter)."""
+        z = (q - ca.DM(self._mid)) / ca.DM(self._half)
+        cols = []
+        for j in range(self.config.num_centres):
+            diff = z - ca.DM(self.centres[j])
+            cols.append(ca.exp(-ca.dot(diff, diff) * float(self._inv_2s2[j])))
+        phi = ca.vertcat(*cols, 1.0)
+        return ca.mtimes(weights.T, phi)
+
+    # --- online training (the feedback-state training dataset) --------------------------------
+    def train(self, q, target, dt: float) -> np.ndarray:
+        """Add one measured transition (features q, target y in m/s^2 over dt s) and update W.
+
+        Returns the a-priori error y - nn(q) (before this update). Raises RBFError on a
+        non-finite sample (the network is left untouched).
+        """
+        q = np.asarray(q, float).reshape(N_FEATURES)
+        y = np.asarray(target, float).reshape(N_OUTPUTS)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(y)) and math.isfinite(dt) and dt > 0):
+            raise RBFError(f"training sample must be finite with dt > 0: q={q.tolist()}, "
+                           f"y={y.tolist()}, dt={dt}")
+        phi = self.regressor(q)
+        err = y - phi @ self.W
+        self.buffer.append((q, y, phi, err * dt))
+        if self.config.rule == "rls":
+            self._rls_update(phi, err)
+        else:
+            self._gradient_update()
+        self.updates += 1
+        return err
+
+    def _rls_update(self, phi: np.ndarray, err: np.ndarray) -> None:
+        cfg = self.config
+        p_phi = self.P @ phi
+        gain = p_phi / (cfg.forgetting + phi @ p_phi)
+        self.W += cfg.learning_rate * np.outer(gain, err)
+        P = self.P - np.outer(gain, p_phi)
+        P = 0.5 * (P + P.T)
+        if np.trace(P) / cfg.forgetting <= cfg.max_covariance_trace:
+            P /= cfg.forgetting
+        self.P = P
+
+    def _gradient_update(self) -> None:
+        phis = np.array([b[2] for b in self.buffer])
+        ys = np.array([b[1] for b in self.buffer])
+        errs = ys - phis @ self.W
+        norm = 1.0 + (phis ** 2).sum(1, keepdims=True)
+        self.W += self.config.learning_rate * (phis / norm).T @ errs / len(phis)
+
+    def residual(self) -> float:
+        """RMS a-priori one-step velocity prediction error over the buffer (m/s, rad/s); 0 if empty."""
+        if not self.buffer:
+            return 0.0
+        e = np.array([b[3] for b in self.buffer])
+        return float(np.sqrt(np.mean(e ** 2)))
+
+    def weights_flat(self) -> np.ndarray:
+        """W flattened column-major (CasADi's layout) for the MPC parameter vector."""
+        return self.W.flatten(order="F")
+
+
+def config_from_values(values: dict) -> RBFConfig:
+    """RBFConfig from a flat mapping (e.g. node parameters); unknown keys are refused."""
+    fields = {f.name for f in dataclasses.fields(RBFConfig)}
+    unknown = set(values) - fields
+    if unknown:
+        raise RBFError(f"unknown RBF settings {sorted(unknown)}")
+    conv = dict(values)
+    for key in ("feature_low", "feature_high", "centres"):
+        if key in conv:
+            conv[key] = tuple(float(v) for v in conv[key])
+    return RBFConfig(**conv).validate()

@@ -1,0 +1,202 @@
+"""Reference generation for path tracking: projection, look-ahead, speed profile, errors.
+
+A path is either a `StraightLine` (origin, heading; infinite ahead, for S3/S4) or a
+`PolylinePath` (the positions of a nav_msgs/Path, e.g. the planner's trajectory). Each control
+step `ReferenceGenerator.horizon(state, N, dt)`:
+
+1. projects the vessel position onto the path (arc length s_0, searched in a window ahead of the
+   previous projection so a path that passes near itself is followed in order);
+2. advances along the path with the speed profile, s_{i+1} = s_i + v_ref(s_i) dt, giving the
+   reference points p_i = path(s_i), the path tangents and v_ref,i for the MPC horizon;
+3. reports the signed cross-track error (positive = vessel left of the path), the heading error
+   (vessel yaw minus path tangent, wrapped) and whether the goal is reached.
+
+Speed profile: the cruise speed (default 0.8 m/s, SPEC §7), reduced near the end of a finite path
+so the vessel stops there: v_ref(s) = min(v_cruise, sqrt(2 a_stop (L - s))).
+Look-ahead: the MPC steers the heading towards the line-of-sight (LOS) direction
+psi_t + atan(-e_ct / look_ahead) (Fossen's LOS guidance), so a vessel far off the path turns
+towards it at a bounded angle instead of only feeling the short horizon's position error.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from usv_core.errors import UsvError
+
+
+class ReferenceError(UsvError, ValueError):
+    """An invalid path or reference parameter; the message names it."""
+
+
+def wrap_angle(a):
+    """Wrap an angle (rad) to [-pi, pi)."""
+    return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@dataclasses.dataclass(frozen=True)
+class Projection:
+    s: float            # m, arc length of the closest path point
+    cross_track: float  # m, signed: positive = left of the path
+    tangent: float      # rad, path direction at s
+
+
+class StraightLine:
+    """The infinite line through `origin` with direction `heading` (rad); s = 0 at the origin."""
+
+    length = math.inf
+
+    def __init__(self, origin, heading: float):
+        origin = np.asarray(origin, dtype=float).reshape(-1)
+        if origin.shape != (2,) or not np.all(np.isfinite(origin)):
+            raise ReferenceError(f"line origin must be two finite numbers [x, y], got {origin.tolist()}")
+        if not math.isfinite(heading):
+            raise ReferenceError(f"line heading must be finite, got {heading}")
+        self.origin = origin
+        self.heading = float(heading)
+        self._dir = np.array([math.cos(heading), math.sin(heading)])
+
+    @classmethod
+    def through(cls, start, end) -> "StraightLine":
+        start, end = np.asarray(start, float), np.asarray(end, float)
+        d = end - start
+        if not np.all(np.isfinite(d)) or np.hypot(*d) < 1e-9:
+            raise ReferenceError(f"line end {end.tolist()} must differ from its start {start.tolist()}")
+        return cls(start, math.atan2(d[1], d[0]))
+
+    def project(self, xy, s_hint: float | None = None) -> Projection:
+        d = np.asarray(xy, float) - self.origin
+        s = float(d @ self._dir)
+        ct = float(-self._dir[1] * d[0] + self._dir[0] * d[1])
+        return Projection(s, ct, self.heading)
+
+    def point(self, s):
+        """Positions (…, 2) and tangents (rad) at arc lengths s."""
+        s = np.asarray(s, float)
+        pts = self.origin + s[..., None] * self._dir
+        return pts, np.full(s.shape, self.heading)
+
+
+class PolylinePath:
+    """A path through the points (n, 2) (m), linear between them; s = arc length from the first."""
+
+    def __init__(self, points):
+        pts = np.asarray(points, dtype=float)
+        if pts.ndim != 2 or pts.shape[1] != 2:
+            raise ReferenceError(f"path points must be an (n, 2) array, got shape {pts.shape}")
+        if not np.all(np.isfinite(pts)):
+            raise ReferenceError("path points must be finite")
+        # Drop repeated points (zero-length segments have no direction).
+        keep = np.ones(len(pts), bool)
+        keep[1:] = np.hypot(*np.diff(pts, axis=0).T) > 1e-9
+        pts = pts[keep]
+        if len(pts) < 2:
+            raise ReferenceError("a path needs at least two distinct points")
+        self.points = pts
+        seg = np.diff(pts, axis=0)
+        self._seg_len = np.hypot(seg[:, 0], seg[:, 1])
+        self._seg_dir = seg / self._seg_len[:, None]
+        self._seg_heading = np.arctan2(seg[:, 1], seg[:, 0])
+        self._s = np.concatenate([[0.0], np.cumsum(self._seg_len)])
+        self.length = float(self._s[-1])
+
+    def project(self, xy, s_hint: float | None = None, window_back: float = 5.0,
+                window_ahead: float = 50.0) -> Projection:
+        """Closest point, among segments overlapping [s_hint - back, s_hint + ahead] if a hint is given."""
+        p = np.asarray(xy, float)
+        rel = p - self.points[:-1]
+        t = np.clip(np.einsum("ij,ij->i", rel, self._seg_dir), 0.0, self._seg_len)
+        closest = self.points[:-1] + t[:, None] * self._seg_dir
+        dist = np.hypot(*(p - closest).T)
+        if s_hint is not None:
+            lo, hi = s_hint - window_back, s_hint + window_ahead
+            outside = (self._s[1:] < lo) | (self._s[:-1] > hi)
+            if not np.all(outside):
+                dist = np.where(outside, np.inf, dist)
+        i = int(np.argmin(dist))
+        d = p - closest[i]
+        ct = float(-self._seg_dir[i, 1] * d[0] + self._seg_dir[i, 0] * d[1])
+        if t[i] <= 0.0 and i == 0 or t[i] >= self._seg_len[i] and i == len(self._seg_len) - 1:
+            # Beyond an end: the signed distance to the extended end segment.
+            rel_i = p - self.points[i]
+            ct = float(-self._seg_dir[i, 1] * rel_i[0] + self._seg_dir[i, 0] * rel_i[1])
+        return Projection(float(self._s[i] + t[i]), ct, float(self._seg_heading[i]))
+
+    def point(self, s):
+        s = np.clip(np.asarray(s, float), 0.0, self.length)
+        i = np.clip(np.searchsorted(self._s, s, side="right") - 1, 0, len(self._seg_len) - 1)
+        pts = self.points[i] + (s - self._s[i])[..., None] * self._seg_dir[i]
+        return pts, self._seg_heading[i]
+
+
+@dataclasses.dataclass(frozen=True)
+class ReferenceConfig:
+    cruise_speed: float = 0.8   # m/s, speed profile on the path (SPEC §7 default)
+    look_ahead: float = 5.0     # m, LOS look-ahead distance for the heading reference
+    stop_decel: float = 0.05    # m/s^2, deceleration of the speed profile before a path end
+    goal_radius: float = 2.0    # m, goal reached within this distance of a path end
+
+    def validate(self) -> "ReferenceConfig":
+        for name, lo in (("cruise_speed", 0.0), ("look_ahead", 0.0), ("stop_decel", 0.0),
+                         ("goal_radius", 0.0)):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > lo):
+                raise ReferenceError(f"reference.{name} must be finite and > {lo}, got {value}")
+        return self
+
+
+@dataclasses.dataclass(frozen=True)
+class ReferenceHorizon:
+    """The reference over the MPC horizon (index i = 1..N) and the current tracking errors."""
+
+    xy: np.ndarray          # (N, 2) m, reference positions
+    tangent: np.ndarray     # (N,) rad, path direction at each reference point, unwrapped near yaw
+    speed: np.ndarray       # (N,) m/s, reference surge speed
+    progress: float         # m, s_0
+    cross_track: float      # m, signed, positive = left of the path
+    heading_error: float    # rad, yaw minus path tangent at s_0, wrapped to [-pi, pi)
+    goal_reached: bool
+
+
+class ReferenceGenerator:
+    """Builds each step's MPC reference from a path and the speed profile."""
+
+    def __init__(self, path, config: ReferenceConfig = ReferenceConfig()):
+        self.path = path
+        self.config = config.validate()
+        self._s_hint: float | None = None
+        self._goal_reached = False
+
+    def speed_profile(self, s):
+        """v_ref(s) (m/s): cruise speed, braking to a stop at the end of a finite path."""
+        s = np.asarray(s, float)
+        v = np.full(s.shape, self.config.cruise_speed)
+        if math.isfinite(self.path.length):
+            remaining = np.maximum(self.path.length - s, 0.0)
+            v = np.minimum(v, np.sqrt(2.0 * self.config.stop_decel * remaining))
+        return v
+
+    def horizon(self, state, n_steps: int, dt: float) -> ReferenceHorizon:
+        """Reference points for steps 1..n_steps of dt seconds from the vessel state [X, Y, psi, ...]."""
+        x, y, psi = float(state[0]), float(state[1]), float(state[2])
+        proj = self.path.project((x, y), self._s_hint)
+        self._s_hint = proj.s
+        s = np.empty(n_steps)
+        s_i = proj.s
+        for i in range(n_steps):
+            s_i = s_i + float(self.speed_profile(s_i)) * dt
+            s[i] = s_i
+        pts, tangent = self.path.point(s)
+        if math.isfinite(self.path.length):
+            end = self.path.point(np.array([self.path.length]))[0][0]
+            if (np.hypot(x - end[0], y - end[1]) <= self.config.goal_radius
+                    and proj.s >= self.path.length - self.config.goal_radius):
+                self._goal_reached = True
+        # Unwrap the tangent near the current yaw so the MPC's heading error is continuous.
+        tangent = psi + wrap_angle(np.asarray(tangent, float) - psi)
+        return ReferenceHorizon(
+            xy=pts, tangent=tangent, speed=self.speed_profile(s), progress=proj.s,
+            cross_track=proj.cross_track, heading_error=float(wrap_angle(psi - proj.tangent)),
+            goal_reached=self._goal_reached)

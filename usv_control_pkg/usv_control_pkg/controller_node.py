@@ -1,0 +1,356 @@
+"""controller: RBF-MPC path tracking with the fault-tolerant strategy; traditional MPC baseline.
+
+A thin ROS wrapper of usv_core.control.controller.TrackingController: it converts messages and
+parameters, nothing else.
+
+* `mode` = traditional | rbf | rbf_ftc (SPEC §5-6; the same MPC weights in every mode).
+* `timing` = lockstep (default): each /usv/odom is answered by exactly one /usv/thrust_cmd stamped
+  with that odometry's stamp (a republished odometry gets the same command again); realtime: a
+  `control_rate` Hz timer on the node clock (sim time) uses the latest odometry.
+* Reference: `reference.source` = line (`reference.line_origin`, `reference.line_heading`) or path
+  (/usv/reference_path, latched).
+* Faults: /usv/fault (latched) -> the strategy (mode rbf_ftc only).
+* Publishes /usv/thrust_cmd, /controller/status (usv_interfaces/ControllerStatus) and
+  /controller/prediction (nav_msgs/Path, the MPC's predicted horizon).
+* Safe behaviour: non-finite odometry, stale or missing odometry, no reference, or any error ->
+  zero thrust and a status saying why; solver failure -> the shifted previous plan, then zero.
+  Errors become status messages / log lines in ONE place (`_control_step` and `_guarded`).
+"""
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry, Path
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+
+from usv_common.geometry import quaternion_to_yaw, time_to_ns, yaw_to_quaternion
+from usv_common.node_main import run_node
+from usv_common.params import ParamDeclarer
+from usv_common.qos import LATCHED, RELIABLE
+from usv_core.control.controller import MODES, ControllerConfig, ControlOutput, TrackingController
+from usv_core.control.mpc import QP_SOLVERS, SOLVERS, MPCConfig, MPCWeights
+from usv_core.control.rbf import RBFConfig
+from usv_core.control.reference import PolylinePath, ReferenceConfig, StraightLine
+from usv_core.errors import UsvError
+from usv_core.faults import FaultError, FaultState, ThrusterFault
+from usv_core.vessel import load_vessel_config
+from usv_interfaces.msg import ControllerStatus, FaultStatus, ThrusterCommand
+
+NAME = "controller"
+MAP_FRAME = "map"
+
+
+def _ns_to_time(ns: int) -> Time:
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def declare_config(node: Node) -> tuple[ControllerConfig, dict]:
+    """Declare every controller parameter; return the core configuration and the node's own settings."""
+    p = ParamDeclarer(node)
+    ro = {"read_only": True}
+    d_mpc, d_w, d_rbf, d_ref = MPCConfig(), MPCWeights(), RBFConfig(), ReferenceConfig()
+    mode = p.str("mode", "rbf_ftc", "Controller: traditional MPC, RBF-MPC, RBF-MPC + fault-tolerant "
+                 "strategy", choices=MODES, **ro)
+    weights = MPCWeights(**{
+        name: p.float(f"mpc.weights.{name}", getattr(d_w, name), desc, lo=0.0, hi=1e6, **ro)
+        for name, desc in (
+            ("cross_track", "Cross-track error weight (1/m^2)"),
+            ("along_track", "Along-track error weight (1/m^2)"),
+            ("heading", "Heading error to the LOS direction weight (1/rad^2)"),
+            ("surge", "Surge speed error weight (s^2/m^2)"),
+            ("sway", "Sway speed weight (s^2/m^2)"),
+            ("yaw_rate", "Yaw rate weight (s^2/rad^2)"),
+            ("thrust", "Thrust magnitude weight (1/N^2)"),
+            ("thrust_rate", "Thrust change per step weight (1/N^2)"),
+            ("terminal_factor", "Multiplier of the last stage's state terms (-)"))})
+    mpc = MPCConfig(
+        horizon=p.int("mpc.horizon", d_mpc.horizon, "Prediction horizon N (steps)", lo=1, hi=200, **ro),
+        dt=p.float("mpc.dt", d_mpc.dt, "Prediction step (s)", lo=1e-3, hi=5.0, **ro),
+        look_ahead=p.float("reference.look_ahead", d_ref.look_ahead,
+                           "LOS look-ahead distance of the heading term (m)", lo=0.1, hi=1e3, **ro),
+        solver=p.str("mpc.solver", d_mpc.solver, "NLP solver (gn_rti: one Gauss-Newton QP per step)",
+                     choices=SOLVERS, **ro),
+        qpsol=p.str("mpc.qpsol", d_mpc.qpsol, "QP solver of the Gauss-Newton solvers",
+                    choices=QP_SOLVERS, **ro),
+        max_iter=p.int("mpc.max_iter", d_mpc.max_iter, "Iterations of the converging solvers",
+                       lo=1, hi=1000, **ro),
+        tol=p.float("mpc.tol", d_mpc.tol, "Convergence tolerance of the converging solvers",
+                    lo=1e-12, hi=1.0, **ro),
+        abs_eps=p.float("mpc.abs_eps", d_mpc.abs_eps, "Smoothing of |.| in the drag terms (m/s, rad/s)",
+                        lo=1e-9, hi=1.0, **ro),
+        weights=weights)
+    rbf = RBFConfig(
+        num_centres=p.int("rbf.num_centres", d_rbf.num_centres, "Hidden Gaussian units m", lo=1,
+                          hi=1000, **ro),
+        width=p.float("rbf.width", d_rbf.width, "Gaussian width sigma (normalised feature units)",
+                      lo=1e-3, hi=1e3, **ro),
+        feature_low=tuple(p.floats("rbf.feature_low", list(d_rbf.feature_low),
+                                   "Operating box low corner [u, v, r, T_l, T_r] (m/s, m/s, rad/s, N, N)",
+                                   length=5, **ro)),
+        feature_high=tuple(p.floats("rbf.feature_high", list(d_rbf.feature_high),
+                                    "Operating box high corner [u, v, r, T_l, T_r]", length=5, **ro)),
+        centres=tuple(p.floats("rbf.centres", [], "Explicit centres, m x 5 normalised values "
+                               "flattened row by row (empty = seeded Halton design)", **ro)),
+        seed=p.int("rbf.seed", d_rbf.seed, "Seed of the Halton centre design", lo=0, hi=2 ** 31 - 1, **ro),
+        rule=p.str("rbf.rule", d_rbf.rule, "Training rule", choices=("rls", "gradient"), **ro),
+        learning_rate=p.float("rbf.learning_rate", d_rbf.learning_rate,
+                              "RLS step scale / gradient step (-)", lo=1e-6, hi=10.0, **ro),
+        forgetting=p.float("rbf.forgetting", d_rbf.forgetting, "RLS forgetting factor (-)",
+                           lo=0.5, hi=1.0, **ro),
+        initial_covariance=p.float("rbf.initial_covariance", d_rbf.initial_covariance,
+                                   "RLS initial covariance P0 = p0 I", lo=1e-6, hi=1e9, **ro),
+        max_covariance_trace=p.float("rbf.max_covariance_trace", d_rbf.max_covariance_trace,
+                                     "RLS covariance trace cap (anti wind-up)", lo=1e-6, hi=1e12, **ro),
+        buffer_size=p.int("rbf.buffer_size", d_rbf.buffer_size, "Recent transitions kept",
+                          lo=1, hi=100000, **ro))
+    reference = ReferenceConfig(
+        cruise_speed=p.float("reference.cruise_speed", d_ref.cruise_speed, "Reference speed (m/s)",
+                             lo=0.01, hi=10.0, **ro),
+        look_ahead=mpc.look_ahead,
+        stop_decel=p.float("reference.stop_decel", d_ref.stop_decel,
+                           "Deceleration of the speed profile before a path end (m/s^2)",
+                           lo=1e-3, hi=10.0, **ro),
+        goal_radius=p.float("reference.goal_radius", d_ref.goal_radius,
+                            "Goal reached within this distance of the path end (m)", lo=0.01,
+                            hi=1e3, **ro))
+    config = ControllerConfig(
+        mode=mode, mpc=mpc, rbf=rbf, reference=reference,
+        max_fallback_steps=p.int("max_fallback_steps", 5, "Steps of the shifted previous plan after "
+                                 "a solver failure before zero thrust", lo=0, hi=199, **ro),
+        max_transition_dt=p.float("rbf.max_transition_dt", 1.0, "Longest gap between two control "
+                                  "steps used as a training transition (s)", lo=1e-3, hi=100.0, **ro),
+        train=p.bool("rbf.train", True, "Train the network online", **ro))
+    node_settings = {
+        "vessel_config": p.str("vessel_config", "", "Vessel YAML path (empty = packaged default)", **ro),
+        "timing": p.str("timing", "lockstep", "lockstep: answer each odometry; realtime: timer",
+                        choices=("lockstep", "realtime"), **ro),
+        "control_rate": p.float("control_rate", 10.0, "Real-time mode: control rate (Hz, node clock)",
+                                lo=0.1, hi=1000.0, **ro),
+        "odom_timeout": p.float("odom_timeout", 1.0, "Odometry older than this is stale (s; sim "
+                                "time in realtime mode, wall time in lock-step)", lo=1e-3, hi=3600.0, **ro),
+        "source": p.str("reference.source", "path", "Reference: /usv/reference_path or a straight line",
+                        choices=("path", "line"), **ro),
+        "line_origin": p.floats("reference.line_origin", [0.0, 0.0], "Straight line: a point [x, y] "
+                                "(m, map)", length=2, **ro),
+        "line_heading": p.float("reference.line_heading", 0.0, "Straight line: direction (rad, map, "
+                                "counter-clockwise from x)", lo=-math.pi * 4, hi=math.pi * 4, **ro),
+    }
+    return config.validate(), node_settings
+
+
+class ControllerNode(Node):
+    """See the module docstring."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NAME, **kwargs)
+        config, s = declare_config(self)
+        self.settings = s
+        vessel = load_vessel_config(s["vessel_config"] or None)
+        self.core = TrackingController(vessel, config)
+        self.mode = config.mode
+        self._thrusters = vessel.thrusters
+        self._latest_odom = None        # (stamp ns, state, wall ns received)
+        self._answered = None           # (stamp ns, ControlOutput) of the last answered odometry
+        self.steps = 0
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+
+        self._cmd_pub = self.create_publisher(ThrusterCommand, "/usv/thrust_cmd", RELIABLE)
+        self._status_pub = self.create_publisher(ControllerStatus, "/controller/status", RELIABLE)
+        self._pred_pub = self.create_publisher(Path, "/controller/prediction", RELIABLE)
+        self.create_subscription(Odometry, "/usv/odom", self._guarded(self._on_odom), RELIABLE)
+        self.create_subscription(FaultStatus, "/usv/fault", self._guarded(self._on_fault), LATCHED)
+        if s["source"] == "path":
+            self.create_subscription(Path, "/usv/reference_path", self._guarded(self._on_path), LATCHED)
+        else:
+            self.core.set_path(StraightLine(s["line_origin"], s["line_heading"]))
+        if s["timing"] == "realtime":
+            self.create_timer(1.0 / s["control_rate"], self._guarded(self._on_control_tick))
+        else:
+            self.create_timer(s["odom_timeout"], self._guarded(self._on_watchdog), clock=self._wall)
+        ref = (f"line through {s['line_origin']} heading {s['line_heading']} rad"
+               if s["source"] == "line" else "/usv/reference_path")
+        self.get_logger().info(
+            f"{self.mode} controller ({s['timing']}): N = {config.mpc.horizon}, dt = {config.mpc.dt} s, "
+            f"solver {config.mpc.solver}/{config.mpc.qpsol}, reference {ref}, cruise "
+            f"{config.reference.cruise_speed} m/s"
+            + (f", RBF {config.rbf.num_centres} units ({config.rbf.rule})" if config.uses_network else ""))
+
+    # --- the one place where callback errors become log lines --------------------------------
+    def _guarded(self, callback):
+        @functools.wraps(callback)
+        def wrapper(*args):
+            try:
+                callback(*args)
+            except UsvError as exc:
+                self.get_logger().error(f"{callback.__name__}: {exc}")
+            except Exception as exc:  # noqa: BLE001 - the catch-all: log, keep running
+                self.get_logger().error(f"{callback.__name__}: unexpected {type(exc).__name__}: {exc}")
+        return wrapper
+
+    # --- inputs ------------------------------------------------------------------------------
+    def _on_odom(self, msg: Odometry) -> None:
+        stamp = time_to_ns(msg.header.stamp)
+        q = msg.pose.pose.orientation
+        state = np.array([msg.pose.pose.position.x, msg.pose.pose.position.y, quaternion_to_yaw(q),
+                          msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.angular.z])
+        if not all(math.isfinite(v) for v in (q.x, q.y, q.z, q.w)):
+            state[2] = math.nan
+        self._latest_odom = (stamp, state, self._wall.now().nanoseconds)
+        if self.settings["timing"] != "lockstep":
+            return
+        if self._answered is not None:
+            last_stamp, last_out = self._answered
+            if stamp == last_stamp:  # the plant republished it: the same answer again
+                self._publish(stamp, last_out, prediction=False)
+                return
+            if stamp < last_stamp:
+                self._publish(stamp, self.core.zero_output(
+                    f"stale odometry: stamp {stamp * 1e-9:.3f} s is older than the last answered "
+                    f"{last_stamp * 1e-9:.3f} s", reset=False), remember=False)
+                return
+        self._publish(stamp, self._control_step(stamp, state))
+
+    def _on_fault(self, msg: FaultStatus) -> None:
+        faults = FaultState()
+        try:
+            for f in msg.faults:
+                faults = faults.with_fault(ThrusterFault.validated(
+                    f.thruster, f.kind, f.effectiveness, f.max_thrust, self._thrusters))
+        except FaultError as exc:
+            self.get_logger().error(f"/usv/fault rejected ({exc.field}): {exc}; keeping the previous faults")
+            return
+        if faults != self.core.faults:
+            used = "used by the strategy" if self.core.config.uses_strategy else "ignored in this mode"
+            self.get_logger().info(
+                "faults: " + (", ".join(f"{f.thruster.name} {f.kind.name} lambda={f.effectiveness} "
+                                        f"T_max={f.max_thrust}" for f in faults.faults) or "healthy")
+                + f" ({used})")
+        self.core.set_faults(faults)
+
+    def _on_path(self, msg: Path) -> None:
+        if not msg.poses:
+            self.core.clear_path()
+            self.get_logger().warning("empty /usv/reference_path: no reference, zero thrust")
+            return
+        frame = msg.header.frame_id
+        if frame not in ("", MAP_FRAME):
+            self.core.clear_path()
+            self.get_logger().error(f"/usv/reference_path in frame '{frame}', expected '{MAP_FRAME}': "
+                                    "no reference, zero thrust")
+            return
+        points = [(ps.pose.position.x, ps.pose.position.y) for ps in msg.poses]
+        try:
+            self.core.set_path(PolylinePath(points))
+        except UsvError:
+            self.core.clear_path()
+            raise
+        self.get_logger().info(f"tracking a {len(points)}-pose path, {self.core.path_length():.1f} m")
+
+    # --- timers ------------------------------------------------------------------------------
+    def _on_control_tick(self) -> None:
+        """Real-time mode: one step with the latest odometry (zero thrust if none or stale)."""
+        now_ns = self.get_clock().now().nanoseconds
+        if self._latest_odom is None:
+            out = self.core.zero_output("no odometry received yet")
+        else:
+            stamp, state, _ = self._latest_odom
+            age = (now_ns - stamp) * 1e-9
+            if age > self.settings["odom_timeout"]:
+                out = self.core.zero_output(f"stale odometry: {age:.2f} s old (odom_timeout "
+                                            f"{self.settings['odom_timeout']} s)")
+            else:
+                out = self._control_step(stamp, state)
+        self._publish(now_ns, out)
+
+    def _on_watchdog(self) -> None:
+        """Lock-step: odometry stopped coming -> an error status and a zero command."""
+        if self._latest_odom is None:
+            return
+        age = (self._wall.now().nanoseconds - self._latest_odom[2]) * 1e-9
+        if age > self.settings["odom_timeout"]:
+            out = self.core.zero_output(f"no odometry for {age:.1f} s (odom_timeout "
+                                        f"{self.settings['odom_timeout']} s)")
+            self._publish(self.get_clock().now().nanoseconds, out, remember=False)
+
+    # --- the control step: typed errors -> status, in one place ------------------------------
+    def _control_step(self, stamp_ns: int, state: np.ndarray) -> ControlOutput:
+        try:
+            return self.core.compute(stamp_ns * 1e-9, state)
+        except UsvError as exc:
+            self.get_logger().error(f"control step at t = {stamp_ns * 1e-9:.2f} s: {exc}")
+            return self.core.zero_output(f"error: {exc}")
+        except Exception as exc:  # noqa: BLE001 - the catch-all: zero thrust, keep running
+            self.get_logger().error(f"control step at t = {stamp_ns * 1e-9:.2f} s: unexpected "
+                                    f"{type(exc).__name__}: {exc}")
+            return self.core.zero_output(f"unexpected error: {type(exc).__name__}: {exc}")
+
+    # --- outputs -----------------------------------------------------------------------------
+    def _publish(self, stamp_ns: int, out: ControlOutput, *, prediction: bool = True,
+                 remember: bool = True) -> None:
+        stamp = _ns_to_time(stamp_ns)
+        cmd = ThrusterCommand()
+        cmd.header.stamp = stamp
+        cmd.left, cmd.right = float(out.thrust[0]), float(out.thrust[1])
+        self._cmd_pub.publish(cmd)
+        if remember:
+            self._answered = (stamp_ns, out)
+            self.steps += 1
+        status = ControllerStatus()
+        status.header.stamp, status.header.frame_id = stamp, MAP_FRAME
+        status.mode = self.mode
+        status.ok = bool(out.ok)
+        status.message = out.message
+        status.solve_time = float(out.solve_time)
+        status.cost = float(out.cost)
+        status.cross_track_error = float(out.cross_track)
+        status.heading_error = float(out.heading_error)
+        status.nn_residual = float(out.nn_residual)
+        status.solver_status = out.solver_status
+        status.fallback = int(out.fallback)
+        status.progress = float(out.progress)
+        status.goal_reached = bool(out.goal_reached)
+        status.commanded_left, status.commanded_right = cmd.left, cmd.right
+        self._status_pub.publish(status)
+        if not out.ok:
+            self.get_logger().warning(f"t = {stamp_ns * 1e-9:.2f} s: {out.message}",
+                                      throttle_duration_sec=2.0)
+        if prediction and len(out.prediction):
+            self._pred_pub.publish(self._prediction_msg(stamp_ns, out.prediction))
+
+    def _prediction_msg(self, stamp_ns: int, states: np.ndarray) -> Path:
+        path = Path()
+        path.header.stamp = _ns_to_time(stamp_ns)
+        path.header.frame_id = MAP_FRAME
+        dt_ns = int(round(self.core.config.mpc.dt * 1e9))
+        for i, x in enumerate(states):
+            ps = PoseStamped()
+            ps.header.frame_id = MAP_FRAME
+            ps.header.stamp = _ns_to_time(stamp_ns + i * dt_ns)
+            ps.pose.position.x, ps.pose.position.y = float(x[0]), float(x[1])
+            ps.pose.orientation = yaw_to_quaternion(float(x[2]))
+            path.poses.append(ps)
+        return path
+
+    def on_shutdown(self) -> None:
+        """Stop the vessel: one zero command on the way out (Nav2's controller does the same)."""
+        try:
+            stamp = self._answered[0] if self._answered is not None else 0
+            cmd = ThrusterCommand()
+            cmd.header.stamp = _ns_to_time(stamp)
+            self._cmd_pub.publish(cmd)
+        except Exception:  # noqa: BLE001 - the context may already be shut down
+            pass
+
+
+def main(args=None):
+    return run_node(lambda: ControllerNode(), NAME, args)
+
+
+if __name__ == "__main__":
+    import sys
+    sys.exit(main())
