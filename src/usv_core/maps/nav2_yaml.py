@@ -91,10 +91,11 @@ def read_map_image(meta: Nav2MapMetadata, *, max_cells: int = MAX_CELLS) -> np.n
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", Image.DecompressionBombWarning)
             img = Image.open(meta.image)
-    except (UnidentifiedImageError, OSError) as exc:
-        raise MapDataError(f"map image {meta.image} is not a readable image: {exc}") from exc
     except Image.DecompressionBombError as exc:
-        raise MapTooLargeError(f"map image {meta.image} is too large: {exc}") from exc
+        raise MapTooLargeError(f"map image {meta.image} is too large (limit {max_cells:,} cells): "
+                               f"{exc}") from exc
+    except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as exc:
+        raise MapDataError(f"map image {meta.image} is not a readable image: {exc}") from exc
     with img:
         width, height = img.size
         if width * height > max_cells:  # checked from the header, before decoding
