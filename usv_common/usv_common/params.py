@@ -19,6 +19,7 @@ from rcl_interfaces.msg import (
 )
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 
 class ParamDeclarer:
@@ -69,8 +70,9 @@ class ParamDeclarer:
                length: int | None = None, read_only: bool = False) -> list[float]:
         desc = ParameterDescriptor(description=description,
                                    type=ParameterType.PARAMETER_DOUBLE_ARRAY, read_only=read_only)
-        value = [float(v) for v in self._node.declare_parameter(name, [float(v) for v in default],
-                                                                desc).value]
+        declared = self._node.declare_parameter(
+            name, [float(v) for v in default] if default else Parameter.Type.DOUBLE_ARRAY, desc).value
+        value = [float(v) for v in (declared if declared is not None else default)]
         if length is not None and len(value) != length:
             raise InvalidParameterValueException(name, value, f"must have {length} elements")
         if not all(math.isfinite(v) for v in value):
@@ -81,5 +83,8 @@ class ParamDeclarer:
              read_only: bool = False) -> list[str]:
         desc = ParameterDescriptor(description=description,
                                    type=ParameterType.PARAMETER_STRING_ARRAY, read_only=read_only)
-        # An empty list default has no inferable type; the descriptor's type fixes it.
-        return [str(v) for v in self._node.declare_parameter(name, list(default), desc).value]
+        # An empty list has no inferable type (rclpy would make it a BYTE_ARRAY and refuse string
+        # overrides): declare it by type, unset unless overridden.
+        value = self._node.declare_parameter(name, list(default) if default else Parameter.Type.STRING_ARRAY,
+                                             desc).value
+        return [str(v) for v in (value if value is not None else default)]
