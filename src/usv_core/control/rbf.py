@@ -85,6 +85,9 @@ class RBFConfig:
             raise RBFError(f"rbf.rule must be one of {RULES}, got {self.rule!r}")
         if not (math.isfinite(self.learning_rate) and 0 < self.learning_rate <= 10):
             raise RBFError(f"rbf.learning_rate must be in (0, 10], got {self.learning_rate}")
+        if self.rule == "gradient" and not self.learning_rate < 2.0:
+            raise RBFError(f"rbf.learning_rate must be < 2 for the normalised gradient rule "
+                           f"(stability), got {self.learning_rate}")
         if not 0.5 <= self.forgetting <= 1.0:
             raise RBFError(f"rbf.forgetting must be in [0.5, 1], got {self.forgetting}")
         if not self.initial_covariance > 0 or not self.max_covariance_trace >= self.initial_covariance:

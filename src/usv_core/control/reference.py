@@ -107,14 +107,20 @@ class PolylinePath:
         """Closest point, among segments overlapping [s_hint - back, s_hint + ahead] if a hint is given."""
         p = np.asarray(xy, float)
         rel = p - self.points[:-1]
-        t = np.clip(np.einsum("ij,ij->i", rel, self._seg_dir), 0.0, self._seg_len)
-        closest = self.points[:-1] + t[:, None] * self._seg_dir
-        dist = np.hypot(*(p - closest).T)
+        t_lo, t_hi = np.zeros_like(self._seg_len), self._seg_len.copy()
+        outside = np.zeros(len(self._seg_len), bool)
         if s_hint is not None:
+            # Only the part of the path within [s_hint - back, s_hint + ahead] is searched.
             lo, hi = s_hint - window_back, s_hint + window_ahead
             outside = (self._s[1:] < lo) | (self._s[:-1] > hi)
-            if not np.all(outside):
-                dist = np.where(outside, np.inf, dist)
+            if np.all(outside):
+                outside[:] = False
+            else:
+                t_lo = np.clip(lo - self._s[:-1], 0.0, self._seg_len)
+                t_hi = np.clip(hi - self._s[:-1], 0.0, self._seg_len)
+        t = np.clip(np.einsum("ij,ij->i", rel, self._seg_dir), t_lo, t_hi)
+        closest = self.points[:-1] + t[:, None] * self._seg_dir
+        dist = np.where(outside, np.inf, np.hypot(*(p - closest).T))
         i = int(np.argmin(dist))
         d = p - closest[i]
         ct = float(-self._seg_dir[i, 1] * d[0] + self._seg_dir[i, 0] * d[1])

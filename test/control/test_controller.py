@@ -1,0 +1,141 @@
+"""TrackingController: modes, the fault-tolerant strategy's effect, fallbacks, closed loop."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from usv_core.control.closed_loop import FaultEvent, at_x, run_closed_loop
+from usv_core.control.controller import (ControllerConfig, ControllerError, Fallback,
+                                         TrackingController)
+from usv_core.control.mpc import MPCSolution
+from usv_core.control.reference import ReferenceConfig, StraightLine
+from usv_core.faults import FaultKind, FaultState, Thruster, ThrusterFault
+from usv_core.metrics import tracking_metrics
+from usv_core.plant import PlantSimulator
+from usv_core.vessel import load_vessel_config
+
+VESSEL = load_vessel_config()
+LINE = StraightLine([0.0, 0.0], 0.0)
+ON_LINE = np.array([0.0, 0.0, 0.0, 0.8, 0.0, 0.0])
+HALF_RIGHT = ThrusterFault(Thruster.RIGHT, FaultKind.PROPORTIONAL, effectiveness=0.5)
+LIMIT_RIGHT = ThrusterFault(Thruster.RIGHT, FaultKind.LIMITING, max_thrust=50.0)
+
+
+def controller(mode: str, speed: float = 0.8) -> TrackingController:
+    c = TrackingController(VESSEL, ControllerConfig(mode=mode, reference=ReferenceConfig(cruise_speed=speed)))
+    c.set_path(LINE)
+    return c
+
+
+def steady_command(c: TrackingController, steps: int = 10) -> np.ndarray:
+    """The command after a few warm-started steps on the same cruise state (t advancing)."""
+    for k in range(steps):
+        out = c.compute(0.1 * k, ON_LINE)
+        assert out.ok, out.message
+    return out.thrust
+
+
+def test_proportional_fault_strategy_raises_the_commanded_right_thrust():
+    healthy = steady_command(controller("rbf_ftc"))
+    c = controller("rbf_ftc")
+    c.set_faults(FaultState().with_fault(HALF_RIGHT))
+    faulty = steady_command(c)
+    # delivering the same right thrust at lambda = 0.5 takes about twice the command
+    assert faulty[1] > 1.5 * healthy[1]
+    assert faulty[1] * 0.5 == pytest.approx(faulty[0], rel=0.1)  # straight: delivered thrusts balance
+    assert abs(faulty[0] - healthy[0]) < 5.0
+
+
+@pytest.mark.parametrize("mode", ["traditional", "rbf"])
+def test_without_the_strategy_the_fault_does_not_enter_the_optimisation(mode):
+    c = controller(mode)
+    healthy = steady_command(c)
+    c = controller(mode)
+    c.set_faults(FaultState().with_fault(HALF_RIGHT))
+    np.testing.assert_allclose(steady_command(c), healthy, atol=1e-9)
+
+
+def test_limiting_fault_strategy_never_commands_above_the_limit():
+    """S4 at 1 m/s (where the 50 N limit binds: the real plant needs ~54 N per thruster)."""
+    logs = {}
+    for mode in ("traditional", "rbf_ftc"):
+        plant = PlantSimulator(VESSEL, [0, 0.5, 0, 1.0, 0, 0])
+        logs[mode] = run_closed_loop(controller(mode, speed=1.0), plant, 40.0,
+                                     fault_event=FaultEvent(LIMIT_RIGHT, at_x(10.0)))
+    for mode, log in logs.items():
+        assert log.fault_time is not None
+    after = logs["rbf_ftc"].t >= logs["rbf_ftc"].fault_time
+    assert logs["rbf_ftc"].command[after, 1].max() <= 50.0 + 1e-6
+    assert logs["rbf_ftc"].command[after, 1].max() > 49.0          # the bound is active
+    assert logs["traditional"].command[:, 1].max() > 50.0           # without the strategy it is not
+    assert all(o.ok for o in logs["rbf_ftc"].outputs)
+
+
+def test_closed_loop_converges_to_the_line_and_holds_it_through_the_fault():
+    """S3 shortened: start 5 m off the line, lambda = 0.5 on the right thruster at x = 40 m."""
+    results = {}
+    for mode in ("traditional", "rbf_ftc"):
+        plant = PlantSimulator(VESSEL, [0, 5, 0, 0.5, 0, 0])  # with the paper's disturbance
+        log = run_closed_loop(controller(mode), plant, 100.0,
+                              fault_event=FaultEvent(HALF_RIGHT, at_x(40.0)))
+        results[mode] = tracking_metrics(log.t, log.state[:, :2], log.state[:, 2], LINE,
+                                         log.fault_time, before_start=25.0)
+        assert all(o.ok for o in log.outputs)
+    ftc, trad = results["rbf_ftc"], results["traditional"]
+    assert ftc.rms_ct_before < 0.15 and ftc.max_ct_before < 0.3      # converged to the line
+    assert ftc.max_ct_after < 0.3 and ftc.final_ct < 0.2              # and held it through the fault
+    assert ftc.rms_ct_after < 0.5 * trad.rms_ct_after                 # the strategy's effect
+
+
+def test_network_trains_only_in_the_rbf_modes():
+    trad, rbf = controller("traditional"), controller("rbf")
+    assert trad.network is None and not trad.mpc.with_network
+    plant = PlantSimulator(VESSEL, ON_LINE)
+    log = run_closed_loop(rbf, plant, 5.0)
+    assert rbf.network.updates == len(log.t) - 1
+    assert log.outputs[-1].nn_residual > 0.0
+
+
+def test_no_path_and_invalid_states_give_zero_thrust_with_a_reason():
+    c = TrackingController(VESSEL)
+    out = c.compute(0.0, ON_LINE)
+    assert not out.ok and out.fallback is Fallback.ZERO and "no reference" in out.message
+    assert np.all(out.thrust == 0.0)
+    c.set_path(LINE)
+    for bad in ([0, 0, math.nan, 0.8, 0, 0], [0, 0, 0, math.inf, 0, 0], [1, 2, 3]):
+        out = c.compute(0.1, bad)
+        assert not out.ok and out.fallback is Fallback.ZERO and "invalid state" in out.message
+    assert c.compute(0.2, ON_LINE).ok  # and it keeps working
+
+
+def test_solver_failure_uses_the_shifted_plan_then_zero_thrust():
+    c = controller("traditional")
+    good = c.compute(0.0, ON_LINE)
+    assert good.ok
+    plan = c.mpc._w0  # noqa: SLF001
+    inputs = c._plan.copy()  # noqa: SLF001
+    failed = MPCSolution(ok=False, status="test failure", thrust=np.full(2, np.nan),
+                         inputs=np.full((20, 2), np.nan), states=np.full((21, 6), np.nan),
+                         cost=math.nan, solve_time=1e-3, iterations=1)
+    c.mpc.solve = lambda *a, **k: failed
+    assert plan is not None
+    n_fallback = c.config.max_fallback_steps
+    for k in range(1, n_fallback + 1):
+        out = c.compute(0.1 * k, ON_LINE)
+        assert out.fallback is Fallback.SHIFTED and not out.ok and "test failure" in out.message
+        np.testing.assert_allclose(out.thrust, inputs[k])
+    out = c.compute(0.1 * (n_fallback + 1), ON_LINE)
+    assert out.fallback is Fallback.ZERO and np.all(out.thrust == 0.0)
+
+
+@pytest.mark.parametrize("change, match", [
+    ({"mode": "pid"}, "mode"),
+    ({"max_fallback_steps": 25}, "max_fallback_steps"),
+    ({"max_transition_dt": 0.0}, "max_transition_dt"),
+])
+def test_invalid_configuration_is_refused(change, match):
+    with pytest.raises(ControllerError, match=match):
+        dataclasses.replace(ControllerConfig(), **change).validate()

@@ -1,0 +1,90 @@
+"""Reference generation: projection, errors, horizon, speed profile, goal."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from usv_core.control.reference import (PolylinePath, ReferenceConfig, ReferenceError,
+                                        ReferenceGenerator, StraightLine, wrap_angle)
+
+
+def test_line_projection_sign_convention():
+    line = StraightLine([0.0, 0.0], 0.0)
+    left = line.project([10.0, 2.0])
+    right = line.project([10.0, -3.0])
+    assert left.s == pytest.approx(10.0) and left.cross_track == pytest.approx(2.0)
+    assert right.cross_track == pytest.approx(-3.0)  # positive = left of the path (REP-103)
+    diagonal = StraightLine.through([0, 0], [1, 1])
+    p = diagonal.project([0.0, 2.0])
+    assert p.s == pytest.approx(math.sqrt(2)) and p.cross_track == pytest.approx(math.sqrt(2))
+    assert p.tangent == pytest.approx(math.pi / 4)
+
+
+def test_polyline_projection_and_points():
+    path = PolylinePath([[0, 0], [10, 0], [10, 10]])
+    assert path.length == pytest.approx(20.0)
+    p = path.project([12.0, 5.0])
+    assert p.s == pytest.approx(15.0) and p.cross_track == pytest.approx(-2.0)
+    assert p.tangent == pytest.approx(math.pi / 2)
+    pts, tangents = path.point(np.array([5.0, 15.0, 25.0]))
+    np.testing.assert_allclose(pts, [[5, 0], [10, 5], [10, 10]])
+    np.testing.assert_allclose(tangents, [0.0, math.pi / 2, math.pi / 2])
+
+
+def test_polyline_projection_follows_the_path_in_order():
+    # A hairpin: the return leg passes 2 m from the outbound leg.
+    path = PolylinePath([[0, 0], [50, 0], [50, 2], [0, 2]])
+    assert path.project([10.0, 1.1], s_hint=5.0).s == pytest.approx(10.0)   # outbound leg, in order
+    assert path.project([10.0, 1.1]).s == pytest.approx(92.0)               # nearest (no hint): return leg
+
+
+def test_horizon_advances_at_the_cruise_speed_and_reports_errors():
+    gen = ReferenceGenerator(StraightLine([0, 0], 0.0), ReferenceConfig(cruise_speed=0.8))
+    ref = gen.horizon([3.0, 1.5, 0.2, 0.5, 0, 0], n_steps=20, dt=0.1)
+    np.testing.assert_allclose(ref.xy[:, 0], 3.0 + 0.08 * np.arange(1, 21))
+    np.testing.assert_allclose(ref.xy[:, 1], 0.0)
+    np.testing.assert_allclose(ref.speed, 0.8)
+    assert ref.cross_track == pytest.approx(1.5) and ref.heading_error == pytest.approx(0.2)
+    assert ref.progress == pytest.approx(3.0) and not ref.goal_reached
+
+
+def test_tangent_is_unwrapped_near_the_yaw():
+    gen = ReferenceGenerator(StraightLine([0, 0], math.pi - 0.01))
+    ref = gen.horizon([0.0, 0.0, -math.pi + 0.01, 0, 0, 0], 5, 0.1)
+    assert np.all(np.abs(ref.tangent - (-math.pi + 0.01)) < 0.03)
+    assert ref.heading_error == pytest.approx(0.02, abs=1e-9)
+
+
+def test_speed_profile_stops_at_the_end_and_goal_is_reported():
+    cfg = ReferenceConfig(cruise_speed=0.8, stop_decel=0.05, goal_radius=2.0)
+    gen = ReferenceGenerator(PolylinePath([[0, 0], [30, 0]]), cfg)
+    v = gen.speed_profile(np.array([0.0, 20.0, 29.0, 30.0, 31.0]))
+    np.testing.assert_allclose(v, [0.8, 0.8, math.sqrt(0.1), 0.0, 0.0])
+    far = gen.horizon([10.0, 0.5, 0, 0.8, 0, 0], 20, 0.1)
+    assert not far.goal_reached
+    near = gen.horizon([29.0, 0.5, 0, 0.1, 0, 0], 20, 0.1)
+    assert near.goal_reached and np.all(near.xy[:, 0] <= 30.0)
+    assert gen.horizon([27.0, 0.0, 0, 0, 0, 0], 20, 0.1).goal_reached  # latched
+
+
+def test_wrap_angle_range():
+    a = wrap_angle(np.array([math.pi, -math.pi, 3 * math.pi + 0.1, -0.1]))
+    np.testing.assert_allclose(a, [-math.pi, -math.pi, -math.pi + 0.1, -0.1])
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: StraightLine([0, math.nan], 0.0), "origin"),
+    (lambda: StraightLine([0, 0], math.inf), "heading"),
+    (lambda: StraightLine.through([1, 1], [1, 1]), "differ"),
+    (lambda: PolylinePath([[0, 0]]), "two distinct"),
+    (lambda: PolylinePath([[0, 0], [0, 0]]), "two distinct"),
+    (lambda: PolylinePath([[0, 0], [1, math.nan]]), "finite"),
+    (lambda: PolylinePath([0, 1, 2]), r"\(n, 2\)"),
+    (lambda: ReferenceGenerator(StraightLine([0, 0], 0), ReferenceConfig(cruise_speed=0.0)), "cruise_speed"),
+    (lambda: ReferenceGenerator(StraightLine([0, 0], 0), ReferenceConfig(look_ahead=-1.0)), "look_ahead"),
+])
+def test_invalid_references_are_refused(make, match):
+    with pytest.raises(ReferenceError, match=match):
+        make()
