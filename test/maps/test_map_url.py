@@ -79,3 +79,26 @@ def test_nav2_yaml_takes_no_options(tmp_path):
     path = save_nav2_map(benchmark_map(1), tmp_path / "b.yaml")
     with pytest.raises(MapUrlError, match="no options"):
         load_map_url(f"{path}?resolution=2")
+
+
+def test_shipped_chart_image_is_the_rasterised_harbour():
+    """The binarised chart image (paper Fig. 6 route: image + YAML) equals the ENC raster."""
+    from usv_core.maps.scenario import SCENARIO_DIR
+    image_yaml = SCENARIO_DIR.parent / "data" / "maps" / "homer_harbour_chart.yaml"
+    from_image = load_map_url(str(image_yaml))
+    from_enc = load_map_url(DEFAULT_MAP_URL)
+    assert from_image.kind == "nav2"
+    assert np.array_equal(from_image.map.occupied, from_enc.map.occupied)
+
+
+def test_export_cli_writes_raw_and_inflated(tmp_path, capsys):
+    from usv_core.maps.export import main
+    assert main(["benchmark:2", str(tmp_path / "raw.yaml")]) == 0
+    assert main(["benchmark:2", str(tmp_path / "inf.yaml"), "--format", "png",
+                 "--inflate", "1.0", "2.0"]) == 0
+    raw = load_map_url(str(tmp_path / "raw.yaml")).map
+    inflated = load_map_url(str(tmp_path / "inf.yaml")).map
+    assert np.array_equal(raw.occupied, benchmark_map(2).occupied)
+    assert inflated.occupied.sum() > raw.occupied.sum() and np.all(inflated.occupied[raw.occupied])
+    assert main(["benchmark:x", str(tmp_path / "bad.yaml")]) == 1
+    assert "seed" in capsys.readouterr().err
