@@ -1,0 +1,273 @@
+"""controller in-process: lock-step answers, bad/stale/missing odometry, references, faults,
+realtime mode, refused parameters, and the closed loop with the plant node through a fault."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry, Path
+from rclpy.exceptions import InvalidParameterValueException, ParameterException
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+
+from conftest import spin_until
+from usv_common.geometry import time_to_ns, yaw_to_quaternion
+from usv_common.qos import CLOCK, LATCHED, RELIABLE
+from usv_control_pkg.controller_node import ControllerNode
+from usv_interfaces.msg import ControllerStatus, FaultStatus, ThrusterCommand, ThrusterFault
+from usv_sim_pkg.plant_simulator_node import PlantSimulatorNode
+
+LINE = {"reference.source": "line", "use_sim_time": True}
+
+
+class Harness:
+    """The controller plus a peer node that plays the plant: odometry in, commands out."""
+
+    def __init__(self, ctx, **params):
+        self.ctrl = ControllerNode(context=ctx, parameter_overrides=[
+            Parameter(k, value=v) for k, v in params.items()])
+        self.peer = Node("controller_test_peer", context=ctx)
+        self.cmds: list[ThrusterCommand] = []
+        self.status: list[ControllerStatus] = []
+        self.pred: list[Path] = []
+        self.peer.create_subscription(ThrusterCommand, "/usv/thrust_cmd", self.cmds.append, RELIABLE)
+        self.peer.create_subscription(ControllerStatus, "/controller/status", self.status.append, RELIABLE)
+        self.peer.create_subscription(Path, "/controller/prediction", self.pred.append, RELIABLE)
+        self.odom_pub = self.peer.create_publisher(Odometry, "/usv/odom", RELIABLE)
+        self.fault_pub = self.peer.create_publisher(FaultStatus, "/usv/fault", LATCHED)
+        self.path_pub = self.peer.create_publisher(Path, "/usv/reference_path", LATCHED)
+        self.clock_pub = self.peer.create_publisher(Clock, "/clock", CLOCK)
+        self.executor = SingleThreadedExecutor(context=ctx)
+        self.executor.add_node(self.ctrl)
+        self.executor.add_node(self.peer)
+        # the controller's subscriptions must be matched before the first message
+        assert self.spin_until(lambda: self.odom_pub.get_subscription_count() > 0
+                               and self.peer.count_publishers("/usv/thrust_cmd") > 0)
+
+    def spin_until(self, predicate, timeout=10.0):
+        return spin_until(self.executor, predicate, timeout)
+
+    def odom(self, stamp_ns: int, state=(0.0, 0.0, 0.0, 0.8, 0.0, 0.0)):
+        msg = Odometry()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        msg.header.frame_id, msg.child_frame_id = "map", "base_link"
+        x, y, psi, u, v, r = state
+        msg.pose.pose.position.x, msg.pose.pose.position.y = float(x), float(y)
+        msg.pose.pose.orientation = yaw_to_quaternion(psi) if math.isfinite(psi) else msg.pose.pose.orientation
+        if not math.isfinite(psi):
+            msg.pose.pose.orientation.z = math.nan
+        msg.twist.twist.linear.x, msg.twist.twist.linear.y = float(u), float(v)
+        msg.twist.twist.angular.z = float(r)
+        self.odom_pub.publish(msg)
+
+    def answered(self, n: int) -> bool:
+        return self.spin_until(lambda: len(self.cmds) >= n and len(self.status) >= n)
+
+    def close(self):
+        self.executor.shutdown()
+        self.ctrl.destroy_node()
+        self.peer.destroy_node()
+
+
+@pytest.fixture
+def harness(ros_context, request):
+    h = Harness(ros_context, **getattr(request, "param", LINE))
+    yield h
+    h.close()
+
+
+def stamps(msgs):
+    return [time_to_ns(m.header.stamp) for m in msgs]
+
+
+def test_each_odometry_gets_exactly_one_command_with_its_stamp(harness):
+    h = harness
+    sent = [k * 100_000_000 for k in range(1, 6)]
+    for k, stamp in enumerate(sent):
+        h.odom(stamp, (0.08 * k, 0.0, 0.0, 0.8, 0.0, 0.0))
+        assert h.answered(k + 1)
+    h.spin_until(lambda: False, timeout=0.3)  # nothing more arrives
+    assert stamps(h.cmds) == sent and stamps(h.status) == sent
+    assert all(s.ok and s.fallback == ControllerStatus.FALLBACK_NONE for s in h.status)
+    s = h.status[-1]
+    assert s.mode == "rbf_ftc" and s.solver_status == "success" and s.solve_time > 0
+    assert (s.commanded_left, s.commanded_right) == (h.cmds[-1].left, h.cmds[-1].right)
+    assert s.nn_residual > 0.0  # trained on the transitions
+    assert h.spin_until(lambda: len(h.pred) >= 5)
+    assert len(h.pred[-1].poses) == 21 and h.pred[-1].header.frame_id == "map"
+    assert time_to_ns(h.pred[-1].poses[1].header.stamp) - time_to_ns(h.pred[-1].header.stamp) == 100_000_000
+
+
+def test_republished_odometry_gets_the_same_answer_and_older_stamps_are_stale(harness):
+    h = harness
+    h.odom(1_000_000_000)
+    assert h.answered(1)
+    h.odom(1_000_000_000)  # the plant's republication before the first command
+    assert h.answered(2)
+    assert stamps(h.cmds) == [1_000_000_000] * 2
+    assert (h.cmds[0].left, h.cmds[0].right) == (h.cmds[1].left, h.cmds[1].right)
+    h.odom(500_000_000)
+    assert h.answered(3)
+    assert not h.status[2].ok and "stale odometry" in h.status[2].message
+    assert (h.cmds[2].left, h.cmds[2].right) == (0.0, 0.0)
+    h.odom(1_100_000_000)  # the loop goes on normally
+    assert h.answered(4) and h.status[3].ok
+
+
+def test_non_finite_odometry_gets_zero_thrust_and_the_node_keeps_running(harness):
+    h = harness
+    h.odom(100_000_000, (0.0, 0.0, 0.0, math.nan, 0.0, 0.0))
+    assert h.answered(1)
+    h.odom(200_000_000, (0.0, 0.0, math.nan, 0.8, 0.0, 0.0))
+    assert h.answered(2)
+    for s, c in zip(h.status, h.cmds):
+        assert not s.ok and s.fallback == ControllerStatus.FALLBACK_ZERO and "invalid state" in s.message
+        assert (c.left, c.right) == (0.0, 0.0)
+    h.odom(300_000_000)
+    assert h.answered(3) and h.status[2].ok
+
+
+@pytest.mark.parametrize("harness", [{"reference.source": "path"}], indirect=True)
+def test_path_reference_no_path_bad_path_and_goal(harness):
+    h = harness
+    h.odom(100_000_000)
+    assert h.answered(1)
+    assert not h.status[0].ok and "no reference" in h.status[0].message
+    assert (h.cmds[0].left, h.cmds[0].right) == (0.0, 0.0)
+
+    path = Path()
+    path.header.frame_id = "map"
+    for x in np.linspace(0.0, 20.0, 11):
+        ps = PoseStamped()
+        ps.pose.position.x = float(x)
+        path.poses.append(ps)
+    h.path_pub.publish(path)
+    assert h.spin_until(lambda: h.ctrl.core.has_path)
+    h.odom(200_000_000, (5.0, 1.0, 0.0, 0.8, 0.0, 0.0))
+    assert h.answered(2)
+    s = h.status[1]
+    assert s.ok and s.cross_track_error == pytest.approx(1.0) and s.progress == pytest.approx(5.0)
+    assert not s.goal_reached
+    h.odom(300_000_000, (19.5, 0.2, 0.0, 0.1, 0.0, 0.0))
+    assert h.answered(3) and h.status[2].goal_reached
+
+    bad = Path()
+    bad.header.frame_id = "odom"
+    bad.poses = path.poses
+    h.path_pub.publish(bad)
+    assert h.spin_until(lambda: not h.ctrl.core.has_path)
+    h.odom(400_000_000)
+    assert h.answered(4) and "no reference" in h.status[3].message
+
+
+def test_fault_messages_set_the_strategy_and_invalid_ones_are_rejected(harness):
+    h = harness
+    msg = FaultStatus()
+    msg.faults = [ThrusterFault(thruster=ThrusterFault.RIGHT, kind=ThrusterFault.PROPORTIONAL,
+                                effectiveness=0.5)]
+    h.fault_pub.publish(msg)
+    assert h.spin_until(lambda: h.ctrl.core.faults.right is not None)
+    assert h.ctrl.core.strategy().effectiveness.tolist() == [1.0, 0.5]
+    msg.faults = [ThrusterFault(thruster=ThrusterFault.LEFT, kind=ThrusterFault.PROPORTIONAL,
+                                effectiveness=1.5)]
+    h.fault_pub.publish(msg)
+    h.spin_until(lambda: False, timeout=0.5)
+    assert h.ctrl.core.faults.right is not None and h.ctrl.core.faults.left is None  # kept
+    h.fault_pub.publish(FaultStatus())  # healthy again
+    assert h.spin_until(lambda: h.ctrl.core.faults.right is None)
+
+
+@pytest.mark.parametrize("harness", [dict(LINE, odom_timeout=0.3)], indirect=True)
+def test_missing_odometry_in_lockstep_gives_an_error_status_and_zero_thrust(harness):
+    h = harness
+    h.odom(100_000_000)
+    assert h.answered(1)
+    assert h.spin_until(lambda: len(h.status) >= 2, timeout=3.0)
+    assert not h.status[1].ok and "no odometry" in h.status[1].message
+    assert (h.cmds[1].left, h.cmds[1].right) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("harness", [dict(LINE, timing="realtime", control_rate=10.0, odom_timeout=0.5)],
+                         indirect=True)
+def test_realtime_mode_runs_on_sim_time_and_refuses_stale_odometry(harness):
+    h = harness
+
+    def clock(t_ns):
+        h.clock_pub.publish(Clock(clock=Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)))
+
+    clock(1_000_000_000)
+    h.odom(1_000_000_000)
+    assert h.spin_until(lambda: any(s.ok for s in h.status), timeout=5.0)
+    # advance sim time by 0.1 s steps: roughly one command per 0.1 s of SIM time
+    n0 = len(h.cmds)
+    for k in range(1, 11):
+        clock(1_000_000_000 + k * 100_000_000)
+        h.spin_until(lambda: False, timeout=0.05)
+    assert 5 <= len(h.cmds) - n0 <= 12
+    # the odometry is now 1 s old in sim time (> odom_timeout): zero thrust and an error status
+    assert not h.status[-1].ok and "stale odometry" in h.status[-1].message
+    assert (h.cmds[-1].left, h.cmds[-1].right) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("param, value", [
+    ("mode", "pid"),
+    ("mpc.horizon", 0),
+    ("mpc.solver", "acados"),
+    ("rbf.width", -1.0),
+    ("rbf.feature_low", [0.0, 0.0]),
+    ("reference.cruise_speed", 0.0),
+    ("timing", "sometimes"),
+])
+def test_invalid_parameters_are_refused_at_start(ros_context, param, value):
+    with pytest.raises((ParameterException, InvalidParameterValueException, ValueError)) as info:
+        ControllerNode(context=ros_context, parameter_overrides=[Parameter(param, value=value)])
+    assert param in str(info.value) or param.split(".")[-1] in str(info.value)
+
+
+def test_closed_loop_with_the_plant_node_converges_and_holds_the_line_through_a_fault(ros_context):
+    """plant_simulator + controller in one executor (lock-step), S3 shortened: start 5 m off the
+    line, lambda = 0.5 on the right thruster published on /usv/fault once x >= 30 m."""
+    plant = PlantSimulatorNode(context=ros_context, on_finished=lambda: None, parameter_overrides=[
+        Parameter("initial_state", value=[0.0, 5.0, 0.0, 0.5, 0.0, 0.0]),
+        Parameter("max_sim_time", value=70.0), Parameter("command_timeout", value=5.0)])
+    ctrl = ControllerNode(context=ros_context, parameter_overrides=[
+        Parameter(k, value=v) for k, v in LINE.items()])
+    peer = Node("closed_loop_peer", context=ros_context)
+    odoms: list[Odometry] = []
+    status: list[ControllerStatus] = []
+    peer.create_subscription(Odometry, "/usv/odom", odoms.append, RELIABLE)
+    peer.create_subscription(ControllerStatus, "/controller/status", status.append, RELIABLE)
+    fault_pub = peer.create_publisher(FaultStatus, "/usv/fault", LATCHED)
+    executor = SingleThreadedExecutor(context=ros_context)
+    for n in (plant, ctrl, peer):
+        executor.add_node(n)
+    fault_at = None
+    try:
+        def step():
+            nonlocal fault_at
+            if fault_at is None and odoms and odoms[-1].pose.pose.position.x >= 30.0:
+                msg = FaultStatus()
+                msg.faults = [ThrusterFault(thruster=ThrusterFault.RIGHT, kind=ThrusterFault.PROPORTIONAL,
+                                            effectiveness=0.5)]
+                fault_pub.publish(msg)
+                fault_at = time_to_ns(odoms[-1].header.stamp) * 1e-9
+            return plant.finished
+        assert spin_until(executor, step, timeout=120.0)
+    finally:
+        executor.shutdown()
+        for n in (plant, ctrl, peer):
+            n.destroy_node()
+    assert plant.timeouts == 0 and plant.rejected_commands == 0
+    assert fault_at is not None and plant.plant.faults.right is not None
+    assert ctrl.core.faults.right is not None  # the controller learnt it from /usv/fault
+    t = np.array([time_to_ns(s.header.stamp) * 1e-9 for s in status])
+    ct = np.array([s.cross_track_error for s in status])
+    assert all(s.ok for s in status)
+    assert np.max(np.abs(ct[(t > 25.0) & (t < fault_at)])) < 0.3      # converged to the line
+    assert np.max(np.abs(ct[t >= fault_at])) < 0.3                      # held it through the fault
+    assert abs(plant.plant.state[1]) < 0.3
