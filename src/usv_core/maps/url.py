@@ -163,8 +163,7 @@ def _load_benchmark(url: str, seed_text: str) -> LoadedMap:
     scenario = benchmark_scenario(int(seed_text))
     return LoadedMap(map=scenario.map, url=url, kind="benchmark",
                      description=f"benchmark map seed {scenario.seed}: 500 x 500 m, "
-                                 f"{len(scenario.obstacles)} obstacles, "
-                                 f"{100 * scenario.obstacle_fraction:.1f} % blocked",
+                                 f"{len(scenario.obstacles)} obstacles",
                      start=scenario.start, goal=scenario.goal)
 
 
