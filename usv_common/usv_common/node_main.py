@@ -30,8 +30,15 @@ def run_node(make_node: Callable[[], Node], name: str, args: list[str] | None = 
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ParameterException, UsvError, ValueError) as exc:
-        print(f"[FATAL] [{name}]: refusing to start: {exc}", file=sys.stderr, flush=True)
-        code = 1
+        if rclpy.ok():
+            print(f"[FATAL] [{name}]: refusing to start: {exc}", file=sys.stderr, flush=True)
+            code = 1
+        # else: SIGINT / SIGTERM shut the context down while the node was being built (clean stop)
+    except Exception:
+        if rclpy.ok():
+            raise
+        # a signal shut the context down while the node was being built: rcl calls then fail
+        # with "context is invalid"; that is a clean stop, exit 0
     finally:
         if node is not None:
             shutdown_hook = getattr(node, "on_shutdown", None)

@@ -76,15 +76,18 @@ class RecorderNode(Node):
                             read_only=True)
         self.depth = p.int("queue_depth", 1000, "Subscription queue depth (messages) per topic",
                            lo=1, hi=100000, read_only=True)
-        self.writer = BagWriter(output or default_output(), flush_period=flush, compression=compression)
         self.subscribed: dict[str, str] = {}  # topic -> type
         self._skipped: set[str] = set()       # topics we cannot record (logged once)
-        wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(discovery, self._guarded(self._on_discover), clock=wall)
-        self.create_timer(flush, self._guarded(self._on_flush), clock=wall)
-        self.get_logger().info(f"recording {'all topics' if not self.selected else sorted(self.selected)} "
-                               f"to {self.writer.path}")
-        self._on_discover()
+        self.writer = BagWriter(output or default_output(), flush_period=flush, compression=compression)
+        try:
+            wall = Clock(clock_type=ClockType.STEADY_TIME)
+            self.create_timer(discovery, self._guarded(self._on_discover), clock=wall)
+            self.create_timer(flush, self._guarded(self._on_flush), clock=wall)
+            self.get_logger().info(f"recording {'all topics' if not self.selected else sorted(self.selected)} "
+                                   f"to {self.writer.path}")
+        except BaseException:
+            self.writer.close()  # e.g. a signal during start-up: leave a valid (empty) bag behind
+            raise
 
     # --- the one place where errors become log lines ---------------------------------------------
     def _guarded(self, callback):
