@@ -20,7 +20,7 @@ from usv_core.maps.scenario import load_scenario
 CELL = SHARED_DATA / "enc" / "US5AK5SI" / "US5AK5SI.000"
 PACKAGED = REPO / "src" / "usv_core" / "data" / "enc" / "US5AK5SI"
 
-ON_THE_SPIT = [(59.6020, -151.4150), (59.6010, -151.4110), (59.6040, -151.4180)]
+ON_THE_SPIT = [(59.6020, -151.4150), (59.6010, -151.4110), (59.6060, -151.4200)]
 OPEN_WATER = [(59.5950, -151.4200),   # Kachemak Bay, south of the spit (18 m)
               (59.6000, -151.4000),   # east of the spit's tip (55 m)
               (59.6060, -151.4080)]   # north-east of the spit, off the harbour (18 m)
@@ -50,6 +50,11 @@ def test_harbour_window_is_2000_by_1500_m_at_2_m(harbour):
 
 @pytest.mark.parametrize("lat,lon", ON_THE_SPIT)
 def test_points_on_the_spit_are_occupied(harbour, lat, lon):
+    import pyogrio
+    import shapely
+    wkb = pyogrio.raw.read(str(CELL), layer="LNDARE")[2]
+    land = shapely.union_all([g for g in shapely.from_wkb(wkb) if g.geom_type == "Polygon"])
+    assert land.contains(shapely.Point(lon, lat)), "test point must be charted land"
     assert occupied_at(harbour, lat, lon)
     assert harbour.map.clearance(harbour.to_map(lat, lon))[0] < -5.0   # well inside the land
 
