@@ -1,0 +1,258 @@
+"""What the four planners share: the planning context (map, validity checker, model, steering),
+the settings, the status enum, the result, and the `solve(termination) -> result` skeleton
+(OMPL's Planner::solve returning a PlannerStatus)."""
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+import time
+
+import numpy as np
+
+from usv_core.maps.occupancy import OccupancyMap
+from usv_core.planning import errors
+from usv_core.planning.cost import CostWeights, edge_cost
+from usv_core.planning.errors import InvalidRequestError
+from usv_core.planning.kinodynamic_model import KinodynamicLimits
+from usv_core.planning.problem import ProblemDefinition
+from usv_core.planning.state_space import PositionSpace
+from usv_core.planning.steering import SteeringFunction
+from usv_core.planning.termination import Termination, TerminationReason
+from usv_core.planning.trajectory import Trajectory
+from usv_core.planning.validity import ValidityChecker
+from usv_core.vessel import VesselConfig, load_vessel_config
+
+
+_BLOCK = 4096  # uniform samples drawn per Generator call
+
+
+class PlannerStatus(enum.Enum):
+    INVALID_START = "invalid start"            # start outside the map or too close to an obstacle
+    INVALID_GOAL = "invalid goal"              # goal outside the map or too close to an obstacle
+    TIMEOUT = "timeout"                        # deadline reached without reaching the goal region
+    ABORT = "abort"                            # canceled without reaching the goal region
+    APPROXIMATE_SOLUTION = "approximate solution"  # budget used up; only a path towards the goal
+    NO_SOLUTION = "no solution"                # budget used up and nothing usable (or post-processing failed)
+    EXACT_SOLUTION = "exact solution"          # a feasible trajectory into the goal region
+
+    @property
+    def solved(self) -> bool:
+        return self is PlannerStatus.EXACT_SOLUTION
+
+
+@dataclasses.dataclass(frozen=True)
+class PlannerSettings:
+    """Tunable parameters of the planners (units in the names or comments)."""
+
+    max_step: float = 50.0            # m, RRT steer range (eta)
+    goal_bias: float = 0.05           # probability of sampling the goal position
+    near_radius_scale: float = 1.0    # multiplies RRT*'s gamma (near radius, capped at max_step)
+    stop_at_first_solution: bool = False  # Alg. 1 "Break" on reaching the goal (else use all K)
+    weights: CostWeights = CostWeights()  # omega1..omega3 of eq. 11-12
+    cruise_speed: float | None = None     # m/s, steering speed; None = v_max
+    stop_at_goal: bool = True         # kinodynamic planners arrive in the goal region at rest
+    bias_ratio: int = 10              # RRT*-smart b: every b-th iteration samples at a beacon
+    beacon_radius: float = 10.0       # m, RRT*-smart R_beacons
+    bias_constant: float = 100.0      # B of eq. 10 (IntelligentBiasedSampling)
+    beacon_samples: int = 20          # k of Alg. 3 (samples per beacon)
+    feasible_point_attempts: int = 60 # FindFeasiblePoint samples per beacon
+    tree_growth: str = "rrt_star"     # kino_rrt_star_smart's Alg. 1 sampling: rrt_star | rrt_star_smart
+
+    def validate(self) -> "PlannerSettings":
+        def require(ok, msg):
+            if not ok:
+                raise InvalidRequestError(msg)
+        require(math.isfinite(self.max_step) and self.max_step > 0, f"max_step must be > 0 m, got {self.max_step}")
+        require(0.0 <= self.goal_bias < 1.0, f"goal_bias must be in [0, 1), got {self.goal_bias}")
+        require(math.isfinite(self.near_radius_scale) and self.near_radius_scale > 0,
+                f"near_radius_scale must be > 0, got {self.near_radius_scale}")
+        require(self.cruise_speed is None or (math.isfinite(self.cruise_speed) and self.cruise_speed > 0),
+                f"cruise_speed must be > 0 m/s, got {self.cruise_speed}")
+        require(int(self.bias_ratio) == self.bias_ratio and self.bias_ratio >= 1,
+                f"bias_ratio must be an integer >= 1, got {self.bias_ratio}")
+        require(math.isfinite(self.beacon_radius) and self.beacon_radius > 0,
+                f"beacon_radius must be > 0 m, got {self.beacon_radius}")
+        require(math.isfinite(self.bias_constant) and self.bias_constant > 0,
+                f"bias_constant B must be > 0, got {self.bias_constant}")
+        require(int(self.beacon_samples) == self.beacon_samples and self.beacon_samples >= 0,
+                f"beacon_samples must be an integer >= 0, got {self.beacon_samples}")
+        require(int(self.feasible_point_attempts) == self.feasible_point_attempts
+                and self.feasible_point_attempts >= 0,
+                f"feasible_point_attempts must be an integer >= 0, got {self.feasible_point_attempts}")
+        require(self.tree_growth in ("rrt_star", "rrt_star_smart"),
+                f"tree_growth must be 'rrt_star' or 'rrt_star_smart', got {self.tree_growth!r}")
+        return self
+
+
+class PlanningContext:
+    """Everything that depends only on the map and the vessel: built once per map."""
+
+    def __init__(self, occ_map: OccupancyMap, vessel: VesselConfig | None = None,
+                 check_step: float | None = None, cruise_speed: float | None = None):
+        vessel = vessel or load_vessel_config()
+        self.map = occ_map
+        self.vessel = vessel
+        self.validity = ValidityChecker(occ_map, vessel.hull.radius + vessel.hull.safety_margin, check_step)
+        self.space = PositionSpace.of_map(occ_map, self.validity.free_area)
+        self.limits = KinodynamicLimits.from_planning(vessel.planning, cruise_speed)
+
+    def with_cruise_speed(self, cruise_speed: float | None) -> KinodynamicLimits:
+        if cruise_speed is None:
+            return self.limits
+        return dataclasses.replace(self.limits, cruise_speed=float(cruise_speed))
+
+
+@dataclasses.dataclass
+class PlanResult:
+    status: PlannerStatus
+    message: str
+    planner: str
+    seed: int
+    trajectory: Trajectory | None = None
+    iterations: int = 0
+    tpbvp_calls: int = 0
+    planning_time: float = 0.0          # s, wall clock
+    path_length: float = math.nan       # m, driven distance of the trajectory
+    path_cost: float = math.nan         # eq. 11-12 summed over the trajectory's edges
+    termination: TerminationReason | None = None
+    first_solution_iteration: int | None = None
+    tree_edges: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 4)))
+    tree_size: int = 0
+    beacons: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 2)))
+    geometric_path: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 2)))
+    goal_distance: float = math.nan     # m, closest approach to the goal position
+    detail: str = ""                    # INVALID_START / INVALID_GOAL: 'outside_map' or 'occupied'
+
+    @property
+    def solved(self) -> bool:
+        return self.status.solved
+
+    def raise_for_status(self) -> "PlanResult":
+        """Raise the typed PlanningError of a failed result (the node maps those to codes)."""
+        s = self.status
+        if s is PlannerStatus.EXACT_SOLUTION:
+            return self
+        if s is PlannerStatus.INVALID_START:
+            raise (errors.StartOutsideMapError if self.detail == "outside_map"
+                   else errors.StartOccupiedError)(self.message)
+        if s is PlannerStatus.INVALID_GOAL:
+            raise (errors.GoalOutsideMapError if self.detail == "outside_map"
+                   else errors.GoalOccupiedError)(self.message)
+        if s is PlannerStatus.TIMEOUT:
+            raise errors.PlanningTimeoutError(self.message)
+        if s is PlannerStatus.ABORT:
+            raise errors.PlanningCanceledError(self.message)
+        raise errors.NoPathFoundError(self.message)
+
+
+class Planner:
+    """Base class: validates the problem, runs `_solve`, fills the result's common fields."""
+
+    name = "planner"
+    kinodynamic = False
+
+    def __init__(self, context: PlanningContext, problem: ProblemDefinition,
+                 settings: PlannerSettings | None = None, seed: int = 0):
+        if isinstance(seed, bool) or int(seed) != seed or seed < 0:
+            raise InvalidRequestError(f"seed must be an integer >= 0, got {seed!r}")
+        self.context = context
+        self.problem = problem
+        self.settings = (settings or PlannerSettings()).validate()
+        self.seed = int(seed)
+        self.rng = np.random.default_rng(self.seed)
+        self.validity = context.validity
+        self.space = context.space
+        self.limits = context.with_cruise_speed(self.settings.cruise_speed)
+        self.steering = SteeringFunction(self.limits)
+        self.weights = self.settings.weights
+        self.goal = problem.goal
+        self.iterations = 0
+        self.first_solution_iteration: int | None = None
+        self._u = np.zeros((0, 3))
+        self._k = _BLOCK
+
+    # --- the OMPL-shaped entry point --------------------------------------------------------------
+    def solve(self, termination: Termination) -> PlanResult:
+        termination.start()
+        t0 = time.perf_counter()
+        invalid = self._check_start_goal()
+        if invalid is not None:
+            invalid.planning_time = time.perf_counter() - t0
+            return invalid
+        result = self._solve(termination)
+        result.planning_time = time.perf_counter() - t0
+        result.iterations = self.iterations
+        result.tpbvp_calls = self.steering.calls
+        result.first_solution_iteration = self.first_solution_iteration
+        if result.trajectory is not None:
+            result.path_length = result.trajectory.length
+        return result
+
+    def _solve(self, termination: Termination) -> PlanResult:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _result(self, status: PlannerStatus, message: str, **kw) -> PlanResult:
+        return PlanResult(status=status, message=message, planner=self.name, seed=self.seed, **kw)
+
+    def _check_start_goal(self) -> PlanResult | None:
+        sx, sy = self.problem.start[:2]
+        gx, gy = self.goal.x, self.goal.y
+        clearance = self.validity.required_clearance
+        for what, status, (x, y) in (("start", PlannerStatus.INVALID_START, (sx, sy)),
+                                     ("goal", PlannerStatus.INVALID_GOAL, (gx, gy))):
+            if not self.validity.in_map([(x, y)])[0]:
+                return self._result(status, f"{what} ({x:.2f}, {y:.2f}) m lies outside the map", detail="outside_map")
+            if not self.validity.valid([(x, y)])[0]:
+                return self._result(status, f"{what} ({x:.2f}, {y:.2f}) m is in an obstacle or closer than "
+                                            f"{clearance:.2f} m (hull radius + safety margin) to one",
+                                    detail="occupied")
+        return None
+
+    # --- helpers shared by the tree planners --------------------------------------------------------
+    def uniform_sampling(self) -> tuple[float, float]:
+        """Uniform in the map bounds; the goal position with probability goal_bias.
+
+        Random numbers come from the seeded Generator in blocks (one call per _BLOCK samples).
+        """
+        if self._k == _BLOCK:
+            self._u = self.rng.random((_BLOCK, 3))
+            self._k = 0
+        u = self._u[self._k]
+        self._k += 1
+        if u[0] < self.settings.goal_bias:
+            return self.goal.x, self.goal.y
+        s = self.space
+        return s.x_min + u[1] * (s.x_max - s.x_min), s.y_min + u[2] * (s.y_max - s.y_min)
+
+    def near_radius(self, n: int) -> float:
+        """RRT*'s shrinking near radius gamma (log n / n)^(1/2), capped at the steer range."""
+        gamma = self.settings.near_radius_scale * 2.0 * math.sqrt(1.5) * math.sqrt(self.space.free_area / math.pi)
+        n = max(n, 2)
+        return min(gamma * math.sqrt(math.log(n) / n), self.settings.max_step)
+
+    def edges_collision_free(self, edges) -> np.ndarray:
+        """Bool per steering edge (EdgeBatch): every point along it is valid."""
+        if len(edges) == 0:
+            return np.zeros(0, dtype=bool)
+        pts, owner = self.steering.edge_points(edges, self.validity.check_step)
+        return self.validity.owners_valid(self.validity.valid(pts), owner, len(edges))
+
+    def edge_costs(self, edges) -> np.ndarray:
+        """Eq. 12 of solved edges: chord, heading deviation at the start, TPBVP duration."""
+        return edge_cost(np.column_stack((edges.x0, edges.y0)), edges.th0,
+                         np.column_stack((edges.x1, edges.y1)), edges.duration, self.weights)
+
+    def failure(self, reason: TerminationReason | None, goal_distance: float, **kw) -> PlanResult:
+        """The result when the goal region was not reached: status from the termination reason."""
+        where = f"closest approach {goal_distance:.1f} m from the goal (region radius {self.goal.radius:.1f} m)"
+        if reason is TerminationReason.DEADLINE:
+            return self._result(PlannerStatus.TIMEOUT, f"time limit reached after {self.iterations} "
+                                f"iterations without reaching the goal region; {where}", termination=reason,
+                                goal_distance=goal_distance, **kw)
+        if reason is TerminationReason.CANCELED:
+            return self._result(PlannerStatus.ABORT, f"canceled after {self.iterations} iterations",
+                                termination=reason, goal_distance=goal_distance, **kw)
+        status = PlannerStatus.APPROXIMATE_SOLUTION if math.isfinite(goal_distance) else PlannerStatus.NO_SOLUTION
+        return self._result(status, f"no feasible path into the goal region within {self.iterations} "
+                            f"iterations; {where}", termination=reason, goal_distance=goal_distance, **kw)

@@ -1,0 +1,139 @@
+"""The planning model of SPEC §2 (paper eq. 6): a unicycle with acceleration inputs.
+
+State X = [x, y, theta, v, w] (m, m, rad, m/s, rad/s), controls u = [u1, u2] (m/s^2, rad/s^2):
+
+    x' = v cos(theta),  y' = v sin(theta),  theta' = w,  v' = u1,  w' = u2
+    a_min <= u1 <= a_max,  alpha_min <= u2 <= alpha_max,  0 <= v <= v_max,  |w| <= w_max
+
+Trajectories are piecewise-constant controls ("phases"). A phase with u1 = 0 (constant speed)
+or with u2 = w = 0 (straight line) integrates in closed form (Fresnel integrals for the clothoid
+arcs), which is what the steering function produces; `propagate_rk4` integrates any phase
+numerically (the OMPL control-based baseline uses it).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from scipy.special import fresnel
+
+from usv_core.errors import ConfigError
+from usv_core.vessel import PlanningLimits
+
+STATE_DIM = 5
+X, Y, THETA, V, W = range(STATE_DIM)
+
+
+@dataclasses.dataclass(frozen=True)
+class KinodynamicLimits:
+    """Bounds of the planning model, plus the cruise speed the planners steer at."""
+
+    v_max: float      # m/s
+    w_max: float      # rad/s
+    a_min: float      # m/s^2 (< 0)
+    a_max: float      # m/s^2 (> 0)
+    alpha_min: float  # rad/s^2 (< 0)
+    alpha_max: float  # rad/s^2 (> 0)
+    cruise_speed: float  # m/s, 0 < cruise_speed <= v_max
+
+    def __post_init__(self):
+        for name in ("v_max", "w_max", "a_max", "alpha_max", "cruise_speed"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ConfigError(f"planning limit '{name}' must be a finite number > 0, got {value}")
+        for name in ("a_min", "alpha_min"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value < 0):
+                raise ConfigError(f"planning limit '{name}' must be a finite number < 0, got {value}")
+        if self.cruise_speed > self.v_max:
+            raise ConfigError(f"cruise_speed ({self.cruise_speed} m/s) must be <= v_max ({self.v_max} m/s)")
+
+    @classmethod
+    def from_planning(cls, limits: PlanningLimits, cruise_speed: float | None = None) -> "KinodynamicLimits":
+        """From the vessel configuration's planning block; cruise speed defaults to v_max."""
+        return cls(v_max=limits.v_max, w_max=limits.w_max, a_min=limits.a_min, a_max=limits.a_max,
+                   alpha_min=limits.alpha_min, alpha_max=limits.alpha_max,
+                   cruise_speed=limits.v_max if cruise_speed is None else float(cruise_speed))
+
+    @property
+    def alpha_turn(self) -> float:
+        """Angular acceleration magnitude (rad/s^2) used for both ramps of a turn (symmetric)."""
+        return min(self.alpha_max, -self.alpha_min)
+
+
+def state_derivative(state, control) -> np.ndarray:
+    """dX/dt of eq. 6 for X = [x, y, theta, v, w] and u = [u1, u2]."""
+    _, _, theta, v, w = (float(c) for c in state)
+    return np.array([v * math.cos(theta), v * math.sin(theta), w, float(control[0]), float(control[1])])
+
+
+def propagate_rk4(state, control, duration: float, max_step: float = 0.01) -> np.ndarray:
+    """Integrate eq. 6 from `state` under constant `control` for `duration` s (RK4, step <= max_step)."""
+    x = np.asarray(state, dtype=float).copy()
+    n = max(1, int(math.ceil(duration / max_step)))
+    h = duration / n
+    for _ in range(n):
+        k1 = state_derivative(x, control)
+        k2 = state_derivative(x + 0.5 * h * k1, control)
+        k3 = state_derivative(x + 0.5 * h * k2, control)
+        k4 = state_derivative(x + h * k3, control)
+        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x
+
+
+def integrate_phase(state, u1: float, u2: float, t) -> np.ndarray:
+    """Exact states (len(t), 5) after t >= 0 seconds of the phase (u1, u2) from `state`.
+
+    Closed form for the two phase kinds the steering function emits: constant speed (u1 = 0:
+    straight line, circular arc or clothoid) and straight-line speed change (u2 = 0 and w = 0).
+    Raises ValueError for other phases (use propagate_rk4).
+    """
+    x0, y0, th0, v0, w0 = (float(c) for c in state)
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    out = np.empty((t.size, STATE_DIM))
+    if u1 == 0.0:
+        out[:, V] = v0
+        out[:, W] = w0 + u2 * t
+        out[:, THETA] = th0 + w0 * t + 0.5 * u2 * t * t
+        if v0 == 0.0:
+            out[:, X], out[:, Y] = x0, y0
+        elif u2 == 0.0 and w0 == 0.0:
+            out[:, X] = x0 + v0 * t * math.cos(th0)
+            out[:, Y] = y0 + v0 * t * math.sin(th0)
+        elif u2 == 0.0:
+            out[:, X] = x0 + v0 / w0 * (np.sin(out[:, THETA]) - math.sin(th0))
+            out[:, Y] = y0 - v0 / w0 * (np.cos(out[:, THETA]) - math.cos(th0))
+        else:
+            dx, dy = _clothoid_displacement(th0, w0, u2, t)
+            out[:, X] = x0 + v0 * dx
+            out[:, Y] = y0 + v0 * dy
+        return out
+    if u2 == 0.0 and w0 == 0.0:
+        dist = v0 * t + 0.5 * u1 * t * t
+        out[:, X] = x0 + dist * math.cos(th0)
+        out[:, Y] = y0 + dist * math.sin(th0)
+        out[:, THETA] = th0
+        out[:, V] = v0 + u1 * t
+        out[:, W] = 0.0
+        return out
+    raise ValueError("integrate_phase: no closed form for a phase with u1 != 0 while turning "
+                     f"(u1={u1}, u2={u2}, w0={w0}); use propagate_rk4")
+
+
+def _clothoid_displacement(th0, w0, u2, t):
+    """Unit-speed displacement int_0^t (cos, sin)(th0 + w0 s + u2 s^2 / 2) ds for u2 != 0.
+
+    Completing the square turns the heading into th_c + u2/2 (s + w0/u2)^2, a Fresnel integral.
+    Arguments broadcast (arrays of turns and times).
+    """
+    u2 = np.asarray(u2, dtype=float)
+    a = np.abs(u2)
+    k = np.sqrt(math.pi / a)
+    shift = w0 / u2
+    th_c = th0 - 0.5 * w0 * w0 / u2
+    s1, c1 = fresnel((t + shift) / k)
+    s0, c0 = fresnel(shift / k)
+    dc, ds = c1 - c0, np.sign(u2) * (s1 - s0)
+    cos_c, sin_c = np.cos(th_c), np.sin(th_c)
+    return k * (cos_c * dc - sin_c * ds), k * (sin_c * dc + cos_c * ds)

@@ -1,0 +1,61 @@
+"""Planner termination condition (OMPL's PlannerTerminationCondition): iteration cap, wall-clock
+deadline and a cancel flag, checked once per iteration."""
+from __future__ import annotations
+
+import enum
+import math
+import threading
+import time
+
+from usv_core.planning.errors import InvalidRequestError
+
+
+class TerminationReason(enum.Enum):
+    ITERATIONS = "iterations"   # the sample budget K is used up
+    DEADLINE = "deadline"       # the time limit is reached
+    CANCELED = "canceled"       # the cancel flag is set
+
+
+class Termination:
+    """Stop after `max_iterations` samples, `time_limit` wall seconds, or when `cancel` is set.
+
+    The clock starts at `start()` (called by Planner.solve); `reason(i)` returns why iteration i
+    must not run, or None to continue.
+    """
+
+    def __init__(self, max_iterations: int, time_limit: float = math.inf,
+                 cancel: threading.Event | None = None):
+        if isinstance(max_iterations, bool) or int(max_iterations) != max_iterations or max_iterations < 1:
+            raise InvalidRequestError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
+        if not (time_limit > 0):  # also refuses NaN
+            raise InvalidRequestError(f"time_limit must be > 0 s, got {time_limit!r}")
+        self.max_iterations = int(max_iterations)
+        self.time_limit = float(time_limit)
+        self.cancel = cancel if cancel is not None else threading.Event()
+        self._deadline = math.inf
+        self.started_at = 0.0
+
+    def start(self) -> "Termination":
+        self.started_at = time.monotonic()
+        self._deadline = self.started_at + self.time_limit
+        return self
+
+    def elapsed(self) -> float:
+        return time.monotonic() - self.started_at
+
+    def reason(self, iteration: int) -> TerminationReason | None:
+        if self.cancel.is_set():
+            return TerminationReason.CANCELED
+        if iteration >= self.max_iterations:
+            return TerminationReason.ITERATIONS
+        if time.monotonic() >= self._deadline:
+            return TerminationReason.DEADLINE
+        return None
+
+    def interrupted(self) -> TerminationReason | None:
+        """Deadline or cancel only (for the post-processing steps after the tree growth)."""
+        if self.cancel.is_set():
+            return TerminationReason.CANCELED
+        if time.monotonic() >= self._deadline:
+            return TerminationReason.DEADLINE
+        return None
