@@ -1,0 +1,134 @@
+"""fault_injector: thruster faults from a schedule (by sim time, position or distance travelled) and
+on request (/inject_fault), published on the latched /usv/fault on every change and once at start.
+
+The schedule is the `schedule` string-array parameter, one fault per string (format in
+usv_core.fault_schedule), e.g. ['right proportional 0.5 x>=75']. Triggers are evaluated on each
+/usv/odom sample against its header stamp (sim time) and pose, so in lock-step the onset is
+deterministic to one control period. The FaultStatus stamp is the odometry time that fired it
+(manual injections: the node clock, i.e. sim time with use_sim_time).
+"""
+from __future__ import annotations
+
+import functools
+
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+
+from usv_common.geometry import time_to_seconds
+from usv_common.node_main import run_node
+from usv_common.params import ParamDeclarer
+from usv_common.qos import LATCHED, RELIABLE
+from usv_core.errors import UsvError
+from usv_core.fault_schedule import FaultInjector, parse_schedule
+from usv_core.faults import FaultError, FaultKind, ThrusterFault as CoreFault
+from usv_core.vessel import load_vessel_config
+from usv_interfaces.msg import FaultStatus, ThrusterFault
+from usv_interfaces.srv import InjectFault
+
+NAME = "fault_injector"
+
+#: FaultError.field -> InjectFault error code: the one place requests' errors become codes.
+ERROR_CODES = {
+    "thruster": InjectFault.Response.INVALID_THRUSTER,
+    "kind": InjectFault.Response.INVALID_KIND,
+    "effectiveness": InjectFault.Response.INVALID_EFFECTIVENESS,
+    "max_thrust": InjectFault.Response.INVALID_MAX_THRUST,
+}
+
+
+def _describe(fault: CoreFault) -> str:
+    if fault.kind is FaultKind.PROPORTIONAL:
+        return f"{fault.thruster.name.lower()} proportional lambda={fault.effectiveness:g}"
+    if fault.kind is FaultKind.LIMITING:
+        return f"{fault.thruster.name.lower()} limiting T_fault_max={fault.max_thrust:g} N"
+    return f"{fault.thruster.name.lower()} healthy"
+
+
+class FaultInjectorNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__(NAME, **kwargs)
+        p = ParamDeclarer(self)
+        vessel_path = p.str("vessel_config", "", "Vessel YAML path (empty = packaged default): the healthy "
+                            "thrust maximum bounds T_fault_max", read_only=True)
+        entries = p.strs("schedule", [], "Scheduled faults, one per string: '<left|right> "
+                         "<proportional|limiting|none> [value] <t|x|y|distance><>=|<=><number>', "
+                         "e.g. 'right proportional 0.5 x>=75'", read_only=True)
+        self.thrusters = load_vessel_config(vessel_path or None).thrusters
+        self.injector = FaultInjector(parse_schedule(entries, self.thrusters))
+        self.published: list[FaultStatus] = []  # every status sent (for tests and the log)
+        self._pub = self.create_publisher(FaultStatus, "/usv/fault", LATCHED)
+        self.create_subscription(Odometry, "/usv/odom", self._guarded(self._on_odom), RELIABLE)
+        self.create_service(InjectFault, "/inject_fault", self._on_inject)
+        self._publish(self.get_clock().now().to_msg())
+        self.get_logger().info(f"{len(entries)} scheduled fault(s): {entries or 'none'}; /usv/fault: healthy")
+
+    def _guarded(self, callback):
+        @functools.wraps(callback)
+        def wrapper(*args):
+            try:
+                callback(*args)
+            except UsvError as exc:
+                self.get_logger().error(f"{callback.__name__}: {exc}")
+            except Exception as exc:  # noqa: BLE001 - the catch-all: log, keep running
+                self.get_logger().error(f"{callback.__name__}: unexpected {type(exc).__name__}: {exc}")
+        return wrapper
+
+    # --- schedule --------------------------------------------------------------------------------------
+    def _on_odom(self, msg: Odometry) -> None:
+        p = msg.pose.pose.position
+        before = self.injector.state
+        fired = self.injector.on_odometry(time_to_seconds(msg.header.stamp), p.x, p.y)
+        for entry in fired:
+            self.get_logger().warning(f"scheduled fault '{entry.text}' fired at t = "
+                                      f"{time_to_seconds(msg.header.stamp):.2f} s, x = {p.x:.2f} m, y = {p.y:.2f} m, "
+                                      f"travelled {self.injector.distance:.1f} m: {_describe(entry.fault)}")
+        if self.injector.state != before:
+            self._publish(msg.header.stamp)
+
+    # --- /inject_fault -------------------------------------------------------------------------------
+    def _on_inject(self, request: InjectFault.Request, response: InjectFault.Response) -> InjectFault.Response:
+        """Validate and apply; every failure becomes an error code here, nothing escapes."""
+        try:
+            if request.clear_all:
+                changed = self.injector.clear_all()
+                what = "all faults cleared"
+            else:
+                f = request.fault
+                fault = CoreFault.validated(f.thruster, f.kind, f.effectiveness, f.max_thrust, self.thrusters)
+                changed = self.injector.apply(fault)
+                what = _describe(fault)
+            if changed:
+                self._publish(self.get_clock().now().to_msg())
+            self.get_logger().info(f"/inject_fault: {what}{'' if changed else ' (no change)'}")
+            response.error_code, response.error_msg = InjectFault.Response.SUCCESS, ""
+        except FaultError as exc:
+            response.error_code = ERROR_CODES.get(exc.field, InjectFault.Response.UNKNOWN)
+            response.error_msg = str(exc)
+            self.get_logger().warning(f"/inject_fault refused: {exc}")
+        except Exception as exc:  # noqa: BLE001 - the catch-all: log, answer UNKNOWN
+            response.error_code = InjectFault.Response.UNKNOWN
+            response.error_msg = f"unexpected {type(exc).__name__}: {exc}"
+            self.get_logger().error(f"/inject_fault: {response.error_msg}")
+        return response
+
+    # --- output ------------------------------------------------------------------------------------------
+    def _publish(self, stamp) -> None:
+        status = FaultStatus()
+        status.header.stamp = stamp
+        for f in self.injector.state.faults:
+            status.faults.append(ThrusterFault(thruster=int(f.thruster), kind=int(f.kind),
+                                               effectiveness=float(f.effectiveness),
+                                               max_thrust=float(f.max_thrust) if f.kind is FaultKind.LIMITING else 0.0))
+        self._pub.publish(status)
+        self.published.append(status)
+        if status.faults:
+            self.get_logger().info(f"/usv/fault: {[_describe(f) for f in self.injector.state.faults]}")
+
+
+def main(args=None):
+    return run_node(lambda: FaultInjectorNode(), NAME, args)
+
+
+if __name__ == "__main__":
+    import sys
+    sys.exit(main())
