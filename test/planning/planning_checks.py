@@ -17,7 +17,7 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
-BOUND_TOL = 1e-9
+BOUND_TOL = 0.0  # the bounds hold exactly
 
 
 def _rk4(state, u1, u2, duration, h=0.02):

@@ -171,7 +171,7 @@ def test_rewire_edges_falls_back_to_stopping_at_a_beacon():
     assert ctx.validity.polyline_valid(beacons)
     edges = planner.rewire_edges(beacons)
     traj = Trajectory.from_phases(problem.start_state, [planner.steering.phases(e, 0) for e in edges],
-                                  ctx.limits.v_max)
+                                  ctx.limits.v_max, ctx.limits.w_max)
     check_dynamics(traj, problem.start_state, ctx.limits)
     check_clearance(traj, ctx.map, ctx.validity.required_clearance)
     check_goal(traj, problem.goal, stop=True)

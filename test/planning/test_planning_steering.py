@@ -64,7 +64,7 @@ def test_free_heading_edges_reach_the_target_within_bounds(steering, limits):
         assert abs(math.remainder(end[2] - edges.th1[i], 2 * math.pi)) < 1e-6
         assert end[3] == pytest.approx(edges.v1[i], abs=1e-9) and abs(end[4]) < 1e-9
         # the arrival heading points along the final straight: the target is dead ahead of it
-        traj = Trajectory.from_phases([*starts[i], 0.0], [phases], limits.v_max)
+        traj = Trajectory.from_phases([*starts[i], 0.0], [phases], limits.v_max, limits.w_max)
         v = traj.states_at(np.linspace(0, traj.duration, 400))[:, 3]
         assert v.min() >= 0.0 and v.max() <= limits.v_max
 
@@ -132,7 +132,7 @@ def test_edge_points_lie_on_the_edge_and_are_dense(steering, limits):
     sub = edges.take(idx)
     pts, owner = steering.edge_points(sub, 0.5)
     for k, i in enumerate(idx):
-        traj = Trajectory.from_phases([*starts[i], 0.0], [steering.phases(edges, i)], limits.v_max)
+        traj = Trajectory.from_phases([*starts[i], 0.0], [steering.phases(edges, i)], limits.v_max, limits.w_max)
         dense = traj.states_at(np.linspace(0, traj.duration, 20000))[:, :2]
         mine = pts[owner == k]
         gaps = np.hypot(*np.diff(mine, axis=0).T)

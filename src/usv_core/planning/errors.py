@@ -43,3 +43,7 @@ class PlanningTimeoutError(PlanningError):
 
 class PlanningCanceledError(PlanningError):
     """Planning was canceled (e.g. the node is shutting down)."""
+
+
+class NoMapError(PlanningError):
+    """No map is known yet to plan on."""

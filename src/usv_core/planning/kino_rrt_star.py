@@ -49,7 +49,7 @@ class KinoRRTStar(Planner):
                                 "stop there without a collision", termination=reason, **display)
         edges, path_idx = solution
         traj = Trajectory.from_phases(self.problem.start_state, [self.steering.phases(e, 0) for e in edges],
-                                      self.limits.v_max)
+                                      self.limits.v_max, self.limits.w_max)
         cost = path_cost(traj.waypoints, traj.edge_durations, self.weights)
         end = traj.knot_states[-1]
         return self._result(PlannerStatus.EXACT_SOLUTION, f"{len(edges)} kinodynamic edges",

@@ -79,7 +79,7 @@ class KinoRRTStarSmart(RRTStarSmart):
             return self._result(PlannerStatus.NO_SOLUTION, f"rewire_edges failed: {exc}", termination=reason,
                                 geometric_path=beacons, **display)
         traj = Trajectory.from_phases(self.problem.start_state, [self.steering.phases(e, 0) for e in edges],
-                                      self.limits.v_max)
+                                      self.limits.v_max, self.limits.w_max)
         cost = path_cost(traj.waypoints, traj.edge_durations, self.weights)
         end = traj.knot_states[-1]
         return self._result(PlannerStatus.EXACT_SOLUTION,

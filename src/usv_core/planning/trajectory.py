@@ -25,12 +25,18 @@ class Trajectory:
     waypoints: np.ndarray     # (k, 5) states at the path's vertices (edge ends), start first
     waypoint_times: np.ndarray  # (k,) s
     kinodynamic: bool         # True: integrated controls within the model bounds
+    v_max: float = math.inf   # m/s, speed bound (sampled speeds are snapped onto it within 1e-9)
+    w_max: float = math.inf   # rad/s, yaw-rate bound (likewise)
 
     # --- construction ------------------------------------------------------------------------------
     @classmethod
     def from_phases(cls, start_state, edges_phases: list[list[tuple[float, float, float]]],
-                    v_max: float) -> "Trajectory":
-        """Integrate the phases of consecutive edges from `start_state` (exact closed forms)."""
+                    v_max: float, w_max: float) -> "Trajectory":
+        """Integrate the phases of consecutive edges from `start_state` (exact closed forms).
+
+        The controls keep v in [0, v_max] and |w| <= w_max exactly; floating-point rounding of the
+        closed forms (~1e-15) is snapped back onto the bounds so that samples satisfy them too.
+        """
         state = np.asarray(start_state, dtype=float).copy()
         times, states, phases = [0.0], [state.copy()], []
         waypoints, waypoint_times = [state.copy()], [0.0]
@@ -42,10 +48,8 @@ class Trajectory:
                 state = integrate_phase(state, u1, u2, [duration])[0]
                 if abs(state[W]) < 1e-12:       # end of a turn: the yaw rate returns to 0 exactly
                     state[W] = 0.0
-                if -1e-12 < state[V] < 0.0:
-                    state[V] = 0.0
-                if v_max < state[V] < v_max + 1e-12:
-                    state[V] = v_max
+                state[V] = _snap(np.array([state[V]]), 0.0, v_max)[0]
+                state[W] = _snap(np.array([state[W]]), -w_max, w_max)[0]
                 t += duration
                 times.append(t)
                 states.append(state.copy())
@@ -53,7 +57,7 @@ class Trajectory:
             waypoints.append(state.copy())
             waypoint_times.append(t)
         return cls(np.array(times), np.array(states), np.array(phases, dtype=float).reshape(-1, 3),
-                   np.array(waypoints), np.array(waypoint_times), True)
+                   np.array(waypoints), np.array(waypoint_times), True, float(v_max), float(w_max))
 
     @classmethod
     def from_polyline(cls, points, speed: float, start_heading: float) -> "Trajectory":
@@ -108,6 +112,8 @@ class Trajectory:
             sel = k == phase
             _, u1, u2 = self.phases[phase]
             out[sel] = integrate_phase(self.knot_states[phase], u1, u2, t[sel] - self.knot_times[phase])
+        out[:, V] = _snap(out[:, V], 0.0, self.v_max)
+        out[:, W] = _snap(out[:, W], -self.w_max, self.w_max)
         return out
 
     def sample(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -119,3 +125,9 @@ class Trajectory:
         if times[-1] < self.duration - 1e-9:
             times = np.append(times, self.duration)
         return times, self.states_at(times)
+
+
+def _snap(values: np.ndarray, lo: float, hi: float, tol: float = 1e-9) -> np.ndarray:
+    """Values within `tol` outside [lo, hi] (floating-point rounding) put on the bound."""
+    values = np.where((values < lo) & (values > lo - tol), lo, values)
+    return np.where((values > hi) & (values < hi + tol), hi, values)

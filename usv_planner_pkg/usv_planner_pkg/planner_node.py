@@ -1,0 +1,292 @@
+"""planner: the /plan_path service (usv_interfaces/srv/PlanPath) on the current /map.
+
+A thin wrapper of usv_core.planning: it converts the request and parameters into a problem, a
+planner and a termination condition, and the result into the response, /usv/reference_path
+(nav_msgs/Path, latched; pose stamps = planned times from the start) and /planner/tree
+(visualization_msgs/MarkerArray: tree, beacons, trajectory).
+
+Concurrency: the service runs in a reentrant callback group on a multi-threaded executor, so
+while one request plans, a second one is answered at once with BUSY and /map updates are still
+taken. A new map is converted (distance transform) in its own callback group; a planning request
+keeps the map it started with. On shutdown the cancel flag stops a running plan (CANCELED).
+
+Typed errors become error codes in ONE place (`_ERROR_CODES` / `_plan`), with a final catch-all
+that logs and answers UNKNOWN; no exception leaves a callback.
+"""
+from __future__ import annotations
+
+import math
+import threading
+
+from geometry_msgs.msg import Point, PoseStamped
+from nav_msgs.msg import OccupancyGrid, Path
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.node import Node
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+from usv_common.geometry import quaternion_to_yaw, seconds_to_time, yaw_to_quaternion
+from usv_common.map_msgs import grid_to_map
+from usv_common.node_main import run_node
+from usv_common.params import ParamDeclarer
+from usv_common.qos import LATCHED
+from usv_core.errors import UsvError
+from usv_core.maps.occupancy import MapError
+from usv_core.planning import (PLANNER_NAMES, CostWeights, PlannerSettings, PlanningContext,
+                               PlanResult, ProblemDefinition, Termination, make_planner)
+from usv_core.planning import errors
+from usv_core.vessel import load_vessel_config
+from usv_interfaces.srv import PlanPath
+
+NAME = "planner"
+R = PlanPath.Response
+
+#: The one mapping from typed planning errors to PlanPath error codes.
+_ERROR_CODES = (
+    (errors.NoMapError, R.NO_MAP),
+    (errors.StartOutsideMapError, R.START_OUTSIDE_MAP),
+    (errors.StartOccupiedError, R.START_OCCUPIED),
+    (errors.GoalOutsideMapError, R.GOAL_OUTSIDE_MAP),
+    (errors.GoalOccupiedError, R.GOAL_OCCUPIED),
+    (errors.NoPathFoundError, R.NO_VALID_PATH),
+    (errors.PlanningTimeoutError, R.TIMEOUT),
+    (errors.PlanningCanceledError, R.CANCELED),
+    (errors.UnknownPlannerError, R.UNKNOWN_PLANNER),
+    (errors.InvalidRequestError, R.INVALID_REQUEST),
+)
+
+
+class PlannerNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__(NAME, **kwargs)
+        p = ParamDeclarer(self)
+        ro = {"read_only": True}
+        d = PlannerSettings()
+        self.default_planner = p.str("default_planner", "kino_rrt_star_smart",
+                                     "Planner when the request names none", choices=PLANNER_NAMES, **ro)
+        self.default_iterations = p.int("default_max_iterations", 5000,
+                                        "Samples K when the request gives 0", lo=1, hi=10_000_000, **ro)
+        self.iterations_cap = p.int("max_iterations_cap", 200_000, "Node-side cap on a request's "
+                                    "max_iterations (larger values are reduced to it)", lo=1,
+                                    hi=100_000_000, **ro)
+        self.default_time_limit = p.float("default_time_limit", 10.0, "Planning time limit (s) when "
+                                          "the request gives 0", lo=0.01, hi=3600.0, **ro)
+        self.time_limit_cap = p.float("max_time_limit", 60.0, "Node-side cap on a request's "
+                                      "time_limit (s)", lo=0.01, hi=3600.0, **ro)
+        self.default_goal_radius = p.float("default_goal_radius", 10.0, "Goal region radius (m) when "
+                                           "the request gives 0", lo=0.01, hi=1e4, **ro)
+        self.default_seed = p.int("default_seed", 1, "RNG seed when the request gives 0 (recorded "
+                                  "in the response)", lo=0, hi=2**32 - 1, **ro)
+        cruise = p.float("cruise_speed", 0.0, "Steering speed (m/s); 0 = the vessel's v_max",
+                         lo=0.0, hi=100.0, **ro)
+        check_step = p.float("check_step", 0.0, "Collision-check spacing along motions (m); "
+                             "0 = half a map cell", lo=0.0, hi=100.0, **ro)
+        self.settings = PlannerSettings(
+            max_step=p.float("max_step", d.max_step, "RRT steer range eta (m)", lo=0.1, hi=1e4, **ro),
+            goal_bias=p.float("goal_bias", d.goal_bias, "Probability of sampling the goal position",
+                              lo=0.0, hi=0.99, **ro),
+            near_radius_scale=p.float("near_radius_scale", d.near_radius_scale, "Multiplier of "
+                                      "RRT*'s near radius gamma (-)", lo=0.01, hi=100.0, **ro),
+            stop_at_first_solution=p.bool("stop_at_first_solution", d.stop_at_first_solution,
+                                          "Stop the tree growth when the goal region is first "
+                                          "reached (Alg. 1 'Break') instead of using all K samples", **ro),
+            weights=CostWeights(
+                omega1=p.float("omega1", d.weights.omega1, "Eq. 12 weight of distance (1/m)",
+                               lo=0.0, hi=1e6, **ro),
+                omega2=p.float("omega2", d.weights.omega2, "Eq. 12 weight of heading deviation "
+                               "(1/rad)", lo=0.0, hi=1e6, **ro),
+                omega3=p.float("omega3", d.weights.omega3, "Eq. 12 weight of travel time (1/s)",
+                               lo=0.0, hi=1e6, **ro)),
+            cruise_speed=cruise if cruise > 0.0 else None,
+            stop_at_goal=p.bool("stop_at_goal", d.stop_at_goal, "Kinodynamic planners arrive in "
+                                "the goal region at rest", **ro),
+            bias_ratio=p.int("bias_ratio", d.bias_ratio, "RRT*-smart: every b-th sample after the "
+                             "first path is drawn around a beacon", lo=1, hi=10_000, **ro),
+            beacon_radius=p.float("beacon_radius", d.beacon_radius, "RRT*-smart beacon sampling "
+                                  "radius (m)", lo=0.01, hi=1e4, **ro),
+            bias_constant=p.float("bias_constant", d.bias_constant, "B of eq. 10 (bias radius "
+                                  "sqrt(|X_free| / (pi B n)))", lo=1e-6, hi=1e9, **ro),
+            beacon_samples=p.int("beacon_samples", d.beacon_samples, "k of Alg. 3: intelligent "
+                                 "biased samples per beacon", lo=0, hi=10_000, **ro),
+            feasible_point_attempts=p.int("feasible_point_attempts", d.feasible_point_attempts,
+                                          "FindFeasiblePoint samples per unreachable beacon",
+                                          lo=0, hi=10_000, **ro),
+            tree_growth=p.str("tree_growth", d.tree_growth, "Sampling of the proposed planner's "
+                              "Alg. 1 tree", choices=("rrt_star", "rrt_star_smart"), **ro),
+        ).validate()
+        self.path_period = p.float("path_sample_period", 0.5, "Time between the poses of the "
+                                   "returned trajectory (s)", lo=0.01, hi=60.0, **ro)
+        self.max_marker_edges = p.int("tree_marker_max_edges", 20_000, "Tree edges drawn on "
+                                      "/planner/tree at most", lo=0, hi=10_000_000, **ro)
+        vessel_path = p.str("vessel_config", "", "Vessel YAML path (empty = packaged default)", **ro)
+        self.vessel = load_vessel_config(vessel_path or None)
+        self.check_step = check_step if check_step > 0.0 else None
+
+        self._context: PlanningContext | None = None
+        self._busy = threading.Lock()
+        self._cancel = threading.Event()
+        self._path_pub = self.create_publisher(Path, "/usv/reference_path", LATCHED)
+        self._tree_pub = self.create_publisher(MarkerArray, "/planner/tree", LATCHED)
+        self.create_subscription(OccupancyGrid, "/map", self._on_map, LATCHED,
+                                 callback_group=MutuallyExclusiveCallbackGroup())
+        self.create_service(PlanPath, "/plan_path", self._on_plan_path,
+                            callback_group=ReentrantCallbackGroup())
+        self.get_logger().info(f"waiting for /map; default planner {self.default_planner}")
+
+    # --- callbacks ------------------------------------------------------------------------------------
+    def _on_map(self, msg: OccupancyGrid) -> None:
+        try:
+            context = PlanningContext(grid_to_map(msg), self.vessel, self.check_step)
+        except (MapError, UsvError) as exc:
+            self.get_logger().error(f"/map refused, keeping the previous map: {exc}")
+            return
+        except Exception as exc:  # noqa: BLE001 - a bad map must not kill the node
+            self.get_logger().error(f"/map: unexpected error, keeping the previous map: {exc!r}")
+            return
+        self._context = context
+        m = context.map
+        self.get_logger().info(f"/map: {m.width} x {m.height} cells of {m.resolution:g} m, "
+                               f"|X_free| = {context.space.free_area:.0f} m^2 for a "
+                               f"{context.validity.required_clearance:g} m hull clearance")
+
+    def _on_plan_path(self, request: PlanPath.Request, response: PlanPath.Response) -> PlanPath.Response:
+        if not self._busy.acquire(blocking=False):
+            response.error_code = R.BUSY
+            response.error_msg = "another /plan_path request is being planned; try again"
+            return response
+        try:
+            self._plan(request, response)
+        finally:
+            self._busy.release()
+        return response
+
+    def on_shutdown(self) -> None:
+        """Stop a running plan (it answers CANCELED)."""
+        self._cancel.set()
+
+    # --- the one place where errors become codes -----------------------------------------------------------
+    def _plan(self, request: PlanPath.Request, response: PlanPath.Response) -> None:
+        try:
+            result, notes = self._solve(request)
+            response.seed = result.seed
+            response.planning_time = result.planning_time
+            response.iterations = result.iterations
+            response.tpbvp_calls = result.tpbvp_calls
+            self._publish_tree(result)
+            result.raise_for_status()
+            self._fill(response, result)
+            response.error_code, response.error_msg = R.SUCCESS, "; ".join(notes)
+            self._path_pub.publish(response.path)
+            self.get_logger().info(
+                f"/plan_path: {result.planner} seed {result.seed}: {result.path_length:.1f} m, cost "
+                f"{result.path_cost:.1f}, {result.planning_time:.3f} s, {result.iterations} iterations, "
+                f"{result.tpbvp_calls} TPBVPs" + (f" ({response.error_msg})" if notes else ""))
+        except errors.PlanningError as exc:
+            response.error_code = next(code for cls, code in _ERROR_CODES + ((errors.PlanningError, R.UNKNOWN),)
+                                       if isinstance(exc, cls))
+            response.error_msg = str(exc)
+            self.get_logger().warn(f"/plan_path failed (code {response.error_code}): {exc}")
+        except Exception as exc:  # noqa: BLE001 - the node keeps serving after any bad request
+            response.error_code, response.error_msg = R.UNKNOWN, f"unexpected error: {exc!r}"
+            self.get_logger().error(f"/plan_path: unexpected error: {exc!r}")
+
+    # --- request -> problem -> result ----------------------------------------------------------------------
+    def _solve(self, request: PlanPath.Request) -> tuple[PlanResult, list[str]]:
+        context = self._context
+        if context is None:
+            raise errors.NoMapError("no /map received yet")
+        frame = context.map.frame_id
+        for what, pose in (("start", request.start), ("goal", request.goal)):
+            if pose.header.frame_id not in ("", frame):
+                raise errors.InvalidRequestError(f"{what} frame {pose.header.frame_id!r} is not the map "
+                                                 f"frame {frame!r}")
+        q = request.start.pose.orientation
+        components = (q.x, q.y, q.z, q.w)
+        if not all(math.isfinite(c) for c in components):
+            raise errors.InvalidRequestError(f"start orientation must be finite, got {components}")
+        if math.sqrt(sum(c * c for c in components)) < 1e-6:
+            raise errors.InvalidRequestError("start orientation is a zero quaternion")
+        radius = request.goal_radius if request.goal_radius != 0.0 else self.default_goal_radius
+        problem = ProblemDefinition.create(
+            (request.start.pose.position.x, request.start.pose.position.y), quaternion_to_yaw(q),
+            request.start_speed, (request.goal.pose.position.x, request.goal.pose.position.y), radius,
+            context.limits)
+        notes = []
+        iterations = request.max_iterations or self.default_iterations
+        if iterations > self.iterations_cap:
+            notes.append(f"max_iterations {iterations} capped to {self.iterations_cap}")
+            iterations = self.iterations_cap
+        time_limit = request.time_limit if request.time_limit != 0.0 else self.default_time_limit
+        if not (math.isfinite(time_limit) and time_limit > 0.0):
+            raise errors.InvalidRequestError(f"time_limit must be a finite number of seconds > 0, got {time_limit}")
+        if time_limit > self.time_limit_cap:
+            notes.append(f"time_limit {time_limit:g} s capped to {self.time_limit_cap:g} s")
+            time_limit = self.time_limit_cap
+        name = request.planner or self.default_planner
+        planner = make_planner(name, context, problem, self.settings, request.seed or self.default_seed)
+        if not planner.kinodynamic:
+            notes.append(f"{name} is geometric: the trajectory is its polyline at cruise speed, "
+                         "not kinodynamically feasible")
+        return planner.solve(Termination(iterations, time_limit, cancel=self._cancel)), notes
+
+    def _fill(self, response: PlanPath.Response, result: PlanResult) -> None:
+        traj = result.trajectory
+        times, states = traj.sample(self.path_period)
+        frame = self._context.map.frame_id
+        path = Path()
+        path.header.frame_id = frame
+        path.header.stamp = self.get_clock().now().to_msg()
+        for t, s in zip(times, states):
+            pose = PoseStamped()
+            pose.header.frame_id = frame
+            pose.header.stamp = seconds_to_time(float(t))
+            pose.pose.position.x, pose.pose.position.y = float(s[0]), float(s[1])
+            pose.pose.orientation = yaw_to_quaternion(float(s[2]))
+            path.poses.append(pose)
+        response.path = path
+        response.speeds = [float(v) for v in states[:, 3]]
+        response.yaw_rates = [float(w) for w in states[:, 4]]
+        response.path_length = float(result.path_length)
+        response.path_cost = float(result.path_cost)
+
+    def _publish_tree(self, result: PlanResult) -> None:
+        frame = self._context.map.frame_id if self._context else "map"
+        stamp = self.get_clock().now().to_msg()
+        markers = MarkerArray()
+        clear = Marker(action=Marker.DELETEALL)
+        clear.header.frame_id = frame
+        markers.markers.append(clear)
+
+        def marker(ns, kind, scale, rgba):
+            m = Marker(ns=ns, id=0, type=kind, action=Marker.ADD)
+            m.header.frame_id, m.header.stamp = frame, stamp
+            m.pose.orientation.w = 1.0
+            m.scale.x = m.scale.y = m.scale.z = scale
+            m.color = ColorRGBA(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
+            return m
+
+        edges = result.tree_edges[:self.max_marker_edges]
+        if len(edges):
+            tree = marker("tree", Marker.LINE_LIST, 0.3, (0.3, 0.5, 0.9, 0.6))
+            for x0, y0, x1, y1 in edges:
+                tree.points += [Point(x=float(x0), y=float(y0)), Point(x=float(x1), y=float(y1))]
+            markers.markers.append(tree)
+        if len(result.beacons):
+            beacons = marker("beacons", Marker.SPHERE_LIST, 4.0, (1.0, 0.6, 0.0, 0.9))
+            beacons.points = [Point(x=float(x), y=float(y)) for x, y in result.beacons]
+            markers.markers.append(beacons)
+        if result.trajectory is not None:
+            _, states = result.trajectory.sample(max(self.path_period, 1.0))
+            line = marker("trajectory", Marker.LINE_STRIP, 0.8, (0.9, 0.1, 0.1, 1.0))
+            line.points = [Point(x=float(s[0]), y=float(s[1])) for s in states]
+            markers.markers.append(line)
+        self._tree_pub.publish(markers)
+
+
+def main(args=None):
+    return run_node(PlannerNode, NAME, args, executor_factory=lambda: MultiThreadedExecutor(num_threads=4))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
