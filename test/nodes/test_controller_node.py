@@ -271,3 +271,27 @@ def test_closed_loop_with_the_plant_node_converges_and_holds_the_line_through_a_
     assert np.max(np.abs(ct[(t > 25.0) & (t < fault_at)])) < 0.3      # converged to the line
     assert np.max(np.abs(ct[t >= fault_at])) < 0.3                      # held it through the fault
     assert abs(plant.plant.state[1]) < 0.3
+
+
+@pytest.mark.parametrize("harness", [dict(LINE, min_subscribers=2)], indirect=True)
+def test_min_subscribers_holds_the_answers_until_every_output_is_listened_to(harness):
+    """The scenario runner's guard: no command before the recorder listens (the plant keeps
+    republishing the odometry meanwhile, so nothing is lost)."""
+    h = harness
+    h.odom(100_000_000)
+    h.spin_until(lambda: False, timeout=0.5)
+    assert h.cmds == [] and h.status == []
+    listener = Node("second_listener", context=h.peer.context)
+    for topic, kind in (("/usv/thrust_cmd", ThrusterCommand), ("/controller/status", ControllerStatus),
+                        ("/controller/prediction", Path)):
+        listener.create_subscription(kind, topic, lambda m: None, RELIABLE)
+    h.executor.add_node(listener)
+    try:
+        assert h.spin_until(lambda: h.ctrl._cmd_pub.get_subscription_count() >= 2  # noqa: SLF001
+                            and h.ctrl._status_pub.get_subscription_count() >= 2)  # noqa: SLF001
+        h.odom(100_000_000)  # the republication
+        assert h.answered(1)
+        assert stamps(h.cmds) == [100_000_000] and h.status[0].ok
+    finally:
+        h.executor.remove_node(listener)
+        listener.destroy_node()

@@ -133,6 +133,10 @@ def declare_config(node: Node) -> tuple[ControllerConfig, dict]:
                                 lo=0.1, hi=1000.0, **ro),
         "odom_timeout": p.float("odom_timeout", 1.0, "Odometry older than this is stale (s; sim "
                                 "time in realtime mode, wall time in lock-step)", lo=1e-3, hi=3600.0, **ro),
+        "min_subscribers": p.int("min_subscribers", 0, "Answer odometry only once /usv/thrust_cmd, "
+                                 "/controller/status and /controller/prediction each have this many "
+                                 "subscribers (e.g. 1: wait for the recorder; lock-step only)",
+                                 lo=0, hi=100, **ro),
         "source": p.str("reference.source", "path", "Reference: /usv/reference_path or a straight line",
                         choices=("path", "line"), **ro),
         "line_origin": p.floats("reference.line_origin", [0.0, 0.0], "Straight line: a point [x, y] "
@@ -157,6 +161,7 @@ class ControllerNode(Node):
         self._latest_odom = None        # (stamp ns, state, wall ns received)
         self._answered = None           # (stamp ns, ControlOutput) of the last answered odometry
         self.steps = 0
+        self._outputs_ready = s["min_subscribers"] == 0
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
 
         self._cmd_pub = self.create_publisher(ThrusterCommand, "/usv/thrust_cmd", RELIABLE)
@@ -203,6 +208,8 @@ class ControllerNode(Node):
         self._latest_odom = (stamp, state, self._wall.now().nanoseconds)
         if self.settings["timing"] != "lockstep":
             return
+        if not self._outputs_subscribed():
+            return  # the plant republishes this odometry until it gets an answer
         if self._answered is not None:
             last_stamp, last_out = self._answered
             if stamp == last_stamp:  # the plant republished it: the same answer again
@@ -214,6 +221,20 @@ class ControllerNode(Node):
                     f"{last_stamp * 1e-9:.3f} s", reset=False), remember=False)
                 return
         self._publish(stamp, self._control_step(stamp, state))
+
+    def _outputs_subscribed(self) -> bool:
+        """True once every output has `min_subscribers` subscribers (checked until it holds)."""
+        if self._outputs_ready:
+            return True
+        need = self.settings["min_subscribers"]
+        counts = [pub.get_subscription_count() for pub in (self._cmd_pub, self._status_pub, self._pred_pub)]
+        self._outputs_ready = min(counts) >= need
+        if not self._outputs_ready:
+            self.get_logger().info(f"waiting for {need} subscriber(s) on every output (have {counts})",
+                                   throttle_duration_sec=5.0)
+        else:
+            self.get_logger().info(f"outputs subscribed ({counts}): answering odometry")
+        return self._outputs_ready
 
     def _on_fault(self, msg: FaultStatus) -> None:
         faults = FaultState()

@@ -93,6 +93,27 @@ class MPCConfig:
         return self
 
 
+def state_residuals(x, ref, weights: MPCWeights, look_ahead: float):
+    """Weighted state residuals of one stage (their squares sum to the stage's state cost).
+
+    x = [X, Y, psi, u, v, r]; ref = [X_r, Y_r, psi_t, u_r, ...] (psi_t unwrapped near psi).
+    """
+    c, s = ca.cos(ref[2]), ca.sin(ref[2])
+    dx, dy = x[0] - ref[0], x[1] - ref[1]
+    e_at = c * dx + s * dy           # along-track error (m)
+    e_ct = -s * dx + c * dy          # cross-track error (m), positive = left of the path
+    e_psi = x[2] - ref[2] + ca.atan(e_ct / look_ahead)  # heading error to the LOS direction (rad)
+    w = weights
+    return ca.vertcat(math.sqrt(w.cross_track) * e_ct, math.sqrt(w.along_track) * e_at,
+                      math.sqrt(w.heading) * e_psi, math.sqrt(w.surge) * (x[3] - ref[3]),
+                      math.sqrt(w.sway) * x[4], math.sqrt(w.yaw_rate) * x[5])
+
+
+def input_residuals(u, u_last, weights: MPCWeights):
+    """Weighted input residuals of one stage: thrust magnitude and thrust change (N)."""
+    return ca.vertcat(math.sqrt(weights.thrust) * u, math.sqrt(weights.thrust_rate) * (u - u_last))
+
+
 @dataclasses.dataclass(frozen=True)
 class MPCSolution:
     """One solve. `ok` is the explicit check of the solver status and of the result's finiteness."""
@@ -161,19 +182,11 @@ class TrackingMPC:
             step_fun = ca.Function("F", [xk, uk, lk], [step])
 
         rk = ca.SX.sym("r", 5)
-        c, s = ca.cos(rk[2]), ca.sin(rk[2])
-        dx, dy = xk[0] - rk[0], xk[1] - rk[1]
-        e_at = c * dx + s * dy
-        e_ct = -s * dx + c * dy
-        e_psi = xk[2] - rk[2] + ca.atan(e_ct / cfg.look_ahead)
         fac = ca.SX.sym("fac")  # sqrt of the stage's weight factor (terminal_factor at i = N)
-        stage_res = fac * ca.vertcat(math.sqrt(wts.cross_track) * e_ct, math.sqrt(wts.along_track) * e_at,
-                                     math.sqrt(wts.heading) * e_psi, math.sqrt(wts.surge) * (xk[3] - rk[3]),
-                                     math.sqrt(wts.sway) * xk[4], math.sqrt(wts.yaw_rate) * xk[5])
-        stage_fun = ca.Function("l_res", [xk, rk, fac], [stage_res])
+        stage_fun = ca.Function("l_res", [xk, rk, fac],
+                                [fac * state_residuals(xk, rk, wts, cfg.look_ahead)])
         ul = ca.SX.sym("u_last", NU)
-        input_fun = ca.Function("u_res", [uk, ul], [ca.vertcat(math.sqrt(wts.thrust) * uk,
-                                                               math.sqrt(wts.thrust_rate) * (uk - ul))])
+        input_fun = ca.Function("u_res", [uk, ul], [input_residuals(uk, ul, wts)])
 
         g = [xs[0] - x0]
         res = []

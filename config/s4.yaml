@@ -1,0 +1,43 @@
+# S4 (SPEC §7; paper Figs. 12-14): as S3 with a limiting fault T_fault_max = 50 N on the right
+# thruster at x = 100 m.
+# One section per node (ROS 2 parameter-file format); `scenario` is read by
+# scripts/run_scenario.sh and scripts/scenario_metrics.py only (no node has that name).
+# Run:  scripts/run_scenario.sh s4 traditional   |   scripts/run_scenario.sh s4 rbf_ftc
+scenario:
+  ros__parameters:
+    description: "S4: line y = 0 from [0, 5] m, T_fault_max = 50 N on the right thruster at x = 100 m"
+    duration: 280.0        # s of sim time (the plant's max_sim_time)
+    settle_time: 30.0      # s, start of the "settled" before-fault window of the metrics
+
+plant_simulator:
+  ros__parameters:
+    mode: lockstep
+    initial_state: [0.0, 5.0, 0.0, 0.5, 0.0, 0.0]   # x, y (m), psi (rad), u, v (m/s), r (rad/s)
+    disturbance_enabled: true
+    control_period: 0.1
+    command_timeout: 2.0
+    odom_republish_period: 0.2
+
+controller:
+  ros__parameters:
+    use_sim_time: true
+    timing: lockstep
+    min_subscribers: 1          # start answering once the recorder listens
+    reference:
+      source: line
+      line_origin: [0.0, 0.0]
+      line_heading: 0.0
+      cruise_speed: 0.8
+      look_ahead: 5.0
+    mpc:
+      horizon: 20
+      dt: 0.1
+
+fault_injector:
+  ros__parameters:
+    use_sim_time: true
+    schedule: ["right limiting 50 x>=100"]
+
+recorder:
+  ros__parameters:
+    use_sim_time: true
