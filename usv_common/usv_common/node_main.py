@@ -11,6 +11,8 @@ from rclpy.node import Node
 
 from usv_core.errors import UsvError
 
+SPIN_WAKEUP_S = 0.25  # s, longest wait of the executor before it re-checks for shutdown
+
 
 def run_node(make_node: Callable[[], Node], name: str, args: list[str] | None = None, *,
              executor_factory=SingleThreadedExecutor) -> int:
@@ -26,7 +28,11 @@ def run_node(make_node: Callable[[], Node], name: str, args: list[str] | None = 
         node = make_node()
         executor = executor_factory()
         executor.add_node(node)
-        executor.spin()
+        # Not executor.spin(): with the wheels' rclpy 7.1, a SIGINT that arrives while the executor
+        # waits with no timeout sometimes shuts the context down without waking the wait, and the
+        # process hangs (seen with `kill -INT` from scripts). A bounded wait re-checks the context.
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_WAKEUP_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ParameterException, UsvError, ValueError) as exc:
