@@ -111,8 +111,9 @@ start() {  # start <name> <package> <executable> [ros args...]: ros2 run in the 
   ros2 run "$pkg" "$exe" --ros-args --params-file "$RUN/params.yaml" "$@" >"$RUN/logs/$name.log" 2>&1 &
   PIDS+=("$!") NAMES+=("$name")
 }
-wait_for_log() {  # wait_for_log <name> <pattern> <timeout s>
-  local deadline=$((SECONDS + $3)) i=$((${#PIDS[@]} - 1))
+wait_for_log() {  # wait_for_log <name> <pattern> <timeout s>: until the process logs the pattern
+  local deadline=$((SECONDS + $3)) i j
+  for j in "${!NAMES[@]}"; do [ "${NAMES[j]}" = "$1" ] && i=$j; done
   until grep -q -- "$2" "$RUN/logs/$1.log" 2>/dev/null; do
     if ! kill -0 "${PIDS[i]}" 2>/dev/null; then
       echo "run_scenario.sh: $1 exited during start-up; see $RUN/logs/$1.log" >&2; tail -5 "$RUN/logs/$1.log" >&2; exit 1
@@ -144,6 +145,10 @@ if has_node fault_injector; then start fault_injector usv_sim_pkg fault_injector
 start plant usv_sim_pkg plant_simulator -p "max_sim_time:=$DURATION"
 PLANT=$((${#PIDS[@]} - 1))
 wait_for_log plant "plant: control_period" 60
+# The plant waits for the first command (republishing its odometry); the controller answers only
+# once the recorder listens to its outputs (min_subscribers). Start it once the recorder records
+# the plant's topics, so the bag holds the run from t = 0.
+for topic in /clock /usv/odom /usv/thrust_actual; do wait_for_log recorder "recording $topic " 60; done
 start controller usv_control_pkg controller -p "mode:=$CONTROLLER"
 wait_for_log controller "controller (" 60
 

@@ -96,7 +96,7 @@ def run_metrics(run: dict) -> dict:
     return {
         "run": str(run["dir"]), "scenario": run["manifest"].get("scenario"),
         "controller": run["manifest"].get("controller"),
-        "sim_time_s": float(t[-1] - t[0]), "odometry_samples": int(len(t)),
+        "first_sample_s": float(t[0]), "sim_time_s": float(t[-1] - t[0]), "odometry_samples": int(len(t)),
         "commands": len(cmd_stamps),
         "odometry_without_command": int(len(odom_stamps - set(cmd_stamps))),
         "fallback_steps": int(fallbacks),
@@ -158,6 +158,9 @@ def main(argv=None) -> int:
                 print(f"  {r['controller']} / traditional: RMS cross-track after the fault {after:.2f}x, "
                       f"before it {before:.3f}x (settled {settled:.3f}x)")
         for r in rows:
+            if r["first_sample_s"] > 0.15:
+                print(f"  WARNING: {r['controller']}: the bag starts at t = {r['first_sample_s']:.1f} s "
+                      "(the start of the run was not recorded)")
             if r["odometry_without_command"]:
                 print(f"  note: {r['controller']}: {r['odometry_without_command']} odometry samples without a "
                       "recorded command")

@@ -35,6 +35,8 @@ class GNResult:
     qp_status: str
     success: bool        # every QP solved
     solve_time: float    # s
+    lam_x: np.ndarray    # multipliers of the last QP's bounds (warm start of the next active set)
+    lam_a: np.ndarray    # multipliers of the last QP's linear constraints
 
 
 class GaussNewtonRTI:
@@ -62,28 +64,38 @@ class GaussNewtonRTI:
         self.max_iter = max_iter
         self.tol = tol
 
-    def solve(self, w0, p, lbx, ubx) -> GNResult:
+    def solve(self, w0, p, lbx, ubx, lam_x0=None, lam_a0=None) -> GNResult:
+        """Iterate from w0; lam_x0 / lam_a0 (e.g. the previous step's, shifted) warm-start the
+        QP's active set, which is what makes an active-set QP solver cheap in an RTI loop."""
         t0 = time.perf_counter()
         w = np.array(w0, dtype=float)
         status, success, step, cost, viol, it = "not run", True, np.inf, np.nan, np.nan, 0
+        lam_x, lam_a = lam_x0, lam_a0
         for it in range(1, self.max_iter + 1):
             h, b, a, g, cost = self._lin(w, p)
             g = np.asarray(g).reshape(-1)
             viol = float(np.max(np.abs(g))) if g.size else 0.0
-            sol = self._qp(h=h, g=b, a=a, lba=-g, uba=-g, lbx=lbx - w, ubx=ubx - w)
+            args = {"h": h, "g": b, "a": a, "lba": -g, "uba": -g, "lbx": lbx - w, "ubx": ubx - w}
+            if lam_x is not None and lam_a is not None:
+                args["lam_x0"], args["lam_a0"] = lam_x, lam_a
+            sol = self._qp(**args)
             st = self._qp.stats()
             status = str(st.get("return_status", ""))
             if not st.get("success", False):
                 success = False
                 break
             d = np.asarray(sol["x"]).reshape(-1)
+            lam_x = np.asarray(sol["lam_x"]).reshape(-1)
+            lam_a = np.asarray(sol["lam_a"]).reshape(-1)
             w = w + d
             step = float(np.max(np.abs(d)))
             if step < self.tol:
                 break
         return GNResult(w=w, cost=float(cost), constraint_violation=viol, step_norm=step,
                         iterations=it, qp_status=status, success=success,
-                        solve_time=time.perf_counter() - t0)
+                        solve_time=time.perf_counter() - t0,
+                        lam_x=lam_x if lam_x is not None else np.zeros(0),
+                        lam_a=lam_a if lam_a is not None else np.zeros(0))
 
     def cost(self, w, p) -> float:
         return float(self._cost(w, p))

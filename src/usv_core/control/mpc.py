@@ -268,19 +268,22 @@ class TrackingMPC:
             k = i * (NX + NU) + NX
             lbx[k:k + NU], ubx[k:k + NU] = lower, upper
         w0 = self._initial_guess(state, u_prev, lower, upper)
+        lam_x0, lam_g0 = self._shifted_multipliers()
         if self._gn is not None:
-            res = self._gn.solve(w0, p, lbx, ubx)
+            res = self._gn.solve(w0, p, lbx, ubx, lam_x0, lam_g0)
             w_opt, solve_time, iters = res.w, res.solve_time, res.iterations
             status = res.qp_status
             # The cost of the applied plan (re-evaluated at the new iterate).
             cost = self._gn.cost(w_opt, p) if res.success else float("nan")
             ok = res.success
             g_viol = res.constraint_violation
+            if ok:
+                self._lam_x0, self._lam_g0 = res.lam_x, res.lam_a
         else:
             args = {"x0": w0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": 0.0, "ubg": 0.0}
-            if self._lam_g0 is not None:
-                args["lam_g0"] = self._lam_g0
-                args["lam_x0"] = self._lam_x0
+            if lam_x0 is not None:
+                args["lam_g0"] = lam_g0
+                args["lam_x0"] = lam_x0
             t0 = time.perf_counter()
             sol = self._solver(**args)
             solve_time = time.perf_counter() - t0
@@ -314,6 +317,21 @@ class TrackingMPC:
         status = stats.get("return_status", "")
         # One SQP iteration is the real-time iteration's design, not a failure.
         return self.config.solver == "sqp_rti" and status.lower() == "maximum_iterations_exceeded"
+
+    def _shifted_multipliers(self):
+        """The previous solution's multipliers shifted by one stage (None: no warm start).
+
+        Bounds (lam_x) have w's layout; the constraints are [x_0 - x_meas, gap_1 .. gap_N]: the
+        new initial-state multiplier is the old gap_1's (the costate one stage on)."""
+        if self._lam_x0 is None or self._lam_g0 is None or len(self._lam_x0) != self._nw:
+            return None, None
+        n = self.config.horizon
+        lx = self._lam_x0
+        blocks = lx[: n * (NX + NU)].reshape(n, NX + NU)
+        lam_x = np.concatenate([blocks[1:].reshape(-1), blocks[-1], lx[n * (NX + NU):]])
+        lg = self._lam_g0
+        lam_g = np.concatenate([lg[NX:], lg[-NX:]])
+        return lam_x, lam_g
 
     def _initial_guess(self, state, u_prev, lower, upper) -> np.ndarray:
         """The previous solution shifted by one step, with x_0 = the measured state."""
