@@ -1,0 +1,59 @@
+"""recorder in-process: QoS adaptation, topic selection, late topics, best-effort publishers."""
+from __future__ import annotations
+
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+
+from conftest import spin_until
+from usv_common.qos import LATCHED, RELIABLE
+from usv_core.recording.reader import BagReader
+from usv_sim_pkg.recorder_node import RecorderNode, subscription_qos
+
+BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+def test_subscription_qos_matches_every_publisher():
+    q = subscription_qos([LATCHED, LATCHED], 100)
+    assert (q.reliability, q.durability, q.depth) == (ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOCAL, 100)
+    q = subscription_qos([LATCHED, BEST_EFFORT], 100)  # one best-effort volatile publisher: adapt down
+    assert (q.reliability, q.durability) == (ReliabilityPolicy.BEST_EFFORT, DurabilityPolicy.VOLATILE)
+    q = subscription_qos([RELIABLE], 5)
+    assert (q.reliability, q.durability) == (ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE)
+
+
+def test_selected_topics_late_publishers_and_best_effort(ros_context, tmp_path):
+    bag = tmp_path / "bag"
+    peer = Node("recorder_peer", context=ros_context)
+    recorder = RecorderNode(context=ros_context, parameter_overrides=[
+        Parameter("output", value=str(bag)), Parameter("topics", value=["/wanted", "/late"]),
+        Parameter("discovery_period", value=0.1)])
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(peer)
+    executor.add_node(recorder)
+    try:
+        wanted = peer.create_publisher(String, "/wanted", BEST_EFFORT)
+        ignored = peer.create_publisher(String, "/ignored", RELIABLE)
+        assert spin_until(executor, lambda: "/wanted" in recorder.subscribed and wanted.get_subscription_count() >= 1)
+        late = peer.create_publisher(String, "/late", RELIABLE)  # appears after the recorder started
+        assert spin_until(executor, lambda: "/late" in recorder.subscribed and late.get_subscription_count() >= 1)
+        for i in range(20):
+            wanted.publish(String(data=f"w{i}"))
+            ignored.publish(String(data=f"i{i}"))
+            late.publish(String(data=f"l{i}"))
+            executor.spin_once(timeout_sec=0.01)
+        assert spin_until(executor, lambda: recorder.writer.topics["/late"].message_count == 20
+                          and recorder.writer.topics["/wanted"].message_count >= 15)
+    finally:
+        recorder.on_shutdown()
+        executor.shutdown()
+        peer.destroy_node()
+        recorder.destroy_node()
+    with BagReader(bag) as r:
+        topics = r.topics()
+        late_msgs = [m.data for _, _, m in r.decoded(["/late"])]
+    assert set(topics) == {"/wanted", "/late"}
+    assert topics["/wanted"].qos_profiles[0]["reliability"] == "best_effort"
+    assert late_msgs == [f"l{i}" for i in range(20)]
