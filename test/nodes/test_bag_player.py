@@ -126,3 +126,26 @@ def test_bad_parameters_are_refused(ros_context, bag, params, error, match):
     overrides = [Parameter("bag", value=str(bag))] + [Parameter(k, value=v) for k, v in params.items()]
     with pytest.raises(error, match=match):
         BagPlayerNode(context=ros_context, parameter_overrides=overrides)
+
+
+def test_a_recorded_clock_is_replayed_as_the_clock(ros_context, tmp_path):
+    """A bag of a lock-step run carries /clock (sim time): that, not the log time, is replayed."""
+    path = tmp_path / "clocked"
+    Clock_, Time = TS.types["rosgraph_msgs/msg/Clock"], TS.types["builtin_interfaces/msg/Time"]
+    with BagWriter(path) as w:
+        w.add_topic("/clock", "rosgraph_msgs/msg/Clock", [qos_dict()])
+        w.add_topic("/beat", "std_msgs/msg/Header", [qos_dict(depth=100)])
+        for k in range(10):
+            sim = Clock_(clock=Time(sec=k // 10, nanosec=(k % 10) * 100_000_000))
+            w.write("/clock", T0 + k * STEP_NS, bytes(TS.serialize_cdr(sim, "rosgraph_msgs/msg/Clock")))
+            w.write("/beat", T0 + k * STEP_NS + 1, header_cdr(k))
+    player, listener, executor, done = _play(ros_context, path, rate=5.0)
+    try:
+        assert spin_until(executor, lambda: bool(done) and len(listener.beat) == 10, timeout=20.0)
+        assert spin_until(executor, lambda: len(listener.clock) == 10, timeout=5.0)
+    finally:
+        executor.shutdown()
+        player.destroy_node()
+        listener.node.destroy_node()
+    assert listener.clock == [k * 100_000_000 for k in range(10)]
+    assert listener.beat == list(range(10))
