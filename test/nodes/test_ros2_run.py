@@ -40,13 +40,19 @@ def _extra_args(exe: str, tmp_path) -> list[str]:
     return []
 
 
-def _wait_for_node(ctx, name: str, proc, timeout: float, ready=lambda: True) -> bool:
+def _namespace(tmp_path) -> str:
+    """A namespace no other node can have: a node of an earlier test (same domain id, a context not
+    yet torn down) must not be mistaken for the one just started."""
+    return f"/t{abs(hash(str(tmp_path))) % 10**9}"
+
+
+def _wait_for_node(ctx, name: str, proc, timeout: float, ready=lambda: True, namespace: str = "/") -> bool:
     probe = Node("probe", context=ctx)
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(probe)
     try:
-        return spin_until(executor, lambda: proc.poll() is not None or (name in probe.get_node_names() and ready()),
-                          timeout)
+        return spin_until(executor, lambda: proc.poll() is not None or (
+            (name, namespace) in probe.get_node_names_and_namespaces() and ready()), timeout)
     finally:
         executor.shutdown()
         probe.destroy_node()
@@ -56,11 +62,12 @@ def _wait_for_node(ctx, name: str, proc, timeout: float, ready=lambda: True) -> 
 def test_executable_starts_with_ros2_run_and_exits_0_on_sigint(ros_context, ros_env, tmp_path, pkg, exe):
     log_path = tmp_path / f"{exe}.log"
     with open(log_path, "w") as log:
-        proc = subprocess.Popen(["ros2", "run", pkg, exe, "--ros-args", *_extra_args(exe, tmp_path)],
-                                env=ros_env, stdout=log, stderr=subprocess.STDOUT)
+        ns = _namespace(tmp_path)
+        proc = subprocess.Popen(["ros2", "run", pkg, exe, "--ros-args", "-r", f"__ns:={ns}",
+                                 *_extra_args(exe, tmp_path)], env=ros_env, stdout=log, stderr=subprocess.STDOUT)
         try:
             ready = (lambda: (tmp_path / "bag" / "bag_0.mcap").exists()) if exe == "recorder" else (lambda: True)
-            up = _wait_for_node(ros_context, exe, proc, timeout=60.0, ready=ready)
+            up = _wait_for_node(ros_context, exe, proc, timeout=60.0, ready=ready, namespace=ns)
             output = log_path.read_text()
             assert proc.poll() is None, f"{exe} exited early with {proc.returncode}:\n{output}"
             assert up, f"{exe} never appeared on the graph:\n{output}"
@@ -76,11 +83,12 @@ def test_executable_starts_with_ros2_run_and_exits_0_on_sigint(ros_context, ros_
 
 
 def test_recorder_closes_the_bag_on_sigterm(ros_context, ros_env, tmp_path):
-    proc = subprocess.Popen(["ros2", "run", "usv_sim_pkg", "recorder", "--ros-args", "-p",
+    ns = _namespace(tmp_path)
+    proc = subprocess.Popen(["ros2", "run", "usv_sim_pkg", "recorder", "--ros-args", "-r", f"__ns:={ns}", "-p",
                              f"output:={tmp_path / 'bag'}"], env=ros_env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True)
     try:
-        assert _wait_for_node(ros_context, "recorder", proc, timeout=60.0,
+        assert _wait_for_node(ros_context, "recorder", proc, timeout=60.0, namespace=ns,
                               ready=lambda: (tmp_path / "bag" / "bag_0.mcap").exists()) and proc.poll() is None
         proc.send_signal(signal.SIGTERM)
         code = proc.wait(timeout=30)
