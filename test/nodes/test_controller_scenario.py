@@ -1,0 +1,42 @@
+"""scripts/run_scenario.sh end to end (short S3): ros2 run processes, lock-step, the bag, metrics."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import REPO
+from usv_core.recording.reader import BagReader
+
+
+@pytest.mark.slow
+def test_short_s3_run_records_the_whole_lockstep_run_and_reports_metrics(ros_env, tmp_path):
+    run = tmp_path / "s3-short"
+    proc = subprocess.run([str(REPO / "scripts" / "run_scenario.sh"), "s3", "rbf_ftc", "--duration", "12",
+                           "--out", str(run)], env=ros_env, capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert "rbf_ftc" in proc.stdout and "RMS ct<" in proc.stdout  # the metrics table was printed
+    for name in ("recorder", "plant", "controller", "fault_injector"):
+        assert (run / "logs" / f"{name}.log").is_file()
+    odom, cmds, status = [], [], []
+    with BagReader(run / "bag") as bag:
+        for topic, _, msg in bag.decoded(["/usv/odom", "/usv/thrust_cmd", "/controller/status"]):
+            stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            {"/usv/odom": odom, "/usv/thrust_cmd": cmds, "/controller/status": status}[topic].append((stamp, msg))
+    stamps = sorted({s for s, _ in odom})
+    # the bag holds the run from t = 0 to 12 s, one control period apart, each step answered once
+    assert stamps[0] == 0 and stamps[-1] == 12 * 10**9
+    assert np.all(np.diff(stamps) == 100_000_000)
+    assert sorted({s for s, _ in cmds}) == stamps
+    assert all(m.ok for _, m in status) and all(m.mode == "rbf_ftc" for _, m in status)
+    first = min(odom, key=lambda o: o[0])[1]
+    assert (first.pose.pose.position.x, first.pose.pose.position.y) == (0.0, 5.0)  # S3's start
+    out = tmp_path / "m.json"
+    subprocess.run([sys.executable, str(REPO / "scripts" / "scenario_metrics.py"), str(run), "--json", str(out)],
+                   env=ros_env, check=True, capture_output=True, timeout=120)
+    m = json.loads(out.read_text())[0]
+    assert m["controller"] == "rbf_ftc" and m["fault_time_s"] is None  # x = 75 m is not reached in 12 s
+    assert m["max_ct_before_m"] == pytest.approx(5.0, abs=0.01) and m["final_ct_m"] < 5.0
