@@ -11,9 +11,9 @@ from usv_core.control.closed_loop import FaultEvent, at_x, run_closed_loop
 from usv_core.control.controller import (ControllerConfig, ControllerError, Fallback,
                                          TrackingController)
 from usv_core.control.mpc import MPCSolution
-from usv_core.control.reference import ReferenceConfig, StraightLine
+from usv_core.control.reference import PolylinePath, ReferenceConfig, StraightLine
 from usv_core.faults import FaultKind, FaultState, Thruster, ThrusterFault
-from usv_core.metrics import tracking_metrics
+from usv_core.metrics import path_errors, tracking_metrics
 from usv_core.plant import PlantSimulator
 from usv_core.vessel import load_vessel_config
 
@@ -88,6 +88,19 @@ def test_closed_loop_converges_to_the_line_and_holds_it_through_the_fault():
     assert ftc.rms_ct_before < 0.15 and ftc.max_ct_before < 0.3      # converged to the line
     assert ftc.max_ct_after < 0.3 and ftc.final_ct < 0.2              # and held it through the fault
     assert ftc.rms_ct_after < 0.5 * trad.rms_ct_after                 # the strategy's effect
+
+
+def test_polyline_path_is_followed_round_a_corner_to_a_stop_at_its_end():
+    path = PolylinePath([[0, 0], [30, 0], [30, 30]])
+    c = TrackingController(VESSEL, ControllerConfig(mode="rbf_ftc"))
+    c.set_path(path)
+    log = run_closed_loop(c, PlantSimulator(VESSEL, [0, 0.5, 0, 0.5, 0, 0]), 120.0)
+    ct, _, _ = path_errors(log.state[:, :2], log.state[:, 2], path)
+    assert all(o.ok for o in log.outputs)
+    assert np.max(np.abs(ct)) < 1.5                          # the 90 degree corner
+    assert log.outputs[-1].goal_reached
+    assert np.hypot(*(log.state[-1, :2] - [30, 30])) < 0.5    # stopped at the end
+    assert abs(log.state[-1, 3]) < 0.05
 
 
 def test_network_trains_only_in_the_rbf_modes():

@@ -16,9 +16,14 @@ lam (effectiveness, eq. 31), the bounds (eq. 34), the reference, the network wei
 last command are run-time values (NLP parameters / variable bounds): one build serves every
 fault and every step. `with_network=False` builds the traditional MPC (no network terms).
 
-Solvers (`solver`): "sqp_rti" (default: CasADi sqpmethod + qrqp, one SQP iteration per control
-step from the shifted previous solution — the real-time iteration), "sqp" (sqpmethod + qrqp to
-convergence), "ipopt". See scripts/benchmark_mpc.py and the README for the measured times.
+The cost is a sum of squared weighted residuals (`state_residuals`, `input_residuals`), which
+the Gauss-Newton solvers exploit. Solvers (`solver`):
+* "gn_rti" (default): Gauss-Newton real-time iteration (gn_rti.py) - one convex QP per control
+  step (`qpsol`, default qrqp) from the previous solution and multipliers shifted by one step;
+* "gn_sqp": the same iterated to convergence;
+* "sqp_rti" / "sqp": CasADi sqpmethod + qrqp with the exact Hessian, one iteration / converged;
+* "ipopt".
+scripts/benchmark_mpc.py measures them; the README gives the numbers and the choice.
 """
 from __future__ import annotations
 
@@ -155,7 +160,7 @@ class TrackingMPC:
         xs = [w[i * (NX + NU): i * (NX + NU) + NX] for i in range(n + 1)]
         us = [w[i * (NX + NU) + NX: i * (NX + NU) + NX + NU] for i in range(n)]
         x0 = ca.MX.sym("x0", NX)
-        ref = ca.MX.sym("ref", 5, n)     # rows: X_r, Y_r, psi_t (unwrapped), u_r, unused(0)
+        ref = ca.MX.sym("ref", 5, n)     # rows: X_r, Y_r, psi_t (unwrapped), u_r, spare (0)
         lam = ca.MX.sym("lam", NU)
         u_prev = ca.MX.sym("u_prev", NU)
         params = [x0, ca.vec(ref), lam, u_prev]
@@ -168,7 +173,7 @@ class TrackingMPC:
         p = ca.vertcat(*params)
         self._np = p.shape[0]
 
-        # Stage functions in SX (fast to evaluate and differentiate), mapped over the horizon.
+        # Stage functions in SX (fast to evaluate and differentiate), called at every stage.
         xk = ca.SX.sym("x", NX)
         uk = ca.SX.sym("u", NU)
         lk = ca.SX.sym("lam", NU)
