@@ -25,6 +25,7 @@ from conftest import spin_until
 from usv_common.geometry import time_to_seconds, yaw_to_quaternion
 from usv_common.map_msgs import map_to_grid
 from usv_common.qos import LATCHED
+from usv_core.errors import ConfigError
 from usv_core.vessel import load_vessel_config
 from usv_interfaces.srv import PlanPath
 from usv_planner_pkg import planner_node
@@ -277,6 +278,8 @@ def test_bad_parameters_refuse_to_start(ros_context):
         PlannerNode(context=ros_context, parameter_overrides=[Parameter("default_planner", value="a_star")])
     with pytest.raises(ParameterException):
         PlannerNode(context=ros_context, parameter_overrides=[Parameter("max_step", value=-1.0)])
+    with pytest.raises(ConfigError, match="cruise_speed"):
+        PlannerNode(context=ros_context, parameter_overrides=[Parameter("cruise_speed", value=5.0)])
 
 
 def test_ros2_run_planner_answers_on_the_harbour_chart(ros_context, ros_env):

@@ -36,6 +36,7 @@ from usv_core.maps.occupancy import MapError
 from usv_core.planning import (PLANNER_NAMES, CostWeights, PlannerSettings, PlanningContext,
                                PlanResult, ProblemDefinition, Termination, make_planner)
 from usv_core.planning import errors
+from usv_core.planning.kinodynamic_model import KinodynamicLimits
 from usv_core.vessel import load_vessel_config
 from usv_interfaces.srv import PlanPath
 
@@ -121,6 +122,7 @@ class PlannerNode(Node):
                                       "/planner/tree at most", lo=0, hi=10_000_000, **ro)
         vessel_path = p.str("vessel_config", "", "Vessel YAML path (empty = packaged default)", **ro)
         self.vessel = load_vessel_config(vessel_path or None)
+        KinodynamicLimits.from_planning(self.vessel.planning, self.settings.cruise_speed)  # refuse cruise > v_max now
         self.check_step = check_step if check_step > 0.0 else None
 
         self._context: PlanningContext | None = None

@@ -58,6 +58,7 @@ class PlannerSettings:
     beacon_samples: int = 20          # k of Alg. 3 (samples per beacon)
     feasible_point_attempts: int = 60 # FindFeasiblePoint samples per beacon
     tree_growth: str = "rrt_star"     # kino_rrt_star_smart's Alg. 1 sampling: rrt_star | rrt_star_smart
+    post_processing_reserve: float = 0.05  # s of a time limit kept for kino_rrt_star_smart's Alg. 2-3
 
     def validate(self) -> "PlannerSettings":
         def require(ok, msg):
@@ -80,6 +81,8 @@ class PlannerSettings:
         require(int(self.feasible_point_attempts) == self.feasible_point_attempts
                 and self.feasible_point_attempts >= 0,
                 f"feasible_point_attempts must be an integer >= 0, got {self.feasible_point_attempts}")
+        require(math.isfinite(self.post_processing_reserve) and self.post_processing_reserve >= 0,
+                f"post_processing_reserve must be >= 0 s, got {self.post_processing_reserve}")
         require(self.tree_growth in ("rrt_star", "rrt_star_smart"),
                 f"tree_growth must be 'rrt_star' or 'rrt_star_smart', got {self.tree_growth!r}")
         return self
@@ -123,6 +126,7 @@ class PlanResult:
     geometric_path: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 2)))
     goal_distance: float = math.nan     # m, closest approach to the goal position
     detail: str = ""                    # INVALID_START / INVALID_GOAL: 'outside_map' or 'occupied'
+    phase_times: dict = dataclasses.field(default_factory=dict)  # s per step (tree growth, Alg. 2, Alg. 3...)
 
     @property
     def solved(self) -> bool:

@@ -21,6 +21,7 @@ pruning and the batched solves keep it as fast as this code base allows.
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
@@ -37,8 +38,10 @@ class KinoRRTStar(Planner):
     kinodynamic = True
 
     def _solve(self, termination: Termination) -> PlanResult:
+        t0 = time.perf_counter()
         reason = self.grow_tree(termination)
-        display = {"tree_edges": self.tree.edges(), "tree_size": self.tree.n}
+        display = {"tree_edges": self.tree.edges(), "tree_size": self.tree.n,
+                   "phase_times": {"tree_growth": time.perf_counter() - t0}}
         if not self.goal_vertices:
             return self.failure(reason, float(math.sqrt(self.tree.sq_distances(self.goal.x, self.goal.y).min())),
                                 **display)

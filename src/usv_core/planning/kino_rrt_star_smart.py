@@ -33,6 +33,7 @@ space.
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
@@ -65,19 +66,28 @@ class KinoRRTStarSmart(RRTStarSmart):
 
     # --- the planner ---------------------------------------------------------------------------------
     def _solve(self, termination: Termination) -> PlanResult:
-        reason = self.grow_tree(termination)                        # Algorithm 1
+        # Algorithm 1; a finite time limit keeps a reserve for Algorithms 2-3 (tens of ms)
+        reserve = min(self.settings.post_processing_reserve, 0.5 * termination.time_limit)
+        t0 = time.perf_counter()
+        reason = self.grow_tree(termination.reserving(reserve))
+        times = {"tree_growth": time.perf_counter() - t0}
         goal_vertex = self.best_goal_vertex()
         display = self.display()
+        display["phase_times"] = times
         if goal_vertex < 0:
             return self.failure(reason, self.closest_goal_distance(), **display)
+        t1 = time.perf_counter()
         path = self.tree.pos[self.tree.path(goal_vertex)]
         beacons = path[path_optimization(path, self.validity.segment_valid)]   # Algorithm 2
+        t2 = time.perf_counter()
+        times["path_optimization"] = t2 - t1
         display["beacons"] = beacons[1:]
         try:
             edges = self.rewire_edges(beacons)                       # Algorithm 3
         except RewireFailure as exc:
             return self._result(PlannerStatus.NO_SOLUTION, f"rewire_edges failed: {exc}", termination=reason,
                                 geometric_path=beacons, **display)
+        times["rewire_edges"] = time.perf_counter() - t2
         traj = Trajectory.from_phases(self.problem.start_state, [self.steering.phases(e, 0) for e in edges],
                                       self.limits.v_max, self.limits.w_max)
         cost = path_cost(traj.waypoints, traj.edge_durations, self.weights)

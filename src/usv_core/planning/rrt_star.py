@@ -14,6 +14,7 @@ kinodynamic = False).
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
@@ -29,10 +30,13 @@ class RRTStar(Planner):
 
     # --- Planner ---------------------------------------------------------------------------------
     def _solve(self, termination: Termination) -> PlanResult:
+        t0 = time.perf_counter()
         reason = self.grow_tree(termination)
+        t1 = time.perf_counter()
         goal_vertex = self.best_goal_vertex()
         if goal_vertex < 0:
-            return self.failure(reason, self.closest_goal_distance(), **self.display())
+            return self.failure(reason, self.closest_goal_distance(), phase_times={"tree_growth": t1 - t0},
+                                **self.display())
         path = self.tree.pos[self.tree.path(goal_vertex)]
         path = self.final_geometric_path(path)
         traj = Trajectory.from_polyline(path, self.limits.cruise_speed, self.problem.start[2])
@@ -41,6 +45,7 @@ class RRTStar(Planner):
                             f"geometric path of {len(path)} vertices (not kinodynamically checked)",
                             trajectory=traj, path_cost=cost, termination=reason,
                             goal_distance=float(self.goal.distance(path[-1])[0]), geometric_path=path,
+                            phase_times={"tree_growth": t1 - t0, "path_extraction": time.perf_counter() - t1},
                             **self.display())
 
     def final_geometric_path(self, path: np.ndarray) -> np.ndarray:

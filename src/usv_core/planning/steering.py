@@ -220,19 +220,21 @@ class SteeringFunction:
         return EdgeBatch(x0=x0, y0=y0, th0=th0, v0=v0, d1=d1, length=np.maximum(L, 0.0), vm=vm, v1=v1,
                          d2=d2, duration=duration, x1=x1, y1=y1, th1=th1, ok=ok)
 
-    def _newton(self, residual, x, exact_steps: int = 1):
-        """Vectorised Newton on x: table-based iterations until the step is < 1e-9 rad, then
-        `exact_steps` closed-form steps. `residual(x, shape_fn)` returns (G, dG/dx)."""
-        for _ in range(self.newton_iterations):
-            G, Gp = residual(x, self._turn_shape_table)
+    def _newton(self, residual, x, shape=None, iterations=None):
+        """Vectorised Newton on x with `residual(x, shape_fn) -> (G, dG/dx)`: by default the
+        tabulated turn shape (~1e-8 m accurate) until the step is < 1e-9 rad."""
+        shape = shape or self._turn_shape_table
+        for _ in range(iterations or self.newton_iterations):
+            G, Gp = residual(x, shape)
             step = np.clip(np.where(Gp != 0.0, -G / np.where(Gp != 0.0, Gp, 1.0), 0.0), -1.0, 1.0)
             x = x + step
             if not np.any(np.abs(step) > 1e-9):
                 break
-        for _ in range(exact_steps):
-            G, Gp = residual(x, self.turn_shape)
-            x = x + np.clip(np.where(Gp != 0.0, -G / np.where(Gp != 0.0, Gp, 1.0), 0.0), -1.0, 1.0)
         return x
+
+    def _needs_polish(self, G) -> bool:
+        """Some residual (closed form) is above the tolerance but close: worth an exact step."""
+        return bool(np.any((np.abs(G) > self.tolerance) & (np.abs(G) < 1e-2)))
 
     def _solve_free(self, qx, qy, v0):
         """Newton on G(d) = cross(e(d), q - v0 D(d)): turn by d, then straight to q."""
@@ -242,14 +244,19 @@ class SteeringFunction:
             c, s = np.cos(d), np.sin(d)
             return c * gy - s * gx, -(c * gx + s * gy) - v0 * (c * ddy - s * ddx)
 
+        def final(d):
+            dx, dy, _, _, t = self.turn_shape(d)
+            gx, gy = qx - v0 * dx, qy - v0 * dy
+            c, s = np.cos(d), np.sin(d)
+            return c * gy - s * gx, c * gx + s * gy, (dx, dy, t)
+
         d = self._newton(residual, np.arctan2(qy, qx))
-        dx, dy, _, _, t = self.turn_shape(d)
-        gx, gy = qx - v0 * dx, qy - v0 * dy
-        c, s = np.cos(d), np.sin(d)
-        G = c * gy - s * gx
-        L = c * gx + s * gy
+        G, L, shape = final(d)
+        if self._needs_polish(G):
+            d = self._newton(residual, d, self.turn_shape, 2)
+            G, L, shape = final(d)
         ok = np.isfinite(G) & (np.abs(G) <= self.tolerance) & (L >= -self.tolerance) & (np.abs(d) < TWO_PI)
-        return d, L, ok, (dx, dy, t)
+        return d, L, ok, shape
 
     def _solve_csc(self, qx, qy, v0, v1, th1):
         """Newton on the straight's heading phi for the four CSC words; keep the fastest."""
@@ -267,22 +274,27 @@ class SteeringFunction:
             return (c * gy - s * gx - V1 * f2y,
                     -(c * gx + s * gy) - V0 * (c * f1dy - s * f1dx) + V1 * f2dy)
 
+        def final(phi):
+            d1 = _wrap_dir(phi, s1)
+            d2 = _wrap_dir(TH1 - phi, s2)
+            f1 = self.turn_shape(d1)
+            f2 = self.turn_shape(d2)
+            gx, gy = QX - V0 * f1[0], QY - V0 * f1[1]
+            c, s = np.cos(phi), np.sin(phi)
+            return d1, d2, f1, f2, c * gy - s * gx - V1 * f2[1], c * gx + s * gy - V1 * f2[0]
+
         phi = self._newton(residual, np.arctan2(QY, QX))
-        d1 = _wrap_dir(phi, s1)
-        d2 = _wrap_dir(TH1 - phi, s2)
-        f1x, f1y, _, _, t1 = self.turn_shape(d1)
-        f2x, f2y, _, _, t2 = self.turn_shape(d2)
-        gx, gy = QX - V0 * f1x, QY - V0 * f1y
-        c, s = np.cos(phi), np.sin(phi)
-        G = c * gy - s * gx - V1 * f2y
-        L = c * gx + s * gy - V1 * f2x
+        d1, d2, f1, f2, G, L = final(phi)
+        if self._needs_polish(G):
+            phi = self._newton(residual, phi, self.turn_shape, 2)
+            d1, d2, f1, f2, G, L = final(phi)
         ok = np.isfinite(G) & (np.abs(G) <= self.tolerance) & (L >= -self.tolerance)
         # rank the words by turning time + straight length at cruise (speed profile added later)
-        score = np.where(ok, t1 + t2 + np.maximum(L, 0.0) / self.cruise, np.inf).reshape(4, n)
+        score = np.where(ok, f1[4] + f2[4] + np.maximum(L, 0.0) / self.cruise, np.inf).reshape(4, n)
         best = np.argmin(score, axis=0)
         pick = best * n + np.arange(n)
-        return (d1[pick], d2[pick], L[pick], ok[pick], (f1x[pick], f1y[pick], t1[pick]),
-                (f2x[pick], f2y[pick], t2[pick]))
+        return (d1[pick], d2[pick], L[pick], ok[pick], (f1[0][pick], f1[1][pick], f1[4][pick]),
+                (f2[0][pick], f2[1][pick], f2[4][pick]))
 
     # --- geometry of solved edges ----------------------------------------------------------------
     def edge_points(self, edges: EdgeBatch, step: float):

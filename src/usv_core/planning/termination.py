@@ -40,6 +40,14 @@ class Termination:
         self._deadline = self.started_at + self.time_limit
         return self
 
+    def reserving(self, seconds: float) -> "Termination":
+        """A started view of this condition whose deadline is `seconds` earlier (same cancel flag,
+        same iteration cap): the tree growth stops in time for the post-processing."""
+        view = Termination(self.max_iterations, self.time_limit, self.cancel)
+        view.started_at = self.started_at
+        view._deadline = self._deadline - max(0.0, float(seconds))
+        return view
+
     def elapsed(self) -> float:
         return time.monotonic() - self.started_at
 
