@@ -137,6 +137,10 @@ def declare_config(node: Node) -> tuple[ControllerConfig, dict]:
                                  "/controller/status and /controller/prediction each have this many "
                                  "subscribers (e.g. 1: wait for the recorder; lock-step only)",
                                  lo=0, hi=100, **ro),
+        "wait_for_reference": p.bool("wait_for_reference", False, "Lock-step: answer odometry only "
+                                     "once a reference is set (the plant republishes its first "
+                                     "odometry meanwhile), so a run starts on the path, not with "
+                                     "zero-thrust steps", **ro),
         "source": p.str("reference.source", "path", "Reference: /usv/reference_path or a straight line",
                         choices=("path", "line"), **ro),
         "line_origin": p.floats("reference.line_origin", [0.0, 0.0], "Straight line: a point [x, y] "
@@ -210,6 +214,10 @@ class ControllerNode(Node):
             return
         if not self._outputs_subscribed():
             return  # the plant republishes this odometry until it gets an answer
+        if self.settings["wait_for_reference"] and not self.core.has_path:
+            self.get_logger().info("waiting for a reference path before answering odometry",
+                                   throttle_duration_sec=5.0)
+            return  # likewise: answered once /usv/reference_path arrives
         if self._answered is not None:
             last_stamp, last_out = self._answered
             if stamp == last_stamp:  # the plant republished it: the same answer again
