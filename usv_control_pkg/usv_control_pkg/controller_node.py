@@ -13,7 +13,8 @@ parameters, nothing else.
 * Publishes /usv/thrust_cmd, /controller/status (usv_interfaces/ControllerStatus) and
   /controller/prediction (nav_msgs/Path, the MPC's predicted horizon).
 * Safe behaviour: non-finite odometry, stale or missing odometry, no reference, or any error ->
-  zero thrust and a status saying why; solver failure -> the shifted previous plan, then zero.
+  zero thrust and a status saying why (lock-step without odometry: the status only - the plant
+  applies zero thrust itself); solver failure -> the shifted previous plan, then zero.
   Errors become status messages / log lines in ONE place (`_control_step` and `_guarded`).
 """
 from __future__ import annotations
@@ -297,14 +298,18 @@ class ControllerNode(Node):
         self._publish(now_ns, out)
 
     def _on_watchdog(self) -> None:
-        """Lock-step: odometry stopped coming -> an error status and a zero command."""
+        """Lock-step: odometry stopped coming -> an error status (zero thrust commanded).
+
+        Only the status is published: in lock-step a command answers an odometry stamp, and the
+        plant itself applies zero thrust when no answer comes within its command_timeout; a
+        command stamped "now" could be taken as the answer to an odometry still in our queue."""
         if self._latest_odom is None:
             return
         age = (self._wall.now().nanoseconds - self._latest_odom[2]) * 1e-9
         if age > self.settings["odom_timeout"]:
             out = self.core.zero_output(f"no odometry for {age:.1f} s (odom_timeout "
                                         f"{self.settings['odom_timeout']} s)")
-            self._publish(self.get_clock().now().nanoseconds, out, remember=False)
+            self._publish(self.get_clock().now().nanoseconds, out, remember=False, command=False)
 
     # --- the control step: typed errors -> status, in one place ------------------------------
     def _control_step(self, stamp_ns: int, state: np.ndarray) -> ControlOutput:
@@ -320,12 +325,13 @@ class ControllerNode(Node):
 
     # --- outputs -----------------------------------------------------------------------------
     def _publish(self, stamp_ns: int, out: ControlOutput, *, prediction: bool = True,
-                 remember: bool = True) -> None:
+                 remember: bool = True, command: bool = True) -> None:
         stamp = _ns_to_time(stamp_ns)
         cmd = ThrusterCommand()
         cmd.header.stamp = stamp
         cmd.left, cmd.right = float(out.thrust[0]), float(out.thrust[1])
-        self._cmd_pub.publish(cmd)
+        if command:
+            self._cmd_pub.publish(cmd)
         if remember:
             self._answered = (stamp_ns, out)
             self.steps += 1
