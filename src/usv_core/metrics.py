@@ -71,6 +71,16 @@ def tracking_metrics(t, xy, yaw, path, fault_time: float | None = None,
     if not (len(t) == len(yaw) == len(np.asarray(xy).reshape(-1, 2))):
         raise ValueError("tracking_metrics: t, xy and yaw must have the same number of samples")
     ct, dev, _ = path_errors(xy, yaw, path)
+    return metrics_from_errors(t, yaw, ct, dev, fault_time, before_start)
+
+
+def metrics_from_errors(t, yaw, ct, dev, fault_time: float | None = None,
+                        before_start: float = 0.0) -> TrackingMetrics:
+    """tracking_metrics from already computed path_errors (cross-track ct, yaw deviation dev)."""
+    t = np.asarray(t, float).reshape(-1)
+    yaw, ct, dev = (np.asarray(a, float).reshape(-1) for a in (yaw, ct, dev))
+    if not (len(t) == len(yaw) == len(ct) == len(dev)) or t.size == 0:
+        raise ValueError("metrics_from_errors: t, yaw, ct and dev must be non-empty and of one length")
     tf = math.inf if fault_time is None or not math.isfinite(fault_time) else float(fault_time)
     before = (t >= before_start) & (t < tf)
     after = t >= tf
