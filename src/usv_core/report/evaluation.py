@@ -1,0 +1,131 @@
+"""Metrics of one recorded run: `evaluate_run(run) -> dict` (JSON-ready; NaN/None = not applicable).
+
+* Tracking (usv_core.metrics: path_errors, metrics_from_errors = tracking_metrics): RMS and max cross-track error before the fault
+  (the whole pre-fault segment, and "settled" from the scenario's settle_time) and after it, the
+  yaw deviation from the path after it, the final cross-track error.
+* Collisions (/usv/collision, the plant's hull circle against /map): the number of contact events,
+  the first contact (time, position), the minimum hull clearance over the run and after the fault.
+* Safety corridor: the planner keeps the hull `hull.radius + hull.safety_margin` from every
+  obstacle, so while |cross-track| <= safety_margin the hull cannot touch anything the plan
+  avoided. Reported: whether and for how long the vessel was outside that corridor.
+* Goal: the first time the vessel is within the plan's goal radius of the goal (S2/S5), and the
+  distance to the goal at the end.
+* Solver: solve-time statistics of /controller/status (ms), fallback steps, commands vs odometry.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from usv_core.metrics import metrics_from_errors
+from usv_core.report.rundata import RunData
+from usv_core.vessel import load_vessel_config
+
+
+def _f(value) -> float | None:
+    """JSON-friendly float: None for NaN / missing."""
+    if value is None:
+        return None
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def _at(t: np.ndarray, values: np.ndarray, when: float):
+    """values at the first sample with t >= when (the last one if none)."""
+    i = min(int(np.searchsorted(t, when - 1e-9)), len(t) - 1)
+    return values[i]
+
+
+def evaluate_run(run: RunData, vessel=None) -> dict:
+    """The module docstring's metrics of `run`."""
+    vessel = vessel or load_vessel_config()
+    odom = run.odom
+    out: dict = {"run": str(run.run_dir), "scenario": run.scenario, "controller": run.controller,
+                 "label": run.label}
+    if len(odom) == 0:
+        out["odometry_samples"] = 0
+        return out
+    t, xy, yaw = odom[:, 0], odom[:, 1:3], odom[:, 3]
+    onset = run.fault_onset
+    t_fault = onset.time if onset else None
+    path = run.reference_path()
+    settle = float(run.section("scenario").get("settle_time", 0.0))
+    ct, dev, progress = run.path_errors()
+    whole = metrics_from_errors(t, yaw, ct, dev, t_fault)
+    settled = metrics_from_errors(t, yaw, ct, dev, t_fault, before_start=settle)
+    out.update({
+        "sim_time_s": _f(t[-1] - t[0]), "first_sample_s": _f(t[0]), "odometry_samples": int(len(t)),
+        "fault": onset.describe() if onset else "none",
+        "fault_time_s": _f(t_fault),
+        "fault_x_m": _f(_at(t, xy[:, 0], t_fault)) if onset else None,
+        "fault_y_m": _f(_at(t, xy[:, 1], t_fault)) if onset else None,
+        "settle_time_s": settle,
+        "rms_ct_before_m": _f(whole.rms_ct_before), "max_ct_before_m": _f(whole.max_ct_before),
+        "rms_ct_before_settled_m": _f(settled.rms_ct_before),
+        "max_ct_before_settled_m": _f(settled.max_ct_before),
+        "rms_ct_after_m": _f(whole.rms_ct_after), "max_ct_after_m": _f(whole.max_ct_after),
+        "rms_yaw_after_rad": _f(whole.rms_yaw_after), "max_yaw_after_rad": _f(whole.max_yaw_after),
+        "yaw_change_after_rad": _f(whole.yaw_deviation_after), "final_ct_m": _f(whole.final_ct),
+        "path_length_m": _f(path.length), "final_progress_m": _f(progress[-1]),
+    })
+    # Safety corridor |e_ct| <= safety_margin (after the settle time: S3/S4 start off the line).
+    corridor = float(vessel.hull.safety_margin)
+    judged = t >= settle
+    outside = judged & (np.abs(ct) > corridor)
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    out.update({"corridor_half_width_m": corridor, "left_corridor": bool(outside.any()),
+                "time_outside_corridor_s": _f(outside.sum() * dt),
+                "first_corridor_exit_s": _f(t[outside][0]) if outside.any() else None})
+    out.update(_collision_metrics(run, t_fault))
+    out.update(_goal_metrics(run, t, xy))
+    out.update(_solver_metrics(run))
+    return out
+
+
+def _collision_metrics(run: RunData, t_fault) -> dict:
+    col = run.collision
+    if len(col) == 0:
+        return {"collision_checked": False, "collisions": None, "min_clearance_m": None,
+                "min_clearance_after_fault_m": None, "first_collision_s": None}
+    t, hit, clearance, count = col[:, 0], col[:, 1] > 0.5, col[:, 2], col[:, 3]
+    first = float(t[hit][0]) if hit.any() else None
+    after = t >= t_fault if t_fault is not None else np.zeros(len(t), bool)
+    res = {"collision_checked": True, "collisions": int(count.max()), "in_collision_steps": int(hit.sum()),
+           "min_clearance_m": _f(clearance.min()),
+           "min_clearance_after_fault_m": _f(clearance[after].min()) if after.any() else None,
+           "first_collision_s": _f(first), "first_collision_xy_m": None}
+    if first is not None and len(run.odom):
+        res["first_collision_xy_m"] = [_f(_at(run.odom[:, 0], run.odom[:, 1], first)),
+                                       _f(_at(run.odom[:, 0], run.odom[:, 2], first))]
+    return res
+
+
+def _goal_metrics(run: RunData, t, xy) -> dict:
+    goal = run.goal()
+    if goal is None:
+        return {"goal_xy_m": None, "goal_radius_m": None, "goal_reached": None, "time_to_goal_s": None,
+                "final_goal_distance_m": None}
+    centre, radius = goal
+    d = np.hypot(xy[:, 0] - centre[0], xy[:, 1] - centre[1])
+    inside = d <= radius
+    return {"goal_xy_m": centre.tolist(), "goal_radius_m": radius, "goal_reached": bool(inside.any()),
+            "time_to_goal_s": _f(t[inside][0] - t[0]) if inside.any() else None,
+            "final_goal_distance_m": _f(d[-1])}
+
+
+def _solver_metrics(run: RunData) -> dict:
+    st = run.status
+    odom_stamps = np.round(run.odom[:, 0], 6)
+    cmd_stamps = set(np.round(run.cmd[:, 0], 6).tolist()) if len(run.cmd) else set()
+    res = {"commands": int(len(run.cmd)),
+           "odometry_without_command": int(sum(1 for s in odom_stamps.tolist() if s not in cmd_stamps))}
+    if len(st) == 0:
+        return {**res, "solve_time_mean_ms": None, "solve_time_p50_ms": None, "solve_time_p95_ms": None,
+                "solve_time_p99_ms": None, "solve_time_max_ms": None, "fallback_steps": None,
+                "not_ok_steps": None}
+    ms = st[:, 1] * 1e3
+    return {**res, "solve_time_mean_ms": _f(ms.mean()), "solve_time_p50_ms": _f(np.percentile(ms, 50)),
+            "solve_time_p95_ms": _f(np.percentile(ms, 95)), "solve_time_p99_ms": _f(np.percentile(ms, 99)),
+            "solve_time_max_ms": _f(ms.max()), "fallback_steps": int((st[:, 2] != 0).sum()),
+            "not_ok_steps": int((st[:, 3] < 0.5).sum())}

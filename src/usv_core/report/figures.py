@@ -1,0 +1,258 @@
+"""PNG figures of recorded runs like the paper's Figs. 7-15, several runs on the same axes.
+
+`write_figures(runs, out_dir) -> list[Path]` draws, for runs of one scenario (e.g. traditional
+vs rbf_ftc):
+
+* trajectory.png   — the vessel's path over the chart (obstacles of /map), the planned path or the
+                     reference line, the fault onset and any collision; with an enlarged view
+                     around the fault onset (Figs. 7, 8a, 12a, 15);
+* yaw.png          — yaw angle (Figs. 8b, 12b);
+* displacement.png — x and y displacement (Figs. 8c-d, 12c-d);
+* speed.png        — forward speed u and lateral speed v (Figs. 9, 13);
+* thrust.png       — left and right delivered thrust (Figs. 10a-b, 14a-b);
+* force_moment.png — surge force tau_u = T_l + T_r and yaw moment tau_r = l (T_r - T_l), from the
+                     MPC's command (Figs. 10c-d, 14c-d);
+* mpc_vs_real.png  — each thruster's MPC output against the delivered ("real") thrust (Fig. 11);
+* tracking.png     — cross-track error with the safety corridor, and the hull clearance;
+* fault_window.png — cross-track error, yaw deviation and thrust (MPC output and real) around the
+                     fault onset, on the time since each run's onset.
+
+Time axes are sim time (s); a dotted vertical line marks each run's fault onset. Matplotlib's
+object API with the Agg canvas (no pyplot, no global state).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from usv_core.control.reference import StraightLine
+from usv_core.report.rundata import RunData
+
+COLOURS = {"traditional": "tab:red", "rbf": "tab:orange", "rbf_ftc": "tab:blue"}
+OTHER_COLOURS = ("tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan")
+DPI = 110
+
+
+def colour(run: RunData, index: int) -> str:
+    return COLOURS.get(run.label, OTHER_COLOURS[index % len(OTHER_COLOURS)])
+
+
+def display_name(run: RunData) -> str:
+    return {"traditional": "traditional MPC", "rbf": "RBF-MPC",
+            "rbf_ftc": "RBF-MPC + fault-tolerant strategy"}.get(run.label, run.label)
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    FigureCanvasAgg(fig)
+    fig.savefig(path, dpi=DPI)
+    return path
+
+
+def _mark_faults(ax, runs: Sequence[RunData]) -> None:
+    for i, run in enumerate(runs):
+        onset = run.fault_onset
+        if onset is not None:
+            ax.axvline(onset.time, color=colour(run, i), linestyle=":", linewidth=1.0)
+
+
+def _time_series(runs, out: Path, title: str, panels, hlines: dict | None = None,
+                 xlabel: str = "t (s, sim time)", mark_faults: bool = True, vline: float | None = None) -> Path:
+    """panels: [(y label, [(fn(run) -> (t, y) or None, linestyle, label suffix)])] -> one subplot
+    per panel; hlines: {panel index: [y values]} drawn as grey dashed lines (limits, corridors)."""
+    fig = Figure(figsize=(9, 2.6 * len(panels) + 0.6))
+    axes = fig.subplots(len(panels), 1, sharex=True, squeeze=False)[:, 0]
+    for k, (ax, (ylabel, series)) in enumerate(zip(axes, panels)):
+        for i, run in enumerate(runs):
+            for fn, style, suffix in series:
+                data = fn(run)
+                if data is None or len(data[0]) == 0:
+                    continue
+                ax.plot(data[0], data[1], style, color=colour(run, i), linewidth=1.0,
+                        label=display_name(run) + suffix)
+        if mark_faults:
+            _mark_faults(ax, runs)
+        if vline is not None:
+            ax.axvline(vline, color="k", linestyle=":", linewidth=1.0)
+        for y in (hlines or {}).get(k, []):
+            ax.axhline(y, color="0.4", linestyle="--", linewidth=0.8)
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel(xlabel)
+    axes[0].set_title(title + "  (dotted: fault onset)")
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def _draw_chart(ax, run: RunData) -> None:
+    chart = run.chart
+    if chart is None:
+        return
+    w, h = chart.size_m
+    ox, oy = chart.origin[0], chart.origin[1]
+    ax.imshow(chart.blocked, origin="lower", extent=(ox, ox + w, oy, oy + h), cmap="Greys",
+              vmin=0, vmax=1.6, interpolation="nearest")
+
+
+def _draw_reference(ax, run: RunData, xlim) -> None:
+    path = run.reference_path()
+    if isinstance(path, StraightLine):
+        s = np.array([xlim[0] - path.origin[0], xlim[1] - path.origin[0]])
+        pts, _ = path.point(s)
+        ax.plot(pts[:, 0], pts[:, 1], "k--", linewidth=1.0, label="reference line")
+    else:
+        ax.plot(path.points[:, 0], path.points[:, 1], "k--", linewidth=1.0, label="planned path")
+
+
+def trajectory_figure(runs: Sequence[RunData], out: Path) -> Path:
+    base = runs[0]
+    onsets = [(run.fault_onset, run) for run in runs if run.fault_onset is not None]
+    fig = Figure(figsize=(13, 6.2) if onsets else (8, 6.2))
+    axes = fig.subplots(1, 2 if onsets else 1, squeeze=False)[0]
+    xs = np.concatenate([r.odom[:, 1] for r in runs if len(r.odom)] or [np.zeros(1)])
+    for k, ax in enumerate(axes):
+        _draw_chart(ax, base)
+        _draw_reference(ax, base, (xs.min(), xs.max()))
+        for i, run in enumerate(runs):
+            if len(run.odom) == 0:
+                continue
+            ax.plot(run.odom[:, 1], run.odom[:, 2], "-", color=colour(run, i), linewidth=1.2,
+                    label=display_name(run))
+            onset = run.fault_onset
+            if onset is not None:
+                j = min(int(np.searchsorted(run.odom[:, 0], onset.time - 1e-9)), len(run.odom) - 1)
+                ax.plot(run.odom[j, 1], run.odom[j, 2], "x", color=colour(run, i), markersize=9,
+                        markeredgewidth=2, label=f"fault onset ({onset.describe()})" if k == 0 else None)
+            if len(run.collision):
+                hit = run.collision[:, 1] > 0.5
+                if hit.any():
+                    tj = run.collision[hit, 0]
+                    idx = np.minimum(np.searchsorted(run.odom[:, 0], tj - 1e-9), len(run.odom) - 1)
+                    ax.plot(run.odom[idx, 1], run.odom[idx, 2], "o", color=colour(run, i), markersize=5,
+                            markerfacecolor="none", label="collision" if k == 0 else None)
+        goal = base.goal()
+        if goal is not None:
+            ax.add_patch(_circle(goal[0], goal[1]))
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (m, east)")
+        ax.set_ylabel("y (m, north)")
+        ax.grid(True, alpha=0.3)
+    axes[0].set_title(f"{base.scenario}: trajectories" + (" over the chart" if base.chart is not None else ""))
+    if base.chart is None:
+        axes[0].set_xlim(xs.min() - 5, xs.max() + 5)
+    else:
+        w, h = base.chart.size_m
+        axes[0].set_xlim(base.chart.origin[0], base.chart.origin[0] + w)
+        axes[0].set_ylim(base.chart.origin[1], base.chart.origin[1] + h)
+    axes[0].legend(loc="best", fontsize=8)
+    if onsets:
+        onset, run = onsets[0]
+        j = min(int(np.searchsorted(run.odom[:, 0], onset.time - 1e-9)), len(run.odom) - 1)
+        cx, cy = run.odom[j, 1], run.odom[j, 2]
+        # The enlarged view: from just before the onset to 60 s of sim time after it.
+        pts = np.vstack([r.odom[(r.odom[:, 0] >= onset.time - 10) & (r.odom[:, 0] <= onset.time + 60), 1:3]
+                         for r in runs if len(r.odom)])
+        half = max(15.0, 0.6 * float(np.max(np.abs(pts - (cx, cy))))) if len(pts) else 30.0
+        axes[1].set_xlim(cx - half, cx + half)
+        axes[1].set_ylim(cy - half, cy + half)
+        axes[1].set_title("enlarged around the fault onset")
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def _circle(centre, radius):
+    from matplotlib.patches import Circle
+    return Circle((float(centre[0]), float(centre[1])), float(radius), fill=False, color="tab:green",
+                  linewidth=1.5, label="goal region")
+
+
+def write_figures(runs: Sequence[RunData], out_dir: str | Path, arm: float,
+                  corridor: float | None = None) -> list[Path]:
+    """All figures of the module docstring for `runs` (one scenario) into out_dir; their paths.
+
+    `arm` (m): the thrusters' lateral arm l of tau_r = l (T_r - T_l); `corridor` (m): the safety
+    corridor's half-width drawn on the cross-track panel (None: not drawn).
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    runs = [r for r in runs if len(r.odom)]
+    if not runs:
+        return []
+    o = lambda col: (lambda r: (r.odom[:, 0], r.odom[:, col]))  # noqa: E731
+    cmd = lambda col: (lambda r: (r.cmd[:, 0], r.cmd[:, col]) if len(r.cmd) else None)  # noqa: E731
+    act = lambda col: (lambda r: (r.actual[:, 0], r.actual[:, col]) if len(r.actual) else None)  # noqa: E731
+    surge = lambda a: (lambda r: (a(r)[:, 0], a(r)[:, 1] + a(r)[:, 2]) if len(a(r)) else None)  # noqa: E731
+    moment = lambda a: (lambda r: (a(r)[:, 0], arm * (a(r)[:, 2] - a(r)[:, 1])) if len(a(r)) else None)  # noqa: E731
+    files = [trajectory_figure(runs, out / "trajectory.png")]
+    files.append(_time_series(runs, out / "yaw.png", "Yaw angle",
+                              [("yaw psi (rad)", [(lambda r: (r.odom[:, 0], np.unwrap(r.odom[:, 3])), "-", "")])]))
+    files.append(_time_series(runs, out / "displacement.png", "Displacement",
+                              [("x (m)", [(o(1), "-", "")]), ("y (m)", [(o(2), "-", "")])]))
+    files.append(_time_series(runs, out / "speed.png", "Speed",
+                              [("forward speed u (m/s)", [(o(4), "-", "")]),
+                               ("lateral speed v (m/s)", [(o(5), "-", "")])]))
+    files.append(_time_series(runs, out / "thrust.png", "Delivered thrust",
+                              [("left thrust T_l (N)", [(act(1), "-", "")]),
+                               ("right thrust T_r (N)", [(act(2), "-", "")])]))
+    files.append(_time_series(runs, out / "force_moment.png", "MPC output: surge force and yaw moment",
+                              [("surge force tau_u (N)", [(surge(lambda r: r.cmd), "-", "")]),
+                               ("yaw moment tau_r (N m)", [(moment(lambda r: r.cmd), "-", "")])]))
+    files.append(_time_series(runs, out / "mpc_vs_real.png", "MPC output (solid) vs real thrust (dashed)",
+                              [("left T_l (N)", [(cmd(1), "-", ": MPC output"), (act(1), "--", ": real")]),
+                               ("right T_r (N)", [(cmd(2), "-", ": MPC output"), (act(2), "--", ": real")])]))
+    files.append(_tracking_figure(runs, out / "tracking.png", corridor))
+    if any(r.fault_onset is not None for r in runs):
+        files.append(_fault_window_figure(runs, out / "fault_window.png", corridor))
+    return files
+
+
+def _fault_window_figure(runs: Sequence[RunData], out: Path, corridor: float | None,
+                         before: float = 30.0, after: float = 150.0) -> Path:
+    """Cross-track error, yaw deviation and both thrusters from `before` s before each run's fault
+    onset to `after` s after it, on a common axis of time since the onset (the runs reach the
+    fault's trigger at different times)."""
+    def window(run, values):
+        onset = run.fault_onset
+        if onset is None or len(values) == 0:
+            return None
+        tau = values[:, 0] - onset.time
+        keep = (tau >= -before) & (tau <= after)
+        return tau[keep], keep
+
+    def from_odom(column):
+        def fn(run):
+            w = window(run, run.odom)
+            if w is None:
+                return None
+            data = run.path_errors()[column] if isinstance(column, int) else column(run)
+            return w[0], data[w[1]]
+        return fn
+
+    def thrust(name, col):
+        def fn(run):
+            arr = getattr(run, name)
+            w = window(run, arr)
+            return None if w is None else (w[0], arr[w[1], col])
+        return fn
+
+    panels = [("cross-track error (m)", [(from_odom(0), "-", "")]),
+              ("yaw deviation from the path (rad)", [(from_odom(1), "-", "")]),
+              ("left T_l (N)", [(thrust("cmd", 1), "-", ": MPC output"), (thrust("actual", 1), "--", ": real")]),
+              ("right T_r (N)", [(thrust("cmd", 2), "-", ": MPC output"), (thrust("actual", 2), "--", ": real")])]
+    return _time_series(runs, out, "Around the fault onset", panels, hlines={0: [-corridor, corridor]}
+                        if corridor else None, xlabel="t - t_fault (s)", mark_faults=False, vline=0.0)
+
+
+def _tracking_figure(runs: Sequence[RunData], out: Path, corridor: float | None) -> Path:
+    def ct(run):
+        return run.odom[:, 0], run.path_errors()[0]
+    panels = [("cross-track error (m)", [(ct, "-", "")])]
+    if any(len(r.collision) for r in runs):
+        panels.append(("hull clearance (m)", [(lambda r: (r.collision[:, 0], r.collision[:, 2])
+                                               if len(r.collision) else None, "-", "")]))
+    return _time_series(runs, out, "Tracking error and clearance", panels,
+                        hlines={0: [-corridor, corridor]} if corridor else None)

@@ -1,0 +1,197 @@
+"""A recorded run as arrays: `load_run(RUN_DIR) -> RunData` (rosbags, no rclpy).
+
+RUN_DIR is what scripts/run_scenario.sh writes: run.yaml (scenario, controller or planner),
+params.yaml (the parameter file of the run), plan.yaml (the /plan_path result, S2/S5) and bag/.
+Every time axis is the sim time in seconds taken from the message stamps (not the bag's log
+times): the odometry stamp t_k, the command / delivered-thrust / status / collision stamp of the
+period [t_k, t_k+1] it belongs to. A stamp recorded more than once (the plant republishes its
+first odometry until the first command; the controller answers each copy) keeps its first message.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from usv_core.control.reference import PolylinePath, StraightLine
+from usv_core.maps.occupancy import OccupancyMap
+from usv_core.metrics import path_errors
+from usv_core.recording.errors import RecordingError
+from usv_core.recording.reader import BagReader
+from usv_core.report.errors import ReportError
+
+TOPICS = ("/usv/odom", "/usv/thrust_cmd", "/usv/thrust_actual", "/usv/disturbance", "/usv/fault",
+          "/usv/collision", "/controller/status", "/usv/reference_path", "/map")
+
+
+def stamp_s(stamp) -> float:
+    """builtin_interfaces/Time -> s."""
+    return int(stamp.sec) + int(stamp.nanosec) * 1e-9
+
+
+def _stamp_ns(stamp) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def quaternion_yaw(q) -> float:
+    """Yaw (rad) of a quaternion with fields x, y, z, w."""
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+@dataclasses.dataclass(frozen=True)
+class FaultEvent:
+    time: float            # s, sim time of the FaultStatus stamp
+    faults: tuple          # ((thruster, kind, effectiveness, max_thrust), ...) — empty = healthy
+
+    def describe(self) -> str:
+        names = {0: "left", 1: "right"}
+        parts = []
+        for thruster, kind, lam, tmax in self.faults:
+            if kind == 1:
+                parts.append(f"{names.get(thruster, thruster)} proportional lambda = {lam:g}")
+            elif kind == 2:
+                parts.append(f"{names.get(thruster, thruster)} limiting T_max = {tmax:g} N")
+        return ", ".join(parts) or "healthy"
+
+
+@dataclasses.dataclass
+class RunData:
+    """One run: its files and one array per recorded topic (columns documented per field)."""
+
+    run_dir: Path
+    manifest: dict[str, Any]
+    params: dict[str, Any]
+    plan: dict[str, Any] | None
+    odom: np.ndarray         # (n, 7) t (s), x, y (m), yaw (rad), u, v (m/s), r (rad/s)
+    cmd: np.ndarray          # (n, 3) t, T_l, T_r (N) commanded (the MPC output)
+    actual: np.ndarray       # (n, 3) t, T_l, T_r (N) delivered (after saturation and faults)
+    disturbance: np.ndarray  # (n, 4) t, tau_wu (N), tau_wv (N), tau_wr (N m)
+    collision: np.ndarray    # (n, 4) t, in_collision (0/1), hull clearance (m), collision_count
+    status: np.ndarray       # (n, 6) t, solve_time (s), fallback, ok (0/1), goal_reached (0/1), nn_residual
+    faults: list[FaultEvent]
+    path_xy: np.ndarray | None   # (m, 2) the last /usv/reference_path's positions
+    path_t: np.ndarray | None    # (m,) its planned times (s)
+    chart: OccupancyMap | None   # the first /map
+    _errors: tuple | None = dataclasses.field(default=None, repr=False)
+
+    # --- what the run was ------------------------------------------------------------------------
+    @property
+    def scenario(self) -> str:
+        return str(self.manifest.get("scenario", self.run_dir.name))
+
+    @property
+    def controller(self) -> str | None:
+        c = self.manifest.get("controller")
+        return str(c) if c is not None else None
+
+    @property
+    def label(self) -> str:
+        return self.controller or str(self.manifest.get("planner") or self.run_dir.name)
+
+    def section(self, name: str) -> dict[str, Any]:
+        return ((self.params.get(name) or {}).get("ros__parameters")) or {}
+
+    @property
+    def fault_onset(self) -> FaultEvent | None:
+        """The first FaultStatus with an active fault (None: healthy run)."""
+        return next((f for f in self.faults if f.faults), None)
+
+    def reference_path(self):
+        """The tracked reference: the controller's straight line, else the recorded path."""
+        ref = self.section("controller").get("reference") or {}
+        if ref.get("source", "path") == "line":
+            return StraightLine(ref.get("line_origin", [0.0, 0.0]), float(ref.get("line_heading", 0.0)))
+        if self.path_xy is None:
+            raise ReportError(f"{self.run_dir}: the controller tracks /usv/reference_path but the bag has none")
+        return PolylinePath(self.path_xy)
+
+    def path_errors(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(cross-track (m), yaw deviation (rad), progress (m)) per odometry sample, computed once."""
+        if self._errors is None:
+            self._errors = path_errors(self.odom[:, 1:3], self.odom[:, 3], self.reference_path())
+        return self._errors
+
+    def goal(self) -> tuple[np.ndarray, float] | None:
+        """(goal xy (m), goal radius (m)) of the plan, if the run planned."""
+        if not self.plan or "goal" not in self.plan:
+            return None
+        radius = float(self.plan.get("goal_radius") or 0.0) or float(
+            self.section("planner").get("default_goal_radius", 10.0))
+        return np.asarray(self.plan["goal"], float), radius
+
+
+def _read_yaml(path: Path, required: bool) -> dict | None:
+    if not path.is_file():
+        if required:
+            raise ReportError(f"{path.parent}: no {path.name} (not a run directory of scripts/run_scenario.sh)")
+        return None
+    try:
+        return yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ReportError(f"{path}: not valid YAML: {exc}") from None
+
+
+def _first_per_stamp(rows: list[tuple], width: int) -> np.ndarray:
+    """Rows (stamp ns, values...) -> (n, width) array sorted by stamp, first row of each stamp kept."""
+    seen: dict[int, tuple] = {}
+    for row in rows:
+        seen.setdefault(row[0], row)
+    out = np.array([(k * 1e-9, *seen[k][1:]) for k in sorted(seen)], dtype=float)
+    return out.reshape(-1, width)
+
+
+def load_run(run_dir: str | Path) -> RunData:
+    """Read a run directory; ReportError naming the file if it is not one or its bag is unreadable."""
+    run_dir = Path(run_dir)
+    manifest = _read_yaml(run_dir / "run.yaml", True)
+    params = _read_yaml(run_dir / "params.yaml", True)
+    plan = _read_yaml(run_dir / "plan.yaml", False)
+    rows: dict[str, list] = {t: [] for t in TOPICS}
+    faults, path_xy, path_t, chart = [], None, None, None
+    try:
+        with BagReader(run_dir / "bag") as bag:
+            present = [t for t in TOPICS if t in bag.topics()]
+            for topic, _, msg in bag.decoded(present):
+                if topic == "/usv/odom":
+                    p, tw = msg.pose.pose.position, msg.twist.twist
+                    rows[topic].append((_stamp_ns(msg.header.stamp), p.x, p.y,
+                                        quaternion_yaw(msg.pose.pose.orientation),
+                                        tw.linear.x, tw.linear.y, tw.angular.z))
+                elif topic in ("/usv/thrust_cmd", "/usv/thrust_actual"):
+                    rows[topic].append((_stamp_ns(msg.header.stamp), msg.left, msg.right))
+                elif topic == "/usv/disturbance":
+                    w = msg.wrench
+                    rows[topic].append((_stamp_ns(msg.header.stamp), w.force.x, w.force.y, w.torque.z))
+                elif topic == "/usv/collision":
+                    rows[topic].append((_stamp_ns(msg.header.stamp), float(msg.in_collision),
+                                        msg.clearance, float(msg.collision_count)))
+                elif topic == "/controller/status":
+                    rows[topic].append((_stamp_ns(msg.header.stamp), msg.solve_time, float(msg.fallback),
+                                        float(msg.ok), float(msg.goal_reached), msg.nn_residual))
+                elif topic == "/usv/fault":
+                    faults.append(FaultEvent(stamp_s(msg.header.stamp), tuple(
+                        (int(f.thruster), int(f.kind), float(f.effectiveness), float(f.max_thrust))
+                        for f in msg.faults)))
+                elif topic == "/usv/reference_path" and msg.poses:
+                    path_xy = np.array([(ps.pose.position.x, ps.pose.position.y) for ps in msg.poses])
+                    path_t = np.array([stamp_s(ps.header.stamp) for ps in msg.poses])
+                elif topic == "/map" and chart is None:
+                    info = msg.info
+                    chart = OccupancyMap.from_grid_values(
+                        np.asarray(msg.data, dtype=np.int8), info.width, info.height, info.resolution,
+                        (info.origin.position.x, info.origin.position.y,
+                         quaternion_yaw(info.origin.orientation)), msg.header.frame_id or "map")
+    except RecordingError as exc:
+        raise ReportError(f"{run_dir}: {exc}") from None
+    return RunData(
+        run_dir=run_dir, manifest=manifest, params=params, plan=plan,
+        odom=_first_per_stamp(rows["/usv/odom"], 7), cmd=_first_per_stamp(rows["/usv/thrust_cmd"], 3),
+        actual=_first_per_stamp(rows["/usv/thrust_actual"], 3),
+        disturbance=_first_per_stamp(rows["/usv/disturbance"], 4),
+        collision=_first_per_stamp(rows["/usv/collision"], 4),
+        status=_first_per_stamp(rows["/controller/status"], 6),
+        faults=faults, path_xy=path_xy, path_t=path_t, chart=chart)
