@@ -30,7 +30,7 @@ TOPICS = ("/usv/odom", "/usv/thrust_cmd", "/usv/thrust_actual", "/usv/disturbanc
 
 def stamp_s(stamp) -> float:
     """builtin_interfaces/Time -> s."""
-    return int(stamp.sec) + int(stamp.nanosec) * 1e-9
+    return _stamp_ns(stamp) / 1e9
 
 
 def _stamp_ns(stamp) -> int:
@@ -140,7 +140,7 @@ def _first_per_stamp(rows: list[tuple], width: int) -> np.ndarray:
     seen: dict[int, tuple] = {}
     for row in rows:
         seen.setdefault(row[0], row)
-    out = np.array([(k * 1e-9, *seen[k][1:]) for k in sorted(seen)], dtype=float)
+    out = np.array([(k / 1e9, *seen[k][1:]) for k in sorted(seen)], dtype=float)
     return out.reshape(-1, width)
 
 
