@@ -140,3 +140,25 @@ def test_polyline_trajectory_is_timed_at_constant_speed():
     np.testing.assert_allclose(s[1, :2], (3.0, 7.0))
     times, _ = traj.sample(4.0)
     assert times[-1] == pytest.approx(22.0)
+
+
+def test_tree_grows_past_its_capacity_and_reparent_shifts_the_subtree():
+    from usv_core.planning.tree import KinoTree, Tree
+    tree = Tree(2, (0.0, 0.0))
+    for i in range(1, 8):                       # a chain 0-1-2-...-7, unit steps along x
+        tree.add((float(i), 0.0), i - 1, float(i))
+    assert tree.n == 8 and len(tree.cost) >= 8
+    tree.add((3.0, 1.0), 0, 3.5)                # vertex 8 off the chain
+    tree.reparent(4, 8, 4.0)                    # 4's cost 4.0 -> 4.0: no change
+    np.testing.assert_array_equal(tree.cost[:8], np.arange(8.0))
+    tree.reparent(4, 8, 3.6)                    # shortcut: 4..7 all drop by 0.4
+    np.testing.assert_allclose(tree.cost[4:8], np.arange(4.0, 8.0) - 0.4)
+    assert tree.path(7) == [0, 8, 4, 5, 6, 7]
+    assert 4 not in tree.children[3] and 4 in tree.children[8]
+    assert tree.nearest(3.1, 0.9) == 8
+    idx, d2 = tree.near(2.0, 0.0, 1.01)
+    assert sorted(idx.tolist()) == [1, 2, 3]
+    kino = KinoTree(2, (0.0, 0.0, 0.5, 1.0))
+    for i in range(1, 5):
+        kino.add_state((float(i), 0.0, 0.1 * i, 1.0), i - 1, float(i), [0.0] * 6)
+    np.testing.assert_allclose(kino.states([0, 4]), [[0, 0, 0.5, 1.0], [4, 0, 0.4, 1.0]])

@@ -63,7 +63,7 @@ class KinoRRTStar(Planner):
     # --- tree growth -----------------------------------------------------------------------------------
     def grow_tree(self, termination: Termination) -> TerminationReason:
         start = np.asarray(self.problem.start, dtype=float)
-        self.tree = KinoTree(min(termination.max_iterations, 1_000_000) + 2, start)
+        self.tree = KinoTree(min(termination.max_iterations, 20_000) + 2, start)
         self.goal_vertices: list[int] = []
         tree = self.tree
         eta = self.settings.max_step

@@ -60,7 +60,7 @@ class RRTStar(Planner):
     def grow_tree(self, termination: Termination) -> TerminationReason:
         """Grow the RRT* tree until the termination condition fires; returns why it stopped."""
         start = np.asarray(self.problem.start[:2], dtype=float)
-        self.tree = Tree(min(termination.max_iterations, 1_000_000) + 2, start)
+        self.tree = Tree(min(termination.max_iterations, 20_000) + 2, start)
         self.goal_vertices: list[int] = []
         if self.goal.contains(start)[0]:
             self.goal_vertices.append(0)
