@@ -1,41 +1,108 @@
-"""scripts/run_mission.sh (the plant + recorder demo) end to end, and scripts/lib/graph.sh's
-teardown when a process fails or the script is interrupted."""
+"""scripts/run_mission.sh (the main job: S5 for both controllers, then the report) end to end with
+a shortened tracking phase, and scripts/lib/graph.sh's teardown when a process fails or the script
+is interrupted."""
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
 import time
 
+import numpy as np
+import pytest
+import yaml
+
 from conftest import REPO
 from usv_core.recording.reader import BagReader
 
 
-def test_demo_runs_records_and_reports_the_bag(ros_env, tmp_path):
-    run = tmp_path / "demo"
-    out = subprocess.run([str(REPO / "scripts" / "run_mission.sh"), "--duration", "12", "--out", str(run)],
-                         env=ros_env, capture_output=True, text=True, timeout=240)
-    assert out.returncode == 0, out.stdout + out.stderr
-    assert f"bag: {run / 'bag'}" in out.stdout
-    with BagReader(run / "bag") as bag:
-        topics = bag.topics()
-        faults = [m for _, _, m in bag.decoded(["/usv/fault"])]
-        odom = [m for _, _, m in bag.decoded(["/usv/odom"])]
-    for t in ("/usv/odom", "/usv/thrust_cmd", "/usv/thrust_actual", "/usv/disturbance", "/clock"):
-        assert topics[t].message_count >= 120, t  # 12 s at 10 Hz, from the first step on
-    last = odom[-1].header.stamp
-    assert last.sec == 12 and last.nanosec == 0
-    assert faults[0].faults == []  # healthy until the scheduled fault (t >= 30 s, beyond this run)
-    assert (run / "logs" / "plant.log").is_file() and (run / "params.yaml").is_file()
+@pytest.mark.slow
+def test_mission_plans_tracks_with_both_controllers_records_and_reports(ros_env, tmp_path):
+    """The whole chain with 40 s of tracking per controller (the full mission tracks ~2200 s)."""
+    out_dir = tmp_path / "mission"
+    out = subprocess.run([str(REPO / "scripts" / "run_mission.sh"), "--duration", "40", "--out", str(out_dir)],
+                         env=ros_env, capture_output=True, text=True, timeout=280)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    paths = {}
+    for controller in ("traditional", "rbf_ftc"):
+        run = out_dir / f"s5-{controller}"
+        assert f"bag:    {run / 'bag'}" in out.stdout
+        assert yaml.safe_load((run / "run.yaml").read_text())["controller"] == controller
+        assert yaml.safe_load((run / "plan.yaml").read_text())["error_name"] == "SUCCESS"
+        with BagReader(run / "bag") as bag:
+            topics = bag.topics()
+            path = [m for _, _, m in bag.decoded(["/usv/reference_path"])]
+            odom = [m for _, _, m in bag.decoded(["/usv/odom"])]
+        for t in ("/map", "/usv/odom", "/usv/thrust_cmd", "/usv/thrust_actual", "/usv/collision",
+                  "/controller/status", "/usv/fault", "/planner/tree", "/clock"):
+            assert topics[t].message_count >= 1, (controller, t)
+        assert topics["/usv/collision"].message_count >= 400  # 40 s at 10 Hz, checked against the chart
+        paths[controller] = np.array([(p.pose.position.x, p.pose.position.y) for p in path[-1].poses])
+        first, last = odom[0].pose.pose.position, odom[-1].header.stamp
+        assert (first.x, first.y) == (250.0, 150.0) and last.sec == 40 and last.nanosec == 0
+    assert np.array_equal(paths["traditional"], paths["rbf_ftc"])  # same seed: the same plan
+    report = out_dir / "report"
+    assert f"report: {report / 'summary.md'}" in out.stdout
+    m = {r["label"]: r for r in json.loads((report / "metrics.json").read_text())["runs"]}
+    for controller in ("traditional", "rbf_ftc"):
+        r = m[controller]
+        assert r["collisions"] == 0 and r["min_clearance_m"] > 0 and r["fault"] == "none"  # 40 s: fault not reached
+        assert r["goal_reached"] is False and r["odometry_without_command"] == 0
+        assert r["max_ct_before_m"] < 1.0  # starts on the path, at rest
+    assert "identical planned path (same seed, same planner): yes" in (report / "summary.md").read_text()
+    assert (report / "trajectory.png").stat().st_size > 10_000
 
 
-def test_refuses_an_existing_run_directory(ros_env, tmp_path):
+def test_refuses_an_existing_mission_directory(ros_env, tmp_path):
     (tmp_path / "run").mkdir()
     (tmp_path / "run" / "x").write_text("keep me")
     out = subprocess.run([str(REPO / "scripts" / "run_mission.sh"), "--out", str(tmp_path / "run")],
                          env=ros_env, capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and "refusing to overwrite" in out.stderr
     assert (tmp_path / "run" / "x").read_text() == "keep me"
+
+
+def test_mission_refuses_bad_arguments(ros_env, tmp_path):
+    for args, message in ((["--duration", "-3"], "--duration must be a positive number"),
+                          (["--controllers", "pid"], "--controllers takes traditional, rbf, rbf_ftc")):
+        out = subprocess.run([str(REPO / "scripts" / "run_mission.sh"), *args, "--out", str(tmp_path / "m")],
+                             env=ros_env, capture_output=True, text=True, timeout=60)
+        assert out.returncode == 2 and message in out.stderr, out.stderr
+    assert not (tmp_path / "m").exists()
+
+
+def _processes_mentioning(text: str) -> list[int]:
+    """PIDs of live processes whose command line contains `text`."""
+    pids = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/cmdline", "rb") as f:
+                    if text.encode() in f.read():
+                        pids.append(int(entry))
+            except OSError:
+                pass
+    return pids
+
+
+@pytest.mark.slow
+def test_sigterm_to_the_mission_tears_the_running_graph_down(ros_env, tmp_path):
+    out_dir = tmp_path / "mission"
+    proc = subprocess.Popen([str(REPO / "scripts" / "run_mission.sh"), "--out", str(out_dir)], env=ros_env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    controller_log = out_dir / "s5-traditional" / "logs" / "controller.log"
+    deadline = time.monotonic() + 150
+    while time.monotonic() < deadline and proc.poll() is None:
+        if controller_log.is_file() and "tracking a" in controller_log.read_text():
+            break  # the whole graph is up and tracking
+        time.sleep(0.2)  # polling another process's log file, not waiting for ROS messages
+    assert proc.poll() is None, proc.communicate()
+    assert _processes_mentioning(str(out_dir)), "no process of the run found"
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=90) == 143
+    assert _processes_mentioning(str(out_dir)) == []
+    assert not (out_dir / "s5-rbf_ftc").exists() and not (out_dir / "report").exists()
 
 
 def _graph_script(tmp_path, body: str):

@@ -1,0 +1,192 @@
+"""Scenario scripts end to end (issue 6 §2, §4-6): S2 through scripts/run_scenario.sh, a short S3
+for both controllers through the script with the report on its bags, and the replay of a
+recorded bag's odometry through bag_player into a fresh controller.
+
+The S3 runs are cut to 105 s of sim time: the fault (lambda = 0.5, right thruster, x >= 75 m) fires
+near t = 94 s, so every run has a pre-fault and a post-fault segment.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import yaml
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from conftest import REPO, spin_until
+from usv_common.geometry import time_to_ns
+from usv_common.qos import RELIABLE
+from usv_core.maps.scenario import load_scenario
+from usv_core.recording.reader import BagReader
+from usv_interfaces.msg import ThrusterCommand
+
+S3_DURATION = 105.0
+SCRIPT = REPO / "scripts" / "run_scenario.sh"
+
+
+@pytest.fixture(scope="module")
+def module_env():
+    """One ROS_DOMAIN_ID for the module's scenario runs (they run one after the other)."""
+    import domain_coordinator
+    with domain_coordinator.domain_id() as did:
+        env = dict(os.environ, ROS_DOMAIN_ID=str(did), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+        yield env
+
+
+@pytest.fixture(scope="module")
+def s3_runs(module_env, tmp_path_factory):
+    root = tmp_path_factory.mktemp("s3")
+    runs = {}
+    for controller in ("traditional", "rbf_ftc"):
+        run = root / f"s3-{controller}"
+        proc = subprocess.run([str(SCRIPT), "s3", controller, "--duration", str(S3_DURATION), "--out", str(run),
+                               "--no-metrics"], env=module_env, capture_output=True, text=True, timeout=280)
+        assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+        runs[controller] = run
+    return runs
+
+
+def test_scenario_files_agree_with_the_harbour_scenario():
+    """S2/S5 plan from the harbour scenario's start to its goal; S5's plant starts where the plan does."""
+    harbour = load_scenario("homer_harbour")
+    for name in ("s2", "s5"):
+        cfg = yaml.safe_load((REPO / "config" / f"{name}.yaml").read_text())
+        req = cfg["plan_request"]["ros__parameters"]
+        assert req["start"] == pytest.approx(list(harbour.start))
+        assert req["goal"] == pytest.approx(list(harbour.goal))
+        assert req["goal_radius"] == pytest.approx(harbour.goal_radius)
+        assert cfg["map_loader"]["ros__parameters"]["map_url"] == "scenario:homer_harbour"
+    s5 = yaml.safe_load((REPO / "config" / "s5.yaml").read_text())
+    state = s5["plant_simulator"]["ros__parameters"]["initial_state"]
+    req = s5["plan_request"]["ros__parameters"]
+    assert state[:3] == req["start"] and state[3] == req["start_speed"]
+    assert s5["controller"]["ros__parameters"]["reference"]["source"] == "path"
+    assert s5["controller"]["ros__parameters"]["wait_for_reference"] is True
+
+
+@pytest.mark.slow
+def test_s2_plans_on_the_harbour_chart_and_records_the_plan(module_env, tmp_path):
+    run = tmp_path / "s2"
+    proc = subprocess.run([str(SCRIPT), "s2", "rrt_star_smart", "--out", str(run)], env=module_env,
+                          capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    plan = yaml.safe_load((run / "plan.yaml").read_text())
+    assert plan["error_name"] == "SUCCESS" and plan["planner"] == "rrt_star_smart" and plan["seed"] == 7
+    assert yaml.safe_load((run / "run.yaml").read_text())["planner"] == "rrt_star_smart"
+    with BagReader(run / "bag") as bag:
+        counts = {t: v.message_count for t, v in bag.topics().items()}
+        paths = [m for _, _, m in bag.decoded(["/usv/reference_path"])]
+    assert counts["/map"] >= 1 and counts["/planner/tree"] >= 1 and len(paths) == 1
+    xy = np.array([(p.pose.position.x, p.pose.position.y) for p in paths[0].poses])
+    assert len(xy) == plan["poses"]
+    assert np.hypot(*(xy[0] - plan["start"][:2])) < 1e-6
+    assert np.hypot(*(xy[-1] - plan["goal"])) <= plan["goal_radius"] + 1e-6
+    length = float(np.sum(np.hypot(*np.diff(xy, axis=0).T)))
+    assert length == pytest.approx(plan["path_length_m"], rel=0.02)
+
+
+def test_s2_refuses_a_controller_in_the_planner_slot(module_env, tmp_path):
+    proc = subprocess.run([str(SCRIPT), "s2", "rbf_ftc", "--out", str(tmp_path / "x")], env=module_env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and "the second argument is the planner" in proc.stderr
+    assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.slow
+def test_short_s3_runs_give_a_sane_report(s3_runs, tmp_path):
+    out = tmp_path / "report"
+    proc = subprocess.run([sys.executable, str(REPO / "scripts" / "report.py"), str(s3_runs["traditional"]),
+                           str(s3_runs["rbf_ftc"]), "--out", str(out)], capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stderr
+    m = {r["label"]: r for r in json.loads((out / "metrics.json").read_text())["runs"]}
+    for label, r in m.items():
+        assert r["scenario"] == "s3" and r["sim_time_s"] == pytest.approx(S3_DURATION)
+        assert r["first_sample_s"] == 0.0 and r["odometry_samples"] == int(S3_DURATION / 0.1) + 1
+        assert r["odometry_without_command"] == 0 and r["fallback_steps"] == 0, label
+        assert r["fault"] == "right proportional lambda = 0.5"
+        assert 75.0 <= r["fault_x_m"] < 75.2 and 85.0 < r["fault_time_s"] < 100.0, label
+        assert r["max_ct_before_m"] == pytest.approx(5.0, abs=0.01)       # S3 starts 5 m off the line
+        assert r["rms_ct_before_settled_m"] < 0.3, label                  # settled on the line before the fault
+        assert r["collision_checked"] is False and r["goal_reached"] is None   # no chart, no goal in S3
+        assert 0.0 < r["solve_time_p50_ms"] < 100.0
+    # the paper's Figs. 8-11 claim: after the fault the strategy keeps the line, the traditional MPC drifts
+    assert m["rbf_ftc"]["max_ct_after_m"] < 0.5 * m["traditional"]["max_ct_after_m"]
+    md = (out / "summary.md").read_text()
+    assert "## s3" in md and "traditional" in md and "rbf_ftc" in md
+    for name in ("trajectory", "yaw", "displacement", "speed", "thrust", "force_moment", "mpc_vs_real", "tracking",
+                 "fault_window"):
+        assert (out / f"{name}.png").stat().st_size > 10_000, name
+
+
+def _flat(params: dict, prefix: str = ""):
+    for key, value in params.items():
+        if isinstance(value, dict):
+            yield from _flat(value, f"{prefix}{key}.")
+        else:
+            yield f"{prefix}{key}", value
+
+
+def _first_per_stamp(rows):
+    out = {}
+    for stamp, left, right in rows:
+        out.setdefault(stamp, (left, right))
+    return out
+
+
+@pytest.mark.slow
+def test_replaying_the_odometry_into_a_fresh_controller_reproduces_the_commands(s3_runs, ros_context, ros_env):
+    """Lock-step is deterministic: bag_player feeds the recorded /usv/odom, /usv/fault and /clock of
+    the rbf_ftc run (network training and the fault-tolerant strategy included) into a new
+    controller with the run's parameters; every odometry stamp gets bit-for-bit the recorded command."""
+    from usv_control_pkg.controller_node import ControllerNode
+    run = s3_runs["rbf_ftc"]
+    params = yaml.safe_load((run / "params.yaml").read_text())["controller"]["ros__parameters"]
+    overrides = dict(_flat(params))
+    overrides.update(mode="rbf_ftc", min_subscribers=0, use_sim_time=True)
+    with BagReader(run / "bag") as bag:
+        recorded = _first_per_stamp((time_to_ns(m.header.stamp), m.left, m.right)
+                                    for _, _, m in bag.decoded(["/usv/thrust_cmd"]))
+        odom_stamps = sorted({time_to_ns(m.header.stamp) for _, _, m in bag.decoded(["/usv/odom"])})
+    assert len(odom_stamps) == int(S3_DURATION / 0.1) + 1
+
+    controller = ControllerNode(context=ros_context,
+                                parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()])
+    listener = Node("replay_listener", context=ros_context)
+    replayed = []
+    listener.create_subscription(ThrusterCommand, "/usv/thrust_cmd",
+                                 lambda m: replayed.append((time_to_ns(m.header.stamp), m.left, m.right)), RELIABLE)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(controller)
+    executor.add_node(listener)
+    # rate 5: 105 s of bag in ~21 s; the lock-step run's odometry comes 0.1 s of bag time apart
+    player = subprocess.Popen(["ros2", "run", "usv_sim_pkg", "bag_player", "--ros-args", "-p", f"bag:={run / 'bag'}",
+                               "-p", "rate:=5.0", "-p", "start_delay:=4.0",
+                               "-p", "topics:=['/usv/odom', '/usv/fault', '/clock']"],
+                              env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        done = spin_until(executor, lambda: player.poll() is not None, 150.0, step=0.005)
+        assert done, "bag_player did not finish"
+        last = odom_stamps[-1]
+        spin_until(executor, lambda: any(s == last for s, _, _ in replayed), 10.0, step=0.005)
+        log = player.stdout.read()
+        assert player.returncode == 0, log
+    finally:
+        if player.poll() is None:
+            player.send_signal(signal.SIGINT)
+            player.wait(timeout=20)
+        executor.shutdown()
+        controller.destroy_node()
+        listener.destroy_node()
+    got = _first_per_stamp(replayed)
+    missing = [s for s in odom_stamps if s not in got]
+    assert not missing, f"{len(missing)} odometry stamps got no replayed command, first {missing[0] * 1e-9:.1f} s"
+    differ = [(s * 1e-9, recorded[s], got[s]) for s in odom_stamps if recorded[s] != got[s]]
+    assert not differ, f"{len(differ)} of {len(odom_stamps)} commands differ; first (t, recorded, replayed): {differ[0]}"
