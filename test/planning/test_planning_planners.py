@@ -200,3 +200,21 @@ def test_harbour_chart():
     result = make_planner("kino_rrt_star_smart", ctx, problem, seed=1).solve(Termination(3000, 20.0))
     _check(result, ctx, problem)
     assert result.path_length > math.dist(loaded.start[:2], loaded.goal)
+
+
+@pytest.mark.parametrize("name", PLANNER_NAMES)
+@pytest.mark.parametrize("speed", [0.0, 0.8])
+def test_start_already_in_the_goal_region(contexts, name, speed):
+    ctx = contexts["blocks"]
+    problem = _problem(ctx, start=(145.0, 105.0), yaw=0.0, speed=speed)
+    result = make_planner(name, ctx, problem, seed=1).solve(Termination(100))
+    assert result.status is PlannerStatus.EXACT_SOLUTION and result.iterations == 0
+    traj = result.trajectory
+    end = traj.knot_states[-1]
+    assert math.hypot(end[0] - GOAL[0], end[1] - GOAL[1]) <= 10.0
+    if traj.kinodynamic and speed > 0:
+        check_dynamics(traj, problem.start_state, ctx.limits)
+        assert end[3] == 0.0                     # braked to rest straight ahead
+        assert traj.length == pytest.approx(speed ** 2 / (2 * -ctx.limits.a_min))
+    else:
+        assert traj.length == 0.0

@@ -184,7 +184,10 @@ class Planner:
         if invalid is not None:
             invalid.planning_time = time.perf_counter() - t0
             return invalid
-        result = self._solve(termination)
+        start_in_goal = bool(self.goal.contains([self.problem.start[:2]])[0])
+        result = self._start_in_goal() if start_in_goal else None
+        if result is None:
+            result = self._solve(termination)
         result.planning_time = time.perf_counter() - t0
         result.iterations = self.iterations
         result.tpbvp_calls = self.steering.calls
@@ -192,6 +195,29 @@ class Planner:
         if result.trajectory is not None:
             result.path_length = result.trajectory.length
         return result
+
+    def _start_in_goal(self) -> PlanResult | None:
+        """The start already lies in the goal region: stay there (at rest), or - kinodynamic, under
+        way, stop_at_goal - brake straight ahead if that stays free and in the region; else None
+        (plan normally)."""
+        start = self.problem.start_state
+        v0 = float(start[3])
+        if not self.kinodynamic:
+            traj = Trajectory.from_polyline(start[None, :2], self.limits.cruise_speed, float(start[2]))
+        elif v0 == 0.0 or not self.settings.stop_at_goal:
+            traj = Trajectory.from_phases(start, [], self.limits.v_max, self.limits.w_max)
+        else:
+            brake = -self.limits.a_min
+            traj = Trajectory.from_phases(start, [[(v0 / brake, -brake, 0.0)]], self.limits.v_max,
+                                          self.limits.w_max)
+            end = traj.knot_states[-1]
+            if not (self.validity.segment_valid(start[:2], end[:2]) and self.goal.contains([end[:2]])[0]):
+                return None
+        return self._result(PlannerStatus.EXACT_SOLUTION, "the start lies in the goal region",
+                            trajectory=traj, path_cost=0.0 if len(traj.waypoints) < 2 else
+                            float(edge_cost(traj.waypoints[:1, :2], traj.waypoints[:1, 2], traj.waypoints[1:, :2],
+                                            traj.edge_durations, self.weights)[0]),
+                            goal_distance=float(self.goal.distance(traj.knot_states[-1, :2])[0]))
 
     def _solve(self, termination: Termination) -> PlanResult:  # pragma: no cover - abstract
         raise NotImplementedError

@@ -68,9 +68,6 @@ class KinoRRTStar(Planner):
         tree = self.tree
         eta = self.settings.max_step
         steering = self.steering
-        if self.goal.contains(start[:2])[0]:
-            self.goal_vertices.append(0)
-            self.first_solution_iteration = 0
         while True:
             reason = termination.reason(self.iterations)
             if reason is not None:
@@ -159,15 +156,13 @@ class KinoRRTStar(Planner):
         for g in goal_idx[np.argsort(tree.cost[goal_idx])]:
             path = tree.path(int(g))
             edges = [self.tree_edge(v) for v in path[1:]]
-            if self.settings.stop_at_goal and len(path) > 1:
+            if self.settings.stop_at_goal:
                 last = self.steering.connect(tree.states([path[-2]]), tree.pos[[path[-1]]], target_speed=0.0,
                                              exact_speed=True)
                 if not (last.ok[0] and self.edges_collision_free(last)[0]
                         and self.goal.contains(np.array([[last.x1[0], last.y1[0]]]))[0]):
                     continue
                 edges[-1] = last
-            if self.settings.stop_at_goal and len(path) == 1 and self.problem.start[3] > 0:
-                continue  # starting in the goal region at speed: no stopping edge to offer
             return edges, path
         return None
 

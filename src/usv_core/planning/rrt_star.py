@@ -61,12 +61,7 @@ class RRTStar(Planner):
         """Grow the RRT* tree until the termination condition fires; returns why it stopped."""
         start = np.asarray(self.problem.start[:2], dtype=float)
         self.tree = Tree(min(termination.max_iterations, 20_000) + 2, start)
-        self.goal_vertices: list[int] = []
-        if self.goal.contains(start)[0]:
-            self.goal_vertices.append(0)
-            self.first_solution_iteration = 0
-            if self.settings.stop_at_first_solution:
-                return TerminationReason.ITERATIONS
+        self.goal_vertices: list[int] = []   # (a start in the goal region is handled by Planner.solve)
         tree = self.tree
         eta = self.settings.max_step
         while True:
