@@ -19,7 +19,6 @@ parameters, nothing else.
 """
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
@@ -29,6 +28,7 @@ from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
+from usv_common.callbacks import guarded
 from usv_common.geometry import quaternion_to_yaw, time_to_ns, yaw_to_quaternion
 from usv_common.node_main import run_node
 from usv_common.params import ParamDeclarer
@@ -192,15 +192,7 @@ class ControllerNode(Node):
 
     # --- the one place where callback errors become log lines --------------------------------
     def _guarded(self, callback):
-        @functools.wraps(callback)
-        def wrapper(*args):
-            try:
-                callback(*args)
-            except UsvError as exc:
-                self.get_logger().error(f"{callback.__name__}: {exc}")
-            except Exception as exc:  # noqa: BLE001 - the catch-all: log, keep running
-                self.get_logger().error(f"{callback.__name__}: unexpected {type(exc).__name__}: {exc}")
-        return wrapper
+        return guarded(self.get_logger(), callback)
 
     # --- inputs ------------------------------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:

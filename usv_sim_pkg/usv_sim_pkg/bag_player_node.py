@@ -9,7 +9,6 @@ logs a summary and exits 0. Raw CDR is republished as recorded (no deserialisati
 """
 from __future__ import annotations
 
-import functools
 
 import rclpy
 from builtin_interfaces.msg import Time
@@ -18,10 +17,11 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 
+from usv_common.callbacks import guarded
 from usv_common.node_main import run_node
 from usv_common.params import ParamDeclarer
 from usv_common.qos import CLOCK
-from usv_core.errors import ConfigError, UsvError
+from usv_core.errors import ConfigError
 from usv_core.recording.reader import BagReader
 from usv_sim_pkg.recorder_node import message_class
 
@@ -93,15 +93,7 @@ class BagPlayerNode(Node):
                                f" at rate {self.rate}{', looping' if self.loop else ''}")
 
     def _guarded(self, callback):
-        @functools.wraps(callback)
-        def wrapper(*args):
-            try:
-                callback(*args)
-            except UsvError as exc:
-                self.get_logger().error(f"{callback.__name__}: {exc}")
-            except Exception as exc:  # noqa: BLE001 - the catch-all: log, keep running
-                self.get_logger().error(f"{callback.__name__}: unexpected {type(exc).__name__}: {exc}")
-        return wrapper
+        return guarded(self.get_logger(), callback)
 
     def _on_tick(self) -> None:
         if self.finished:

@@ -9,16 +9,15 @@ deterministic to one control period. The FaultStatus stamp is the odometry time 
 """
 from __future__ import annotations
 
-import functools
 
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
+from usv_common.callbacks import guarded
 from usv_common.geometry import time_to_seconds
 from usv_common.node_main import run_node
 from usv_common.params import ParamDeclarer
 from usv_common.qos import LATCHED, RELIABLE
-from usv_core.errors import UsvError
 from usv_core.fault_schedule import FaultInjector, parse_schedule
 from usv_core.faults import FaultError, FaultKind, ThrusterFault as CoreFault
 from usv_core.vessel import load_vessel_config
@@ -63,15 +62,7 @@ class FaultInjectorNode(Node):
         self.get_logger().info(f"{len(entries)} scheduled fault(s): {entries or 'none'}; /usv/fault: healthy")
 
     def _guarded(self, callback):
-        @functools.wraps(callback)
-        def wrapper(*args):
-            try:
-                callback(*args)
-            except UsvError as exc:
-                self.get_logger().error(f"{callback.__name__}: {exc}")
-            except Exception as exc:  # noqa: BLE001 - the catch-all: log, keep running
-                self.get_logger().error(f"{callback.__name__}: unexpected {type(exc).__name__}: {exc}")
-        return wrapper
+        return guarded(self.get_logger(), callback)
 
     # --- schedule --------------------------------------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:

@@ -11,7 +11,6 @@ The plant is the clock source: its timers run on the steady (wall) clock, never 
 """
 from __future__ import annotations
 
-import functools
 
 import rclpy
 from builtin_interfaces.msg import Time
@@ -21,12 +20,12 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
+from usv_common.callbacks import guarded
 from usv_common.geometry import time_to_ns, yaw_to_quaternion
 from usv_common.map_msgs import grid_to_map
 from usv_common.node_main import run_node
 from usv_common.params import ParamDeclarer
 from usv_common.qos import CLOCK, LATCHED, RELIABLE
-from usv_core.errors import UsvError
 from usv_core.faults import FaultError, FaultState, ThrusterFault
 from usv_core.plant import MIN_INTEGRATION_RATE_HZ, CommandError, PlantSimulator, StepResult
 from usv_core.vessel import load_vessel_config
@@ -119,17 +118,7 @@ class PlantSimulatorNode(Node):
 
     # --- the one place where errors become log lines ------------------------------------------------
     def _guarded(self, callback):
-        """Wrap a callback: typed errors are logged with their message, anything else with its
-        type; nothing escapes to the executor, the plant keeps running."""
-        @functools.wraps(callback)
-        def wrapper(*args):
-            try:
-                callback(*args)
-            except UsvError as exc:
-                self.get_logger().error(f"{callback.__name__}: {exc}")
-            except Exception as exc:  # noqa: BLE001 - the catch-all: log, keep running
-                self.get_logger().error(f"{callback.__name__}: unexpected {type(exc).__name__}: {exc}")
-        return wrapper
+        return guarded(self.get_logger(), callback)
 
     # --- inputs ----------------------------------------------------------------------------------------
     def _on_command(self, msg: ThrusterCommand) -> None:

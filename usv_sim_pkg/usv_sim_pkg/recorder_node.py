@@ -20,6 +20,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from usv_common.callbacks import guarded
 from usv_common.node_main import run_node
 from usv_common.params import ParamDeclarer
 from usv_core.errors import UsvError
@@ -91,15 +92,7 @@ class RecorderNode(Node):
 
     # --- the one place where errors become log lines ---------------------------------------------
     def _guarded(self, callback):
-        @functools.wraps(callback)
-        def wrapper(*args):
-            try:
-                callback(*args)
-            except UsvError as exc:
-                self.get_logger().error(f"{callback.__name__}: {exc}")
-            except Exception as exc:  # noqa: BLE001 - the catch-all: log, keep recording
-                self.get_logger().error(f"{callback.__name__}: unexpected {type(exc).__name__}: {exc}")
-        return wrapper
+        return guarded(self.get_logger(), callback)
 
     @property
     def bag_path(self) -> Path:
