@@ -91,6 +91,13 @@ def test_s2_plans_on_the_harbour_chart_and_records_the_plan(module_env, tmp_path
     assert np.hypot(*(xy[-1] - plan["goal"])) <= plan["goal_radius"] + 1e-6
     length = float(np.sum(np.hypot(*np.diff(xy, axis=0).T)))
     assert length == pytest.approx(plan["path_length_m"], rel=0.02)
+    # the report of a planning-only run: the plan over the chart and the plan table
+    rep = subprocess.run([sys.executable, str(REPO / "scripts" / "report.py"), str(run), "--out", str(tmp_path / "r")],
+                         capture_output=True, text=True, timeout=120)
+    assert rep.returncode == 0, rep.stderr
+    md = (tmp_path / "r" / "summary.md").read_text()
+    assert f"| rrt_star_smart | 7 | {plan['path_length_m']:.1f} |" in md
+    assert (tmp_path / "r" / "plan.png").stat().st_size > 10_000
 
 
 def test_s2_refuses_a_controller_in_the_planner_slot(module_env, tmp_path):

@@ -15,7 +15,8 @@ vs rbf_ftc):
 * mpc_vs_real.png  — each thruster's MPC output against the delivered ("real") thrust (Fig. 11);
 * tracking.png     — cross-track error with the safety corridor, and the hull clearance;
 * fault_window.png — cross-track error, yaw deviation and thrust (MPC output and real) around the
-                     fault onset, on the time since each run's onset.
+                     fault onset, on the time since each run's onset;
+* plan.png         — planning-only runs (S2, Fig. 7): the planned paths over the chart.
 
 Time axes are sim time (s); a dotted vertical line marks each run's fault onset. Matplotlib's
 object API with the Agg canvas (no pyplot, no global state).
@@ -137,7 +138,8 @@ def trajectory_figure(runs: Sequence[RunData], out: Path) -> Path:
         goal = base.goal()
         if goal is not None:
             ax.add_patch(_circle(goal[0], goal[1]))
-        ax.set_aspect("equal")
+        if base.chart is not None:
+            ax.set_aspect("equal")  # over a chart; a line scenario's metres-off-the-line need stretching
         ax.set_xlabel("x (m, east)")
         ax.set_ylabel("y (m, north)")
         ax.grid(True, alpha=0.3)
@@ -156,10 +158,43 @@ def trajectory_figure(runs: Sequence[RunData], out: Path) -> Path:
         # The enlarged view: from just before the onset to 60 s of sim time after it.
         pts = np.vstack([r.odom[(r.odom[:, 0] >= onset.time - 10) & (r.odom[:, 0] <= onset.time + 60), 1:3]
                          for r in runs if len(r.odom)])
-        half = max(15.0, 0.6 * float(np.max(np.abs(pts - (cx, cy))))) if len(pts) else 30.0
-        axes[1].set_xlim(cx - half, cx + half)
-        axes[1].set_ylim(cy - half, cy + half)
-        axes[1].set_title("enlarged around the fault onset")
+        if base.chart is not None:
+            half = max(15.0, 0.6 * float(np.max(np.abs(pts - (cx, cy))))) if len(pts) else 30.0
+            axes[1].set_xlim(cx - half, cx + half)
+            axes[1].set_ylim(cy - half, cy + half)
+        elif len(pts):
+            pad = max(0.2, 0.15 * float(np.ptp(pts[:, 1])))
+            axes[1].set_xlim(float(pts[:, 0].min()), float(pts[:, 0].max()))
+            axes[1].set_ylim(float(pts[:, 1].min()) - pad, float(pts[:, 1].max()) + pad)
+        axes[1].set_title("enlarged: 10 s before to 60 s after the fault onset")
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def plan_figure(runs: Sequence[RunData], out: Path) -> Path:
+    """Planning-only runs (S2, paper Fig. 7): each run's planned path over the chart, start, goal."""
+    fig = Figure(figsize=(9, 7))
+    ax = fig.subplots()
+    _draw_chart(ax, runs[0])
+    for i, run in enumerate(runs):
+        plan = run.plan or {}
+        ax.plot(run.path_xy[:, 0], run.path_xy[:, 1], "-", color=OTHER_COLOURS[i % len(OTHER_COLOURS)],
+                linewidth=1.5, label=f"{run.label}: {plan.get('path_length_m', float('nan')):.0f} m, "
+                                     f"cost {plan.get('path_cost', float('nan')):.0f}, seed {plan.get('seed')}")
+    ax.plot(*runs[0].path_xy[0], "ks", markersize=6, label="start")
+    goal = runs[0].goal()
+    if goal is not None:
+        ax.add_patch(_circle(goal[0], goal[1]))
+    if runs[0].chart is not None:
+        w, h = runs[0].chart.size_m
+        ax.set_xlim(runs[0].chart.origin[0], runs[0].chart.origin[0] + w)
+        ax.set_ylim(runs[0].chart.origin[1], runs[0].chart.origin[1] + h)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m, east)")
+    ax.set_ylabel("y (m, north)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title(f"{runs[0].scenario}: planned path" + ("s" if len(runs) > 1 else "") + " over the chart")
     fig.tight_layout()
     return _save(fig, out)
 
@@ -179,9 +214,10 @@ def write_figures(runs: Sequence[RunData], out_dir: str | Path, arm: float,
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    planned = [r for r in runs if not len(r.odom) and r.path_xy is not None]
     runs = [r for r in runs if len(r.odom)]
     if not runs:
-        return []
+        return [plan_figure(planned, out / "plan.png")] if planned else []
     o = lambda col: (lambda r: (r.odom[:, 0], r.odom[:, col]))  # noqa: E731
     cmd = lambda col: (lambda r: (r.cmd[:, 0], r.cmd[:, col]) if len(r.cmd) else None)  # noqa: E731
     act = lambda col: (lambda r: (r.actual[:, 0], r.actual[:, col]) if len(r.actual) else None)  # noqa: E731

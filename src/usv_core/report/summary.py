@@ -43,8 +43,8 @@ def _fmt(value, spec: str = ".2f", none: str = "–") -> str:
 
 
 def same_plan(runs: Sequence[RunData]) -> bool | None:
-    """True if every run tracked the identical recorded path (None: fewer than two path runs)."""
-    paths = [r.path_xy for r in runs if r.path_xy is not None]
+    """True if every tracking run tracked the identical recorded path (None: fewer than two such runs)."""
+    paths = [r.path_xy for r in runs if r.path_xy is not None and len(r.odom)]
     if len(paths) < 2:
         return None
     return all(p.shape == paths[0].shape and np.array_equal(p, paths[0]) for p in paths[1:])
@@ -128,6 +128,23 @@ def metrics_table(rows: Sequence[dict]) -> str:
     return "\n".join([head, sep, *body])
 
 
+PLAN_COLUMNS = (("planner", "planner", "s"), ("seed", "seed", "d"), ("path_length_m", "path length (m)", ".1f"),
+                ("path_cost", "path cost", ".1f"), ("planning_time_s", "planning time (s)", ".3f"),
+                ("iterations", "iterations", "d"), ("tpbvp_calls", "TPBVP calls", "d"))
+
+
+def plan_table(rows: Sequence[dict]) -> str:
+    """Markdown table of the plans of planning-only runs (S2), one row per run."""
+    planned = [r for r in rows if r.get("plan") and not r.get("odometry_samples")]
+    if not planned:
+        return ""
+    head = "| " + " | ".join(h for _, h, _ in PLAN_COLUMNS) + " |"
+    sep = "|" + "---|" * len(PLAN_COLUMNS)
+    body = ["| " + " | ".join(_fmt(r["plan"].get(k), spec) if spec != "s" else str(r["plan"].get(k))
+                              for k, _, spec in PLAN_COLUMNS) + " |" for r in planned]
+    return "\n".join([head, sep, *body])
+
+
 def markdown(scenario_rows: dict[str, list[dict]], figures: dict[str, list[Path]], notes: dict[str, list[str]],
              out_dir: Path) -> str:
     parts = ["# Run report", ""]
@@ -144,7 +161,11 @@ def markdown(scenario_rows: dict[str, list[dict]], figures: dict[str, list[Path]
             parts += [desc, ""]
         for r in rows:
             parts.append(f"- `{r['label']}`: {display_name_of(r)} — run `{r['run']}`")
-        parts += ["", metrics_table(rows), ""]
+        if any(r.get("odometry_samples") for r in rows):
+            parts += ["", metrics_table(rows), ""]
+        table = plan_table(rows)
+        if table:
+            parts += ["", table, ""]
         verdict = acceptance(rows)
         if verdict:
             parts += ["### Acceptance (issue 6)", "", verdict, ""]
@@ -192,7 +213,7 @@ def write_report(run_dirs: Sequence[str | Path], out_dir: str | Path, figures: b
         if same is not None:
             n.append("every run tracked the identical planned path (same seed, same planner): "
                      + ("yes" if same else "**NO** — the comparison is between different paths"))
-        plan = next((r.plan for r in group if r.plan), None)
+        plan = next((r.plan for r in group if r.plan and len(r.odom)), None)
         if plan:
             n.append(f"plan: {plan.get('planner')} seed {plan.get('seed')}, {_fmt(plan.get('path_length_m'), '.1f')} m, "
                      f"cost {_fmt(plan.get('path_cost'), '.1f')}, {_fmt(plan.get('planning_time_s'), '.2f')} s, "
