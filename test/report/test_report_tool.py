@@ -41,8 +41,10 @@ def _write(w: BagWriter, topic: str, type_name: str, t: float, msg) -> None:
     w.write(topic, int(round(t * 1e9)) + 1, bytes(w.definitions.typestore.serialize_cdr(msg, type_name)))
 
 
-def make_run(root, label: str, y_after: float, collide: bool):
-    """A run directory like scripts/run_scenario.sh's, with known metrics."""
+def make_run(root, label: str, y_after: float, collide: bool, gaps: bool = False):
+    """A run directory like scripts/run_scenario.sh's, with known metrics. `gaps`: no command in the
+    bag for t = 20 s (thrust delivered: a message the recorder lost) and t = 21 s (zero thrust
+    delivered: the plant's command timeout)."""
     run = root / f"s5-{label}"
     run.mkdir()
     (run / "run.yaml").write_text(yaml.safe_dump({"scenario": "s5fixture", "controller": label}))
@@ -97,8 +99,13 @@ def make_run(root, label: str, y_after: float, collide: bool):
             for _ in range(copies):
                 _write(w, "/usv/odom", types["/usv/odom"], t, odom)
             left_real = 40.0 if t < T_FAULT else 20.0
-            for topic, left in (("/usv/thrust_cmd", 40.0), ("/usv/thrust_actual", left_real)):
-                _write(w, topic, types[topic], t, T[types[topic]](header=_header(ts, t), left=left, right=40.0))
+            right_real = 40.0
+            if gaps and t == 21.0:
+                left_real = right_real = 0.0
+            for topic, left, right in (("/usv/thrust_cmd", 40.0, 40.0), ("/usv/thrust_actual", left_real, right_real)):
+                if gaps and topic == "/usv/thrust_cmd" and t in (20.0, 21.0):
+                    continue
+                _write(w, topic, types[topic], t, T[types[topic]](header=_header(ts, t), left=left, right=right))
             wrench = T["geometry_msgs/msg/Wrench"](force=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
                                                    torque=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0))
             _write(w, "/usv/disturbance", types["/usv/disturbance"], t,
@@ -177,6 +184,16 @@ def test_report_script_writes_the_report_and_refuses_a_non_run(runs, tmp_path):
     bad = subprocess.run([sys.executable, str(REPO / "scripts" / "report.py"), str(tmp_path / "empty")],
                          capture_output=True, text=True, timeout=60)
     assert bad.returncode == 1 and "no run.yaml" in bad.stderr and str(tmp_path / "empty") in bad.stderr
+
+
+def test_steps_without_a_recorded_command_are_told_apart(tmp_path):
+    run = make_run(tmp_path, "traditional", 1.5, collide=False, gaps=True)
+    report = write_report([run], tmp_path / "r", figures=False)
+    m = json.loads(report.metrics_json.read_text())["runs"][0]
+    assert m["odometry_without_command"] == 2 and m["stamps_without_command_s"] == [20.0, 21.0]
+    assert m["commands_missing_from_bag"] == 1 and m["zero_thrust_steps_without_command"] == 1
+    md = report.summary_md.read_text()
+    assert "1 control period(s) with no command in the bag" in md and "1 step(s) without a command" in md
 
 
 def test_a_run_without_a_bag_is_a_clear_error(runs, tmp_path):

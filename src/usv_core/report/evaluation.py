@@ -116,10 +116,19 @@ def _goal_metrics(run: RunData, t, xy) -> dict:
 
 def _solver_metrics(run: RunData) -> dict:
     st = run.status
-    odom_stamps = np.round(run.odom[:, 0], 6)
+    odom_stamps = np.round(run.odom[:, 0], 6).tolist()
     cmd_stamps = set(np.round(run.cmd[:, 0], 6).tolist()) if len(run.cmd) else set()
-    res = {"commands": int(len(run.cmd)),
-           "odometry_without_command": int(sum(1 for s in odom_stamps.tolist() if s not in cmd_stamps))}
+    delivered = {round(float(r[0]), 6): r[1:] for r in run.actual}
+    # An odometry stamp without a recorded command (the last sample has no period: the run ended
+    # there): zero delivered thrust recorded for that period = the plant's command timeout (or a
+    # rejected command); thrust delivered = the command reached the plant and only the recorder
+    # missed it; nothing recorded for the period = the recorder missed its messages (a plant
+    # timeout would be in the plant's log).
+    missing = [s for s in odom_stamps[:-1] if s not in cmd_stamps]
+    zero = sum(1 for s in missing if s in delivered and not np.any(delivered[s] != 0.0))
+    res = {"commands": int(len(run.cmd)), "odometry_without_command": len(missing),
+           "zero_thrust_steps_without_command": int(zero), "commands_missing_from_bag": len(missing) - int(zero),
+           "stamps_without_command_s": [float(s) for s in missing[:20]]}
     if len(st) == 0:
         return {**res, "solve_time_mean_ms": None, "solve_time_p50_ms": None, "solve_time_p95_ms": None,
                 "solve_time_p99_ms": None, "solve_time_max_ms": None, "fallback_steps": None,

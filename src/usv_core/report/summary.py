@@ -221,9 +221,13 @@ def write_report(run_dirs: Sequence[str | Path], out_dir: str | Path, figures: b
         for r in rows:
             if r.get("first_sample_s") and r["first_sample_s"] > 0.15:
                 n.append(f"WARNING: {r['label']}: the bag starts at t = {r['first_sample_s']:.1f} s")
-            if r.get("odometry_without_command"):
-                n.append(f"{r['label']}: {r['odometry_without_command']} odometry sample(s) without a recorded "
-                         "command (the plant applied zero thrust for those periods)")
+            if r.get("commands_missing_from_bag"):
+                n.append(f"{r['label']}: {r['commands_missing_from_bag']} control period(s) with no command in the "
+                         f"bag although the plant did not record zero thrust for them: messages the recorder lost "
+                         f"(a plant timeout would be in plant.log); stamps {r['stamps_without_command_s'][:5]} s")
+            if r.get("zero_thrust_steps_without_command"):
+                n.append(f"{r['label']}: {r['zero_thrust_steps_without_command']} step(s) without a command: the plant "
+                         "applied zero thrust (command timeout; see its log)")
         if figures:
             where = out if len(by_scenario) == 1 else out / scenario
             fig_files[scenario] = write_figures(group, where, vessel.thrusters.arm,
