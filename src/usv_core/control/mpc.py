@@ -138,6 +138,8 @@ class TrackingMPC:
 
     #: Largest shooting gap (max |g|) at the linearisation point accepted as a usable solution.
     MAX_CONSTRAINT_VIOLATION = 1.0
+    #: N: inputs beyond their bounds by more than this make a solve a failure.
+    BOUND_TOLERANCE = 1e-6
 
     def __init__(self, model: NominalModel, config: MPCConfig = MPCConfig(),
                  network: RBFNetwork | None = None):
@@ -309,7 +311,14 @@ class TrackingMPC:
             ok = False
             status = f"{status} (shooting gap {g_viol:.3g})"
         states, inputs = self._unpack(w_opt)
+        # A "successful" QP on an ill-conditioned problem (e.g. a position of 1e100 m) can return
+        # inputs far outside their bounds: such a solution is a failure, never a command.
+        if ok and not (np.all(inputs >= lower - self.BOUND_TOLERANCE)
+                       and np.all(inputs <= upper + self.BOUND_TOLERANCE)):
+            ok = False
+            status = f"{status} (inputs outside their bounds)"
         if ok:
+            inputs = np.clip(inputs, lower, upper)  # the solver's last-digit excursions
             self._w0 = w_opt
         else:
             self.reset()
