@@ -7,7 +7,8 @@ Modes (SPEC §5-6):
 The MPC weights are the same in every mode.
 
 Each control step `compute(t, state)`:
-1. checks the state (finite) and that a path is set, else zero thrust with an error;
+1. checks the state (finite and within STATE_LIMITS) and that a path is set, else zero thrust
+   with an error;
 2. trains the network on the transition since the previous step (modes rbf / rbf_ftc): the
    previous state and the command sent then -> this state, target per `rbf` module docstring;
 3. builds the reference horizon, applies the strategy, solves the MPC (warm-started);
@@ -28,11 +29,18 @@ from usv_core.control.model import NominalModel
 from usv_core.control.mpc import MPCConfig, TrackingMPC
 from usv_core.control.rbf import RBFConfig, RBFError, RBFNetwork
 from usv_core.control.reference import ReferenceConfig, ReferenceGenerator
+from usv_core.dynamics import STATE_NAMES
 from usv_core.errors import UsvError
 from usv_core.faults import FaultState
 from usv_core.vessel import VesselConfig
 
 MODES = ("traditional", "rbf", "rbf_ftc")
+#: Plausibility envelope of a measured state [X, Y, psi, u, v, r]: larger magnitudes are refused
+#: as a broken sensor or a unit error instead of being fed to the MPC (whose QP is meaningless
+#: there): |X|, |Y| <= 1e7 m (no chart is that large), |u|, |v| <= 20 m/s (~15 times the
+#: vessel's top speed), |r| <= 10 rad/s; any finite yaw.
+STATE_LIMITS = (1e7, 1e7, math.inf, 20.0, 20.0, 10.0)
+_STATE_UNITS = ("m", "m", "rad", "m/s", "m/s", "rad/s")
 
 
 class ControllerError(UsvError, ValueError):
@@ -159,6 +167,11 @@ class TrackingController:
         state = np.asarray(state, dtype=float).reshape(-1)
         if state.shape != (6,) or not np.all(np.isfinite(state)) or not math.isfinite(t):
             return self.zero_output(f"invalid state (not 6 finite numbers): {state.tolist()} at t={t}")
+        beyond = [i for i in range(6) if abs(state[i]) > STATE_LIMITS[i]]
+        if beyond:
+            i = beyond[0]
+            return self.zero_output(f"implausible state: |{STATE_NAMES[i]}| = {abs(state[i]):.6g} "
+                                    f"{_STATE_UNITS[i]} exceeds {STATE_LIMITS[i]:g} {_STATE_UNITS[i]}")
         if self._reference is None:
             return self.zero_output("no reference path")
         strat = self.strategy()
