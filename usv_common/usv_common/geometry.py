@@ -1,10 +1,21 @@
-"""Small message <-> number conversions shared by the nodes (REP-103 yaw, ROS time)."""
+"""Small message <-> number conversions shared by the nodes (REP-103 yaw, ROS time) and the
+checks of the fields they read."""
 from __future__ import annotations
 
 import math
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Quaternion
+
+from usv_core.errors import UsvError
+
+#: A quaternion whose norm differs from 1 by more than this is not a rotation (tf2 refuses such
+#: transforms with the same tolerance).
+QUATERNION_TOLERANCE = 0.01
+
+
+class MessageError(UsvError, ValueError):
+    """A message field a node refuses (non-finite, not a unit quaternion, wrong frame...)."""
 
 
 def yaw_to_quaternion(yaw: float) -> Quaternion:
@@ -16,8 +27,21 @@ def yaw_to_quaternion(yaw: float) -> Quaternion:
 
 
 def quaternion_to_yaw(q: Quaternion) -> float:
-    """Yaw (rad, counter-clockwise about z) of a quaternion."""
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    """Yaw (rad, counter-clockwise about z) of a quaternion (of its normalised rotation: the
+    formula is scale-invariant, so |q| != 1 does not distort the angle)."""
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), q.w * q.w + q.x * q.x - q.y * q.y - q.z * q.z)
+
+
+def unit_quaternion_yaw(q: Quaternion, what: str = "orientation") -> float:
+    """Yaw (rad) of `q` after checking that it is a finite unit quaternion (within
+    QUATERNION_TOLERANCE, tf2's); MessageError naming `what` otherwise."""
+    components = (q.x, q.y, q.z, q.w)
+    if not all(math.isfinite(c) for c in components):
+        raise MessageError(f"{what} must be a finite unit quaternion, got {components}")
+    norm = math.sqrt(sum(c * c for c in components))
+    if not abs(norm - 1.0) <= QUATERNION_TOLERANCE:
+        raise MessageError(f"{what} is not a unit quaternion: |q| = {norm:.6g} for {components}")
+    return quaternion_to_yaw(q)
 
 
 def seconds_to_time(t: float) -> Time:
