@@ -125,8 +125,8 @@ def test_non_finite_odometry_gets_zero_thrust_and_the_node_keeps_running(harness
     assert h.answered(1)
     h.odom(200_000_000, (0.0, 0.0, math.nan, 0.8, 0.0, 0.0))
     assert h.answered(2)
-    for s, c in zip(h.status, h.cmds):
-        assert not s.ok and s.fallback == ControllerStatus.FALLBACK_ZERO and "invalid state" in s.message
+    for s, c, reason in zip(h.status, h.cmds, ("invalid state", "unit quaternion")):
+        assert not s.ok and s.fallback == ControllerStatus.FALLBACK_ZERO and reason in s.message
         assert (c.left, c.right) == (0.0, 0.0)
     h.odom(300_000_000)
     assert h.answered(3) and h.status[2].ok

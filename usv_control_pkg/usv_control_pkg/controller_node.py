@@ -12,7 +12,8 @@ parameters, nothing else.
 * Faults: /usv/fault (latched) -> the strategy (mode rbf_ftc only).
 * Publishes /usv/thrust_cmd, /controller/status (usv_interfaces/ControllerStatus) and
   /controller/prediction (nav_msgs/Path, the MPC's predicted horizon).
-* Safe behaviour: non-finite odometry, stale or missing odometry, no reference, or any error ->
+* Safe behaviour: non-finite or implausible odometry, odometry in another frame or with a
+  non-unit quaternion, stale or missing odometry, no reference, or any error ->
   zero thrust and a status saying why (lock-step without odometry: the status only - the plant
   applies zero thrust itself); solver failure -> the shifted previous plan, then zero.
   Errors become status messages / log lines in ONE place (`_control_step` and `_guarded`).
@@ -29,7 +30,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from usv_common.callbacks import guarded
-from usv_common.geometry import quaternion_to_yaw, time_to_ns, yaw_to_quaternion
+from usv_common.geometry import MessageError, time_to_ns, unit_quaternion_yaw, yaw_to_quaternion
 from usv_common.node_main import run_node
 from usv_common.params import ParamDeclarer
 from usv_common.qos import LATCHED, RELIABLE
@@ -43,11 +44,24 @@ from usv_core.vessel import load_vessel_config
 from usv_interfaces.msg import ControllerStatus, FaultStatus, ThrusterCommand
 
 NAME = "controller"
-MAP_FRAME = "map"
+MAP_FRAME, BASE_FRAME = "map", "base_link"
 
 
 def _ns_to_time(ns: int) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def odometry_state(msg: Odometry) -> np.ndarray:
+    """[X, Y, psi, u, v, r] of an odometry in `map` / `base_link` (empty frames are taken as
+    those); MessageError naming a wrong frame or an orientation that is not a unit quaternion.
+    (Finiteness and plausibility of the numbers are the core's checks.)"""
+    if msg.header.frame_id not in ("", MAP_FRAME):
+        raise MessageError(f"frame '{msg.header.frame_id}' is not '{MAP_FRAME}'")
+    if msg.child_frame_id not in ("", BASE_FRAME):
+        raise MessageError(f"child frame '{msg.child_frame_id}' is not '{BASE_FRAME}'")
+    psi = unit_quaternion_yaw(msg.pose.pose.orientation, "orientation")
+    return np.array([msg.pose.pose.position.x, msg.pose.pose.position.y, psi,
+                     msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.angular.z])
 
 
 def declare_config(node: Node) -> tuple[ControllerConfig, dict]:
@@ -163,7 +177,7 @@ class ControllerNode(Node):
         self.core = TrackingController(vessel, config)
         self.mode = config.mode
         self._thrusters = vessel.thrusters
-        self._latest_odom = None        # (stamp ns, state, wall ns received)
+        self._latest_odom = None        # (stamp ns, state, wall ns received, why refused or '')
         self._answered = None           # (stamp ns, ControlOutput) of the last answered odometry
         self.steps = 0
         self._outputs_ready = s["min_subscribers"] == 0
@@ -197,12 +211,11 @@ class ControllerNode(Node):
     # --- inputs ------------------------------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:
         stamp = time_to_ns(msg.header.stamp)
-        q = msg.pose.pose.orientation
-        state = np.array([msg.pose.pose.position.x, msg.pose.pose.position.y, quaternion_to_yaw(q),
-                          msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.angular.z])
-        if not all(math.isfinite(v) for v in (q.x, q.y, q.z, q.w)):
-            state[2] = math.nan
-        self._latest_odom = (stamp, state, self._wall.now().nanoseconds)
+        try:
+            state, refused = odometry_state(msg), ""
+        except MessageError as exc:
+            state, refused = np.full(6, math.nan), f"odometry refused: {exc}"
+        self._latest_odom = (stamp, state, self._wall.now().nanoseconds, refused)
         if self.settings["timing"] != "lockstep":
             return
         if not self._outputs_subscribed():
@@ -221,7 +234,7 @@ class ControllerNode(Node):
                     f"stale odometry: stamp {stamp * 1e-9:.3f} s is older than the last answered "
                     f"{last_stamp * 1e-9:.3f} s", reset=False), remember=False)
                 return
-        self._publish(stamp, self._control_step(stamp, state))
+        self._publish(stamp, self.core.zero_output(refused) if refused else self._control_step(stamp, state))
 
     def _outputs_subscribed(self) -> bool:
         """True once every output has `min_subscribers` subscribers (checked until it holds)."""
@@ -280,9 +293,11 @@ class ControllerNode(Node):
         if self._latest_odom is None:
             out = self.core.zero_output("no odometry received yet")
         else:
-            stamp, state, _ = self._latest_odom
+            stamp, state, _, refused = self._latest_odom
             age = (now_ns - stamp) * 1e-9
-            if age > self.settings["odom_timeout"]:
+            if refused:
+                out = self.core.zero_output(refused)
+            elif age > self.settings["odom_timeout"]:
                 out = self.core.zero_output(f"stale odometry: {age:.2f} s old (odom_timeout "
                                             f"{self.settings['odom_timeout']} s)")
             else:
