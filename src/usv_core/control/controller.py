@@ -28,7 +28,7 @@ from usv_core.control.ftc import fault_tolerant_strategy, healthy_strategy
 from usv_core.control.model import NominalModel
 from usv_core.control.mpc import MPCConfig, TrackingMPC
 from usv_core.control.rbf import RBFConfig, RBFError, RBFNetwork
-from usv_core.control.reference import ReferenceConfig, ReferenceGenerator
+from usv_core.control.reference import MAX_COORDINATE, ReferenceConfig, ReferenceGenerator
 from usv_core.dynamics import STATE_NAMES
 from usv_core.errors import UsvError
 from usv_core.faults import FaultState
@@ -39,7 +39,7 @@ MODES = ("traditional", "rbf", "rbf_ftc")
 #: as a broken sensor or a unit error instead of being fed to the MPC (whose QP is meaningless
 #: there): |X|, |Y| <= 1e7 m (no chart is that large), |u|, |v| <= 20 m/s (~15 times the
 #: vessel's top speed), |r| <= 10 rad/s; any finite yaw.
-STATE_LIMITS = (1e7, 1e7, math.inf, 20.0, 20.0, 10.0)
+STATE_LIMITS = (MAX_COORDINATE, MAX_COORDINATE, math.inf, 20.0, 20.0, 10.0)
 _STATE_UNITS = ("m", "m", "rad", "m/s", "m/s", "rad/s")
 
 

@@ -27,6 +27,11 @@ import numpy as np
 from usv_core.errors import UsvError
 
 
+#: m: path coordinates beyond this magnitude are refused as implausible (no chart is that large;
+#: the controller's STATE_LIMITS use the same bound for the measured position).
+MAX_COORDINATE = 1e7
+
+
 class ReferenceError(UsvError, ValueError):
     """An invalid path or reference parameter; the message names it."""
 
@@ -88,6 +93,9 @@ class PolylinePath:
             raise ReferenceError(f"path points must be an (n, 2) array, got shape {pts.shape}")
         if not np.all(np.isfinite(pts)):
             raise ReferenceError("path points must be finite")
+        if np.any(np.abs(pts) > MAX_COORDINATE):
+            raise ReferenceError(f"implausible path: a coordinate of {np.abs(pts).max():.6g} m exceeds "
+                                 f"{MAX_COORDINATE:g} m")
         # Drop repeated points (zero-length segments have no direction).
         keep = np.ones(len(pts), bool)
         keep[1:] = np.hypot(*np.diff(pts, axis=0).T) > 1e-9
