@@ -109,3 +109,17 @@ class FaultState:
         then the limiting cap, then the proportional loss."""
         lo, hi = self.bounds(thrusters)
         return np.clip(np.asarray(commanded, dtype=float), lo, hi) * self.effectiveness()
+
+
+def fault_state_of(descriptions, thrusters: ThrusterParams) -> FaultState:
+    """The FaultState that a list of raw (thruster, kind, effectiveness, max_thrust) entries (a
+    /usv/fault message) describes, each validated; FaultError for a bad entry, and for a
+    thruster listed twice (which of its two faults would be meant is unknowable)."""
+    state, seen = FaultState(), set()
+    for thruster, kind, effectiveness, max_thrust in descriptions:
+        fault = ThrusterFault.validated(thruster, kind, effectiveness, max_thrust, thrusters)
+        if fault.thruster in seen:
+            raise FaultError("thruster", f"thruster {fault.thruster.name} listed twice")
+        seen.add(fault.thruster)
+        state = state.with_fault(fault)
+    return state

@@ -39,7 +39,7 @@ from usv_core.control.mpc import QP_SOLVERS, SOLVERS, MPCConfig, MPCWeights
 from usv_core.control.rbf import RBFConfig
 from usv_core.control.reference import PolylinePath, ReferenceConfig, StraightLine
 from usv_core.errors import UsvError
-from usv_core.faults import FaultError, FaultState, ThrusterFault
+from usv_core.faults import FaultError, fault_state_of
 from usv_core.vessel import load_vessel_config
 from usv_interfaces.msg import ControllerStatus, FaultStatus, ThrusterCommand
 
@@ -251,11 +251,9 @@ class ControllerNode(Node):
         return self._outputs_ready
 
     def _on_fault(self, msg: FaultStatus) -> None:
-        faults = FaultState()
         try:
-            for f in msg.faults:
-                faults = faults.with_fault(ThrusterFault.validated(
-                    f.thruster, f.kind, f.effectiveness, f.max_thrust, self._thrusters))
+            faults = fault_state_of([(f.thruster, f.kind, f.effectiveness, f.max_thrust) for f in msg.faults],
+                                    self._thrusters)
         except FaultError as exc:
             self.get_logger().error(f"/usv/fault rejected ({exc.field}): {exc}; keeping the previous faults")
             return

@@ -26,7 +26,7 @@ from usv_common.map_msgs import grid_to_map
 from usv_common.node_main import run_node
 from usv_common.params import ParamDeclarer
 from usv_common.qos import CLOCK, LATCHED, RELIABLE
-from usv_core.faults import FaultError, FaultState, ThrusterFault
+from usv_core.faults import FaultError, fault_state_of
 from usv_core.plant import MIN_INTEGRATION_RATE_HZ, CommandError, PlantSimulator, StepResult
 from usv_core.vessel import load_vessel_config
 from usv_interfaces.msg import CollisionStatus, FaultStatus, ThrusterCommand
@@ -139,12 +139,9 @@ class PlantSimulatorNode(Node):
         self._advance((msg.left, msg.right))
 
     def _on_fault(self, msg: FaultStatus) -> None:
-        faults = FaultState()
-        thrusters = self.plant.vessel.thrusters
         try:
-            for f in msg.faults:
-                faults = faults.with_fault(ThrusterFault.validated(f.thruster, f.kind, f.effectiveness,
-                                                                   f.max_thrust, thrusters))
+            faults = fault_state_of([(f.thruster, f.kind, f.effectiveness, f.max_thrust) for f in msg.faults],
+                                    self.plant.vessel.thrusters)
         except FaultError as exc:
             self.get_logger().error(f"/usv/fault rejected ({exc.field}): {exc}; keeping the previous faults")
             return
