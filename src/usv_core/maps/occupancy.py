@@ -23,6 +23,11 @@ from usv_core.errors import UsvError
 
 #: Values of nav_msgs/OccupancyGrid.data.
 FREE, OCCUPIED, UNKNOWN = 0, 100, -1
+#: Plausible map geometry (beyond it every query is meaningless: a 1e300 m cell made the
+#: float32 clearance grid infinite, i.e. everything free): 1 mm to 1 km per cell, and an
+#: origin within 1e7 m of the frame's origin (no chart is that large).
+MIN_RESOLUTION, MAX_RESOLUTION = 1e-3, 1e3   # m per cell
+MAX_COORDINATE = 1e7                         # m
 
 
 class MapError(UsvError):
@@ -43,8 +48,14 @@ class OccupancyMap:
             raise MapError(f"occupancy grid must be a non-empty 2-D array, got shape {occ.shape}")
         if not (math.isfinite(self.resolution) and self.resolution > 0):
             raise MapError(f"resolution must be a positive number of metres per cell, got {self.resolution}")
+        if not MIN_RESOLUTION <= self.resolution <= MAX_RESOLUTION:
+            raise MapError(f"resolution {self.resolution:g} m per cell is implausible (allowed: "
+                           f"{MIN_RESOLUTION:g} to {MAX_RESOLUTION:g} m per cell)")
         if len(self.origin) != 3 or not all(math.isfinite(v) for v in self.origin):
             raise MapError(f"origin must be three finite numbers [x, y, yaw], got {self.origin}")
+        if max(abs(self.origin[0]), abs(self.origin[1])) > MAX_COORDINATE:
+            raise MapError(f"origin ({self.origin[0]:g}, {self.origin[1]:g}) m is implausible: beyond "
+                           f"{MAX_COORDINATE:g} m")
         if self.unknown is not None and np.shape(self.unknown) != occ.shape:
             raise MapError(f"unknown mask shape {np.shape(self.unknown)} != grid shape {occ.shape}")
         object.__setattr__(self, "occupied", occ)
