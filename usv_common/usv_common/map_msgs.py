@@ -6,14 +6,20 @@ import array
 import numpy as np
 from nav_msgs.msg import MapMetaData, OccupancyGrid
 
-from usv_common.geometry import quaternion_to_yaw, yaw_to_quaternion
+from usv_common.geometry import MessageError, unit_quaternion_yaw, yaw_to_quaternion
 from usv_core.maps import OccupancyMap
+from usv_core.maps.occupancy import MapError
 
 
 def grid_to_map(msg: OccupancyGrid) -> OccupancyMap:
-    """OccupancyMap of an OccupancyGrid (cells >= 65 occupied, -1 unknown); raises MapError."""
+    """OccupancyMap of an OccupancyGrid (cells >= 65 occupied, -1 unknown); raises MapError
+    (also for an origin orientation that is not a unit quaternion)."""
     info = msg.info
-    origin = (info.origin.position.x, info.origin.position.y, quaternion_to_yaw(info.origin.orientation))
+    try:
+        yaw = unit_quaternion_yaw(info.origin.orientation, "map origin orientation")
+    except MessageError as exc:
+        raise MapError(str(exc)) from None
+    origin = (info.origin.position.x, info.origin.position.y, yaw)
     return OccupancyMap.from_grid_values(np.asarray(msg.data, dtype=np.int8), info.width, info.height,
                                          info.resolution, origin, msg.header.frame_id or "map")
 
