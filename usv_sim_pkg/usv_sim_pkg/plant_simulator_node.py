@@ -21,12 +21,13 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from usv_common.callbacks import guarded
-from usv_common.geometry import time_to_ns, yaw_to_quaternion
+from usv_common.geometry import MessageError, time_to_ns, yaw_to_quaternion
 from usv_common.map_msgs import grid_to_map
 from usv_common.node_main import run_node
 from usv_common.params import ParamDeclarer
 from usv_common.qos import CLOCK, LATCHED, RELIABLE
 from usv_core.faults import FaultError, fault_state_of
+from usv_core.maps.occupancy import MapError
 from usv_core.plant import MIN_INTEGRATION_RATE_HZ, CommandError, PlantSimulator, StepResult
 from usv_core.vessel import load_vessel_config
 from usv_interfaces.msg import CollisionStatus, FaultStatus, ThrusterCommand
@@ -151,7 +152,15 @@ class PlantSimulatorNode(Node):
         self.plant.set_faults(faults)
 
     def _on_map(self, msg: OccupancyGrid) -> None:
-        occupancy = grid_to_map(msg)
+        """The map to check the hull against (in `map`, where the odometry is); a refused one
+        keeps the previous map (or none)."""
+        try:
+            if msg.header.frame_id not in ("", MAP_FRAME):
+                raise MessageError(f"frame '{msg.header.frame_id}' is not '{MAP_FRAME}' (the odometry's)")
+            occupancy = grid_to_map(msg)
+        except (MapError, MessageError) as exc:
+            self.get_logger().error(f"/map refused, keeping the previous map: {exc}")
+            return
         self.plant.set_map(occupancy)
         self.get_logger().info(f"collision checking against a {occupancy.width} x {occupancy.height} map "
                                f"at {occupancy.resolution} m")
