@@ -21,9 +21,9 @@ RELIABLE = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 
-#: /clock, as rosgraph publishes it.
+#: /clock (reliable like the streams, and with their history, so a recording keeps every tick).
 CLOCK = QoSProfile(
-    depth=10,
+    depth=1000,
     history=HistoryPolicy.KEEP_LAST,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
