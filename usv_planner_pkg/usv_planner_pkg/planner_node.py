@@ -26,7 +26,7 @@ from rclpy.node import Node
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from usv_common.geometry import quaternion_to_yaw, seconds_to_time, yaw_to_quaternion
+from usv_common.geometry import MessageError, seconds_to_time, unit_quaternion_yaw, yaw_to_quaternion
 from usv_common.map_msgs import grid_to_map
 from usv_common.node_main import run_node
 from usv_common.params import ParamDeclarer
@@ -203,15 +203,13 @@ class PlannerNode(Node):
             if pose.header.frame_id not in ("", frame):
                 raise errors.InvalidRequestError(f"{what} frame {pose.header.frame_id!r} is not the map "
                                                  f"frame {frame!r}")
-        q = request.start.pose.orientation
-        components = (q.x, q.y, q.z, q.w)
-        if not all(math.isfinite(c) for c in components):
-            raise errors.InvalidRequestError(f"start orientation must be finite, got {components}")
-        if math.sqrt(sum(c * c for c in components)) < 1e-6:
-            raise errors.InvalidRequestError("start orientation is a zero quaternion")
+        try:
+            start_yaw = unit_quaternion_yaw(request.start.pose.orientation, "start orientation")
+        except MessageError as exc:
+            raise errors.InvalidRequestError(str(exc)) from None
         radius = request.goal_radius if request.goal_radius != 0.0 else self.default_goal_radius
         problem = ProblemDefinition.create(
-            (request.start.pose.position.x, request.start.pose.position.y), quaternion_to_yaw(q),
+            (request.start.pose.position.x, request.start.pose.position.y), start_yaw,
             request.start_speed, (request.goal.pose.position.x, request.goal.pose.position.y), radius,
             context.limits)
         notes = []
