@@ -29,7 +29,7 @@ import numpy as np
 import shapely
 
 from usv_core.maps.errors import (MapDataError, MapMetadataError, MapNotFoundError,
-                                  MapWindowError)
+                                  MapWindowError, is_file)
 from usv_core.maps.occupancy import OccupancyMap
 from usv_core.maps.projection import LocalTangentPlane
 from usv_core.maps.raster import MAX_CELLS, buffered, grid_shape, rasterise_polygons, validate_resolution
@@ -153,7 +153,7 @@ def load_enc(path, options: EncOptions | None = None) -> EncChart:
     opts = options or EncOptions()
     opts.validate()
     cell = Path(path)
-    if not cell.is_file():
+    if not is_file(cell):
         raise MapNotFoundError(f"ENC cell {cell} does not exist")
     window = opts.window
     if window is not None:

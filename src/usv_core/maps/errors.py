@@ -3,10 +3,21 @@
 Every loader raises a subclass of MapError whose message names the file, key or option at fault;
 the map_loader node maps the class to the service's error_code in one place.
 """
+from pathlib import Path
+
 from usv_core.maps.occupancy import MapError
 
 __all__ = ["MapError", "MapNotFoundError", "MapDataError", "MapMetadataError", "MapWindowError",
-           "MapTooLargeError", "MapUrlError"]
+           "MapTooLargeError", "MapUrlError", "is_file"]
+
+
+def is_file(path: Path) -> bool:
+    """Path.is_file(), but False (not OSError) for a path the OS refuses to look up - a name too
+    long, a NUL byte, an unreadable directory - so a loader reports such a URL as not found."""
+    try:
+        return Path(path).is_file()
+    except (OSError, ValueError):
+        return False
 
 
 class MapNotFoundError(MapError):

@@ -27,7 +27,7 @@ from urllib.parse import parse_qsl
 
 from usv_core.maps.benchmark import benchmark_scenario
 from usv_core.maps.enc import ChartWindow, EncOptions, load_enc
-from usv_core.maps.errors import MapMetadataError, MapUrlError
+from usv_core.maps.errors import MapMetadataError, MapUrlError, is_file
 from usv_core.maps.nav2_yaml import load_nav2_map
 from usv_core.maps.occupancy import OccupancyMap
 from usv_core.maps.projection import LocalTangentPlane
@@ -87,7 +87,7 @@ def load_map_url(url: str, *, enc_defaults: EncOptions | None = None,
         return _load_enc(url, _resolve(body, base), options, enc_defaults)
     if suffix in (".yaml", ".yml"):
         path = _resolve(body, base)
-        if path.is_file():
+        if is_file(path):
             doc = read_yaml_mapping(path, "map YAML")
             if "chart" in doc and "image" not in doc:
                 return _load_scenario(url, str(path), options, base)

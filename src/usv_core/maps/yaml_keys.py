@@ -7,22 +7,39 @@ from typing import Any, Mapping
 
 import yaml
 
-from usv_core.maps.errors import MapMetadataError, MapNotFoundError
+from usv_core.maps.errors import MapDataError, MapMetadataError, MapNotFoundError, is_file
 
 _MISSING = object()
 
 
 def read_yaml_mapping(path: Path, what: str) -> dict:
     """The top-level mapping of the YAML file `path` (`what` names it in errors)."""
-    if not path.is_file():
+    if not is_file(path):
         raise MapNotFoundError(f"{what} {path} does not exist")
     try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise MapDataError(f"{what} {path} cannot be read: {exc}") from exc
+    except UnicodeDecodeError as exc:
         raise MapMetadataError(f"{what} {path} is not valid YAML: {exc}") from exc
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise MapMetadataError(f"{what} {path} is not valid YAML: {exc}") from exc
+    except RecursionError:
+        raise MapMetadataError(f"{what} {path} is not valid YAML: nested too deeply") from None
     if not isinstance(doc, dict):
         raise MapMetadataError(f"{what} {path} must be a mapping of keys, got {type(doc).__name__}")
     return doc
+
+
+def _as_float(value) -> float:
+    """float(value), with an integer too large for a float (YAML has arbitrary-precision
+    integers) as infinity instead of an OverflowError."""
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf if value > 0 else -math.inf
 
 
 class Keys:
@@ -54,7 +71,7 @@ class Keys:
         value = self._get(key, default)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.fail(key, f"must be a number, got {value!r} ({type(value).__name__})")
-        value = float(value)
+        value = _as_float(value)
         if not math.isfinite(value):
             raise self.fail(key, f"must be finite, got {value}")
         if value < lo or value > hi or (lo_open and value == lo):
@@ -73,7 +90,7 @@ class Keys:
     def numbers(self, key: str, length: int, default=_MISSING) -> list[float]:
         value = self._get(key, default)
         if not isinstance(value, (list, tuple)) or len(value) != length or any(
-                isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
+                isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(_as_float(v))
                 for v in value):
             raise self.fail(key, f"must be a list of {length} finite numbers, got {value!r}")
         return [float(v) for v in value]
