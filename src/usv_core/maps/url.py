@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from pathlib import Path
 from urllib.parse import parse_qsl
 
@@ -158,7 +159,7 @@ def _apply_options(base: EncOptions, options: dict[str, str]) -> EncOptions:
 
 
 def _load_benchmark(url: str, seed_text: str) -> LoadedMap:
-    if not seed_text.strip().isdigit():
+    if not re.fullmatch(r"[0-9]+", seed_text.strip()):  # str.isdigit() also takes '²'...
         raise MapUrlError(f"benchmark map URL needs a seed >= 0, 'benchmark:<seed>', got {url!r}")
     scenario = benchmark_scenario(int(seed_text))
     return LoadedMap(map=scenario.map, url=url, kind="benchmark",
