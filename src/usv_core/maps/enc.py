@@ -192,7 +192,10 @@ def _read(cell: Path, layer: str, columns: list[str], bbox=None):
                                                     bbox=bbox)[:4]
     except (DataSourceError, DataLayerError) as exc:  # CRS, feature, geometry, field errors too
         raise MapDataError(f"ENC cell {cell}: cannot read layer {layer}: {exc}") from exc
-    geoms = shapely.from_wkb(wkb)
+    try:
+        geoms = shapely.from_wkb(wkb)
+    except shapely.errors.ShapelyError as exc:  # e.g. an unclosed ring from a corrupt cell
+        raise MapDataError(f"ENC cell {cell}: corrupt geometry in layer {layer}: {exc}") from exc
     keep = np.array([g is not None for g in geoms], dtype=bool)
     values = {name: np.asarray(col)[keep] for name, col in zip(meta["fields"], fields)}
     return list(geoms[keep]), values
