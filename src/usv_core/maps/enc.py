@@ -71,6 +71,12 @@ class ChartWindow:
     @classmethod
     def from_bounds(cls, south: float, west: float, north: float, east: float) -> "ChartWindow":
         """The window enclosing a lat/lon box (degrees); its origin is the box's SW corner."""
+        for name, value, limit in (("south", south, 90.0), ("west", west, 180.0),
+                                   ("north", north, 90.0), ("east", east, 180.0)):
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
+                    or not (math.isfinite(value) and -limit <= value <= limit):
+                raise MapWindowError(f"window {name} must be a finite angle in [-{limit:g}, {limit:g}] deg, "
+                                     f"got {value!r}")
         if not (south < north and west < east):
             raise MapWindowError(f"window bounds need south < north and west < east, got "
                                  f"south={south}, west={west}, north={north}, east={east}")
