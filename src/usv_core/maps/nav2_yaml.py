@@ -25,8 +25,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from usv_core.maps.errors import MapDataError, MapMetadataError, MapNotFoundError, MapTooLargeError
-from usv_core.maps.occupancy import OCCUPIED, UNKNOWN, OccupancyMap
+from usv_core.maps.errors import MapDataError, MapMetadataError, MapNotFoundError, MapTooLargeError, is_file
+from usv_core.maps.occupancy import (MAX_COORDINATE, MAX_RESOLUTION, MIN_RESOLUTION, OCCUPIED, UNKNOWN,
+                                     OccupancyMap)
 from usv_core.maps.raster import MAX_CELLS
 from usv_core.maps.yaml_keys import Keys, read_yaml_mapping
 
@@ -53,7 +54,12 @@ def read_nav2_metadata(yaml_path) -> Nav2MapMetadata:
     keys = Keys(doc, f"map YAML {path}")
     image = keys.string("image")
     resolution = keys.number("resolution", lo=0.0, lo_open=True)
+    if not MIN_RESOLUTION <= resolution <= MAX_RESOLUTION:
+        raise keys.fail("resolution", f"{resolution:g} m per cell is implausible (allowed: {MIN_RESOLUTION:g} "
+                                      f"to {MAX_RESOLUTION:g})")
     origin = keys.numbers("origin", 3)
+    if max(abs(origin[0]), abs(origin[1])) > MAX_COORDINATE:
+        raise keys.fail("origin", f"must lie within {MAX_COORDINATE:g} m of the frame's origin, got {origin}")
     negate_raw = keys.value("negate")
     if isinstance(negate_raw, bool):
         negate = negate_raw
@@ -85,7 +91,7 @@ def load_nav2_map(yaml_path, *, frame_id: str = "map", max_cells: int = MAX_CELL
 def read_map_image(meta: Nav2MapMetadata, *, max_cells: int = MAX_CELLS) -> np.ndarray:
     """int16 (rows top-down) OccupancyGrid values of the map image, per `meta.mode`."""
     from PIL import Image, UnidentifiedImageError
-    if not meta.image.is_file():
+    if not is_file(meta.image):
         raise MapNotFoundError(f"map image {meta.image} (key 'image') not found")
     try:
         with warnings.catch_warnings():
@@ -98,6 +104,8 @@ def read_map_image(meta: Nav2MapMetadata, *, max_cells: int = MAX_CELLS) -> np.n
         raise MapDataError(f"map image {meta.image} is not a readable image: {exc}") from exc
     with img:
         width, height = img.size
+        if width == 0 or height == 0:
+            raise MapDataError(f"map image {meta.image} has no pixels ({width} x {height})")
         if width * height > max_cells:  # checked from the header, before decoding
             raise MapTooLargeError(f"map image {meta.image} has {width} x {height} = "
                                    f"{width * height:,} pixels, more than the limit of {max_cells:,}")

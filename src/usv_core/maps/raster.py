@@ -14,6 +14,7 @@ import shapely
 from PIL import Image, ImageDraw
 
 from usv_core.maps.errors import MapMetadataError, MapTooLargeError
+from usv_core.maps.occupancy import MAX_RESOLUTION, MIN_RESOLUTION
 
 #: Largest grid any loader builds (cells); bigger requests are refused before allocating.
 MAX_CELLS = 100_000_000
@@ -26,6 +27,8 @@ def validate_resolution(resolution, what: str = "resolution") -> float:
     value = float(resolution)
     if not (math.isfinite(value) and value > 0.0):
         raise MapMetadataError(f"{what} must be > 0 m per cell, got {value}")
+    if not MIN_RESOLUTION <= value <= MAX_RESOLUTION:
+        raise MapMetadataError(f"{what} must be in [{MIN_RESOLUTION:g}, {MAX_RESOLUTION:g}] m per cell, got {value:g}")
     return value
 
 
