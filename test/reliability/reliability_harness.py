@@ -1,0 +1,161 @@
+"""Shared pieces of the reliability matrix (issue 7): a module-scoped ROS context on its own
+domain, a peer node that watches /rosout (the "logged rejection" of a case), bounded spins, and
+the bad numbers every numeric field is fed.
+
+The node under test is built once per module (or class) and shared by its cases, so a case must
+leave it able to answer the next good input - which is exactly what every case asserts.
+"""
+from __future__ import annotations
+
+import array
+import math
+import os
+import time
+from typing import Callable, Iterable
+
+import numpy as np
+import pytest
+from nav_msgs.msg import OccupancyGrid
+from rcl_interfaces.msg import Log
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from usv_common.map_msgs import map_to_grid
+from usv_core.maps.occupancy import OccupancyMap
+from usv_core.vessel import load_vessel_config
+from usv_interfaces.msg import ThrusterFault
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+#: The bad values of a numeric field: NaN, both infinities, and a huge finite number.
+BAD_NUMBERS = {"nan": math.nan, "inf": math.inf, "-inf": -math.inf, "huge": 1e300}
+HEALTHY_MAX_THRUST = load_vessel_config().thrusters.max_thrust  # N
+
+
+# --- /usv/fault cases, shared by every node that subscribes to it (plant, controller) ------------
+def fault(thruster=ThrusterFault.RIGHT, kind=ThrusterFault.PROPORTIONAL, effectiveness=0.5, max_thrust=0.0):
+    return ThrusterFault(thruster=thruster, kind=kind, effectiveness=effectiveness, max_thrust=max_thrust)
+
+
+GOOD_FAULT = [fault(ThrusterFault.LEFT, ThrusterFault.LIMITING, max_thrust=60.0)]
+
+FAULT_CASES = [
+    ("thruster=7", [fault(thruster=7)], "unknown thruster"),
+    ("kind=9", [fault(kind=9)], "unknown fault kind"),
+    ("thruster-twice", [fault(effectiveness=0.5), fault(effectiveness=0.8)], "listed twice"),
+] + [(f"effectiveness={n}", [fault(effectiveness=v)], "effectiveness") for n, v in BAD_NUMBERS.items()] + [
+    ("effectiveness=-0.1", [fault(effectiveness=-0.1)], "effectiveness"),
+] + [(f"max_thrust={n}", [fault(kind=ThrusterFault.LIMITING, max_thrust=v)], "max_thrust")
+     for n, v in BAD_NUMBERS.items()] + [
+    ("max_thrust=healthy-maximum", [fault(kind=ThrusterFault.LIMITING, max_thrust=HEALTHY_MAX_THRUST)], "max_thrust"),
+]
+
+# --- /map cases, shared by every node that subscribes to it (plant, planner) ---------------------
+def good_grid(frame="map") -> OccupancyGrid:
+    occ = np.zeros((60, 80), dtype=bool)
+    occ[:, 70:] = True                       # a wall at x >= 70 m (1 m cells)
+    grid = map_to_grid(OccupancyMap(occ, 1.0, frame_id=frame))
+    return grid
+
+
+def mutated(**changes) -> OccupancyGrid:
+    grid = good_grid()
+    for field, value in changes.items():
+        obj = grid
+        *path, last = field.split(".")
+        for part in path:
+            obj = getattr(obj, part)
+        setattr(obj, last, value)
+    return grid
+
+
+def _zero_size():
+    grid = good_grid()
+    grid.info.width = grid.info.height = 0
+    grid.data = array.array("b")
+    return grid
+
+
+#: (case, grid, text of the refusal) of a /map every subscriber refuses (plant, planner).
+MAP_CASES = [
+    ("zero-size", _zero_size(), "0 cells"),
+    ("data-shorter-than-width-x-height", mutated(**{"info.width": 81}), "width x height"),
+    ("resolution=0", mutated(**{"info.resolution": 0.0}), "resolution"),
+    ("resolution=-1", mutated(**{"info.resolution": -1.0}), "resolution"),
+] + [(f"resolution={n}", mutated(**{"info.resolution": v}), "resolution") for n, v in BAD_NUMBERS.items()] + [
+    (f"origin.position.{a}={n}", mutated(**{f"info.origin.position.{a}": v}), "origin")
+    for a in ("x", "y") for n, v in BAD_NUMBERS.items()] + [
+    (f"origin.orientation.z={n}", mutated(**{"info.origin.orientation.z": v}), "orientation")
+    for n, v in BAD_NUMBERS.items()]
+
+
+WARN = Log.WARN  # 30: rclpy's logger levels as published on /rosout
+ROSOUT_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
+                        reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+
+@pytest.fixture(scope="module")
+def module_context():
+    """An rclpy Context on a ROS_DOMAIN_ID no other test process holds, for one module."""
+    import domain_coordinator
+    import rclpy
+    from rclpy.context import Context
+    with domain_coordinator.domain_id() as did:
+        ctx = Context()
+        rclpy.init(context=ctx, domain_id=did)
+        yield ctx
+        rclpy.try_shutdown(context=ctx)
+
+
+def spin_until(executor, predicate: Callable[[], bool], timeout: float = 10.0, step: float = 0.02) -> bool:
+    """Spin until `predicate()` holds or `timeout` s pass; returns the predicate."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        executor.spin_once(timeout_sec=step)
+    return predicate()
+
+
+class Peer:
+    """A test node beside the node under test: it records /rosout and drives the executor."""
+
+    def __init__(self, node, executor, watched: str):
+        self.node = node
+        self.executor = executor
+        self.watched = watched          # the node under test's name on /rosout
+        self.logs: list[Log] = []
+        node.create_subscription(Log, "/rosout", self.logs.append, ROSOUT_QOS)
+
+    def spin_until(self, predicate, timeout: float = 10.0) -> bool:
+        return spin_until(self.executor, predicate, timeout)
+
+    def settle(self, seconds: float) -> None:
+        """Spin for `seconds` (bounded), to show that nothing (more) arrives."""
+        spin_until(self.executor, lambda: False, seconds)
+
+    def mark(self) -> int:
+        """Index of the next log line: pass it to `rejections` to see only what comes after."""
+        return len(self.logs)
+
+    def rejections(self, since: int, level: int = WARN) -> list[str]:
+        """Messages at `level` or above that the node under test logged since `since`."""
+        return [m.msg for m in self.logs[since:] if m.name == self.watched and m.level >= level]
+
+    def wait_rejection(self, since: int, *texts: str, timeout: float = 10.0, level: int = WARN) -> str:
+        """The first warning/error of the watched node since `since` containing every text."""
+        def found():
+            return next((m for m in self.rejections(since, level) if all(t in m for t in texts)), None)
+        assert self.spin_until(lambda: found() is not None, timeout), (
+            f"{self.watched} logged no rejection containing {texts}; it logged: {self.rejections(since, 0)}")
+        return found()
+
+    def call(self, client, request, timeout: float = 30.0):
+        assert client.wait_for_service(timeout_sec=10.0), f"{client.srv_name} not available"
+        future = client.call_async(request)
+        assert self.spin_until(future.done, timeout), f"{client.srv_name}: no answer within {timeout} s"
+        return future.result()
+
+
+def ids(cases: Iterable) -> list[str]:
+    """pytest ids of (name, ...) case tuples."""
+    return [c[0] for c in cases]
