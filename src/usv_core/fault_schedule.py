@@ -25,6 +25,9 @@ from usv_core.faults import FaultError, FaultKind, FaultState, Thruster, Thruste
 from usv_core.vessel import ThrusterParams
 
 TRIGGER_VARIABLES = ("t", "x", "y", "distance")
+#: m: an odometry position beyond this magnitude is refused as implausible (no chart is that
+#: large) - one bogus sample would otherwise fire every position and distance trigger.
+MAX_COORDINATE = 1e7
 _ENTRY = re.compile(
     r"^\s*(?P<thruster>\w+)\s+(?P<kind>\w+)\s+(?:(?P<value>[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|nan|inf)\s+)?"
     r"(?P<var>\w+)\s*(?P<op>>=|<=)\s*(?P<threshold>[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$",
@@ -117,6 +120,8 @@ class FaultInjector:
         (in schedule order). Returns the entries fired by this sample."""
         if not all(math.isfinite(v) for v in (t, x, y)):
             raise ConfigError(f"odometry sample must be finite, got t={t}, x={x}, y={y}")
+        if max(abs(x), abs(y)) > MAX_COORDINATE:
+            raise ConfigError(f"implausible odometry position ({x:g}, {y:g}) m: beyond {MAX_COORDINATE:g} m")
         if self._last_xy is not None:
             self.distance += math.hypot(x - self._last_xy[0], y - self._last_xy[1])
         self._last_xy = (x, y)
