@@ -14,7 +14,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from usv_common.callbacks import guarded
-from usv_common.geometry import time_to_seconds
+from usv_common.geometry import MessageError, time_to_seconds
 from usv_common.node_main import run_node
 from usv_common.params import ParamDeclarer
 from usv_common.qos import LATCHED, RELIABLE
@@ -25,6 +25,7 @@ from usv_interfaces.msg import FaultStatus, ThrusterFault
 from usv_interfaces.srv import InjectFault
 
 NAME = "fault_injector"
+MAP_FRAME = "map"
 
 #: FaultError.field -> InjectFault error code: the one place requests' errors become codes.
 ERROR_CODES = {
@@ -66,6 +67,8 @@ class FaultInjectorNode(Node):
 
     # --- schedule --------------------------------------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:
+        if msg.header.frame_id not in ("", MAP_FRAME):  # the triggers' x, y are in map
+            raise MessageError(f"odometry in frame '{msg.header.frame_id}' is not '{MAP_FRAME}'; ignored")
         p = msg.pose.pose.position
         before = self.injector.state
         fired = self.injector.on_odometry(time_to_seconds(msg.header.stamp), p.x, p.y)
