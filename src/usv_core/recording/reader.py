@@ -56,6 +56,8 @@ class BagReader:
             self._reader.open()
         except (AnyReaderError, ReaderError) as exc:
             raise RecordingError(f"cannot read bag {self.path}: {exc}") from None
+        except Exception as exc:  # noqa: BLE001 - a damaged file fails in the decoders' own errors
+            raise RecordingError(f"cannot read bag {self.path}: corrupt ({type(exc).__name__}: {exc})") from exc
         return self
 
     def __exit__(self, *exc) -> None:
@@ -88,14 +90,33 @@ class BagReader:
         return [c for c in self._reader.connections if c.topic in set(topics)]
 
     def raw(self, topics: Sequence[str] | None = None) -> Iterator[RawMessage]:
-        """Serialized messages of `topics` (None = all) in log-time order."""
-        for conn, t, data in self._reader.messages(connections=self._connections(topics)):
+        """Serialized messages of `topics` (None = all) in log-time order; RecordingError where the
+        bag turns out to be damaged (after the messages before that point)."""
+        for conn, t, data in self._messages(topics):
             yield RawMessage(conn.topic, conn.msgtype, t, bytes(data))
 
     def decoded(self, topics: Sequence[str] | None = None) -> Iterator[tuple[str, int, Any]]:
-        """(topic, log time ns, message object) in log-time order."""
-        for conn, t, data in self._reader.messages(connections=self._connections(topics)):
-            yield conn.topic, t, self._reader.deserialize(data, conn.msgtype)
+        """(topic, log time ns, message object) in log-time order; RecordingError as raw()."""
+        for conn, t, data in self._messages(topics):
+            try:
+                msg = self._reader.deserialize(data, conn.msgtype)
+            except Exception as exc:  # noqa: BLE001 - a damaged message
+                raise RecordingError(f"bag {self.path}: cannot decode a {conn.msgtype} on {conn.topic} at "
+                                     f"log time {t} ns: {type(exc).__name__}: {exc}") from exc
+            yield conn.topic, t, msg
+
+    def _messages(self, topics):
+        """The reader's messages; a damaged chunk (checksum, compression, record layout) fails in
+        rosbags' or the decompressor's own exceptions: they become one RecordingError."""
+        connections = self._connections(topics)
+        last = None
+        try:
+            for conn, t, data in self._reader.messages(connections=connections):
+                last = t
+                yield conn, t, data
+        except Exception as exc:  # noqa: BLE001 - see the docstring
+            where = f"after log time {last} ns" if last is not None else "before its first message"
+            raise RecordingError(f"bag {self.path} is corrupt {where}: {type(exc).__name__}: {exc}") from exc
 
 
 def read_messages(bag_dir: str | Path, topic: str) -> list[tuple[int, Any]]:
