@@ -5,7 +5,8 @@ depth of the first offered profile), so latched topics are latched again. With `
 (default) the player is the clock source: the bag's own /clock messages are replayed as the
 clock when it has them, otherwise a rosgraph_msgs/Clock with the bag's log time is published
 before each message whose log time advanced. `loop` restarts at the end; without it the player
-logs a summary and exits 0. Raw CDR is republished as recorded (no deserialisation).
+logs a summary and exits 0. Raw CDR is republished as recorded (no deserialisation). A damaged
+bag is played up to the damage, then the player logs the error and stops (it does not loop).
 """
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ from usv_common.node_main import run_node
 from usv_common.params import ParamDeclarer
 from usv_common.qos import CLOCK
 from usv_core.errors import ConfigError
+from usv_core.recording.errors import RecordingError
 from usv_core.recording.reader import BagReader
 from usv_sim_pkg.recorder_node import message_class
 
@@ -82,6 +84,7 @@ class BagPlayerNode(Node):
         self.loops = 0
         self._published_at_loop_start = 0
         self.finished = False
+        self.corrupt = ""  # why the bag could not be played to its end ("" = it could)
         self._iter = None
         self._pending = None
         self._last_clock_ns = None
@@ -103,15 +106,25 @@ class BagPlayerNode(Node):
             return
         if self._iter is None:
             self._iter = self._reader.raw(self._play_topics)
-            self._pending = next(self._iter, None)
+            self._pending = self._next_message()
         # publish every message whose scheduled wall time has come
         while self._pending is not None:
             due = self._start_wall_ns + (self._pending.log_time_ns - self._bag_start_ns) / self.rate
             if due > now:
                 return
             self._publish(self._pending)
-            self._pending = next(self._iter, None)
+            self._pending = self._next_message()
         self._end_of_bag(now)
+
+    def _next_message(self):
+        """The next message of the bag, or None at its end - also where it is damaged: what came
+        before it is played, then the player stops (logged; no loop over a damaged bag)."""
+        try:
+            return next(self._iter, None)
+        except RecordingError as exc:
+            self.corrupt = str(exc)
+            self.get_logger().error(f"{exc}; stopping after {self.published} messages")
+            return None
 
     def _publish(self, m) -> None:
         if m.topic == CLOCK_TOPIC and self._clock_from_bag:
@@ -125,7 +138,7 @@ class BagPlayerNode(Node):
         self.published += 1
 
     def _end_of_bag(self, now: int) -> None:
-        if self.loop and self.published > self._published_at_loop_start:
+        if self.loop and self.published > self._published_at_loop_start and not self.corrupt:
             self._published_at_loop_start = self.published
             self.loops += 1
             self._iter = None
