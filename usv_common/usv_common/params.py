@@ -5,6 +5,8 @@
 
 Out-of-range values are refused by rclpy itself, at start (the node raises, naming the
 parameter) and at run time (set_parameters returns the reason). NaN is refused too.
+Parameters rclpy declares itself (use_sim_time) cannot be made read-only; a node whose behaviour
+a run-time change would break refuses it with `refuse_run_time_changes`.
 """
 from __future__ import annotations
 
@@ -16,6 +18,7 @@ from rcl_interfaces.msg import (
     IntegerRange,
     ParameterDescriptor,
     ParameterType,
+    SetParametersResult,
 )
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
@@ -88,3 +91,17 @@ class ParamDeclarer:
         value = self._node.declare_parameter(name, list(default) if default else Parameter.Type.STRING_ARRAY,
                                              desc).value
         return [str(v) for v in (value if value is not None else default)]
+
+
+def refuse_run_time_changes(node: Node, names: Sequence[str], reason: str) -> None:
+    """Refuse changes of the parameters `names` once `node` runs (set_parameters answers
+    unsuccessful with `reason`); setting the current value is accepted."""
+    watched = set(names)
+
+    def check(params) -> SetParametersResult:
+        for p in params:
+            if p.name in watched and p.value != node.get_parameter(p.name).value:
+                return SetParametersResult(successful=False,
+                                           reason=f"{p.name} cannot change at run time: {reason}")
+        return SetParametersResult(successful=True)
+    node.add_on_set_parameters_callback(check)
