@@ -17,13 +17,15 @@ import os
 from pathlib import Path
 
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import NameValidationException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.validate_full_topic_name import validate_full_topic_name
 
 from usv_common.callbacks import guarded
 from usv_common.node_main import run_node
-from usv_common.params import ParamDeclarer
-from usv_core.errors import UsvError
+from usv_common.params import ParamDeclarer, refuse_run_time_changes
+from usv_core.errors import ConfigError, UsvError
 from usv_core.recording.metadata import qos_dict
 from usv_core.recording.writer import COMPRESSION, MAX_FLUSH_PERIOD, BagWriter
 
@@ -69,6 +71,12 @@ class RecorderNode(Node):
         output = p.str("output", "", "Bag directory (must not exist or be empty; empty = "
                        "runs/<timestamp>/ under $USV_ROOT or the current directory)", read_only=True)
         self.selected = set(p.strs("topics", [], "Topics to record (empty = every topic)", read_only=True))
+        for topic in sorted(self.selected):  # a name that can never match would record nothing
+            try:
+                validate_full_topic_name(topic)
+            except NameValidationException as exc:
+                raise ConfigError(f"parameter 'topics': {topic!r} is not a topic name: "
+                                  f"{str(exc).splitlines()[0]}") from None
         discovery = p.float("discovery_period", 0.5, "Wall s between graph polls for new topics",
                             lo=0.05, hi=60.0, read_only=True)
         flush = p.float("flush_period", 0.1, "Wall s between bag flushes (crash safety)", lo=0.01,
@@ -77,6 +85,8 @@ class RecorderNode(Node):
                             read_only=True)
         self.depth = p.int("queue_depth", 1000, "Subscription queue depth (messages) per topic",
                            lo=1, hi=100000, read_only=True)
+        refuse_run_time_changes(self, ["use_sim_time"], "the bag's log times would switch clocks "
+                                "mid-recording")
         self.subscribed: dict[str, str] = {}  # topic -> type
         self._skipped: set[str] = set()       # topics we cannot record (logged once)
         self.writer = BagWriter(output or default_output(), flush_period=flush, compression=compression)
