@@ -32,7 +32,7 @@ from rclpy.node import Node
 from usv_common.callbacks import guarded
 from usv_common.geometry import MessageError, time_to_ns, unit_quaternion_yaw, yaw_to_quaternion
 from usv_common.node_main import run_node
-from usv_common.params import ParamDeclarer
+from usv_common.params import ParamDeclarer, refuse_run_time_changes
 from usv_common.qos import LATCHED, RELIABLE
 from usv_core.control.controller import MODES, ControllerConfig, ControlOutput, TrackingController
 from usv_core.control.mpc import QP_SOLVERS, SOLVERS, MPCConfig, MPCWeights
@@ -172,6 +172,8 @@ class ControllerNode(Node):
     def __init__(self, **kwargs):
         super().__init__(NAME, **kwargs)
         config, s = declare_config(self)
+        refuse_run_time_changes(self, ["use_sim_time"], "the control timer and the odometry ages "
+                                "would switch clocks mid-run")
         self.settings = s
         vessel = load_vessel_config(s["vessel_config"] or None)
         self.core = TrackingController(vessel, config)
