@@ -18,7 +18,7 @@ import logging
 import sys
 from pathlib import Path
 
-from usv_core.report import ReportError
+from usv_core.errors import UsvError
 from usv_core.report.summary import write_report
 from usv_core.report.table1 import planner_table
 
@@ -47,7 +47,7 @@ def main(argv=None) -> int:
             report = write_report(args.runs, out, figures=not args.no_figures)
             n = sum(len(v) for v in report.figures.values())
             print(f"report.py: {len(args.runs)} run(s) -> {report.summary_md}, {report.metrics_json}, {n} figure(s)")
-    except ReportError as exc:
+    except UsvError as exc:  # ReportError, or a bad recorded path / map (all name the problem)
         print(f"report.py: {exc}", file=sys.stderr)
         return 1
     return 0

@@ -50,7 +50,7 @@ fi
 
 T0=$SECONDS
 echo "run_mission.sh: set-up (scripts/setup.sh; a fresh clone takes a few minutes, later runs < 1 s)"
-"$ROOT/scripts/setup.sh" >/dev/null || { echo "run_mission.sh: scripts/setup.sh failed" >&2; exit 1; }
+"$ROOT/scripts/setup.sh" 2>&1 | sed 's/^/  /' || { echo "run_mission.sh: scripts/setup.sh failed" >&2; exit 1; }
 set +u; source "$ROOT/scripts/env.sh"; set -u
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 

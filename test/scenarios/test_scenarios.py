@@ -9,23 +9,23 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
 import yaml
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 
 from conftest import REPO, spin_until
 from usv_common.geometry import time_to_ns
 from usv_common.qos import RELIABLE
 from usv_core.maps.scenario import load_scenario
 from usv_core.recording.reader import BagReader
+from usv_core.recording.writer import BagWriter
 from usv_interfaces.msg import ThrusterCommand
 
 S3_DURATION = 105.0
@@ -133,14 +133,6 @@ def test_short_s3_runs_give_a_sane_report(s3_runs, tmp_path):
         assert (out / f"{name}.png").stat().st_size > 10_000, name
 
 
-def _flat(params: dict, prefix: str = ""):
-    for key, value in params.items():
-        if isinstance(value, dict):
-            yield from _flat(value, f"{prefix}{key}.")
-        else:
-            yield f"{prefix}{key}", value
-
-
 def _first_per_stamp(rows):
     out = {}
     for stamp, left, right in rows:
@@ -148,52 +140,95 @@ def _first_per_stamp(rows):
     return out
 
 
+FAULT_LOG = re.compile(r"faults: .* from the first step after t = ([0-9.]+) s \(status stamped t = ([0-9.]+) s\)")
+
+
+def controller_fault_steps(controller_log) -> dict[int, int]:
+    """FaultStatus stamp (ns) -> stamp (ns) of the last step the controller answered before it
+    received that status, from the controller's own log of the run."""
+    out = {}
+    for line in controller_log.read_text().splitlines():
+        m = FAULT_LOG.search(line)
+        if m:
+            out[round(float(m[2]) * 1e9)] = round(float(m[1]) * 1e9)
+    return out
+
+
+def retime_for_replay(src, dst, topics, fault_after: dict[int, int]) -> None:
+    """Copy `topics` of bag `src` to a new bag `dst`, bytes unchanged, each message logged at its
+    own sim time (header stamp; /clock at its clock value) and each /usv/fault status 1 us after
+    the odometry the controller had last answered when it received it (`fault_after`; else its
+    stamp): the order the controller met its inputs in. The recorder's log order cannot give it:
+    the injector's status reaches the plant, the controller and the recorder with different
+    delays (~10 ms here, more than a lock-step period), so it falls between other odometry
+    messages in the bag than it did at the controller."""
+    with BagReader(src) as bag, BagWriter(dst) as out:
+        info = bag.topics()
+        for t in topics:
+            out.add_topic(t, info[t].type, info[t].qos_profiles)
+        rows = []
+        for raw, (topic, _, msg) in zip(bag.raw(topics), bag.decoded(topics)):
+            stamp = time_to_ns(msg.clock if topic == "/clock" else msg.header.stamp)
+            log = fault_after.get(stamp, stamp) + 1000 if topic == "/usv/fault" else stamp
+            rows.append((log, len(rows), topic, raw.data))
+        for log, _, topic, data in sorted(rows):
+            out.write(topic, log, data)
+
+
 @pytest.mark.slow
-def test_replaying_the_odometry_into_a_fresh_controller_reproduces_the_commands(s3_runs, ros_context, ros_env):
-    """Lock-step is deterministic: bag_player feeds the recorded /usv/odom, /usv/fault and /clock of
-    the rbf_ftc run (network training and the fault-tolerant strategy included) into a new
-    controller with the run's parameters; every odometry stamp gets bit-for-bit the recorded command."""
-    from usv_control_pkg.controller_node import ControllerNode
+def test_replaying_the_odometry_into_a_fresh_controller_reproduces_the_commands(s3_runs, ros_context, ros_env,
+                                                                               tmp_path):
+    """The controller is deterministic given its inputs in order: bag_player feeds the recorded
+    /usv/odom, /usv/fault and /clock of the rbf_ftc run (network training and the fault-tolerant
+    strategy included), in the order the controller met them, into a new controller process
+    started like the run's (`ros2 run`, the run's parameter file); every odometry stamp gets
+    bit-for-bit the recorded command."""
     run = s3_runs["rbf_ftc"]
-    params = yaml.safe_load((run / "params.yaml").read_text())["controller"]["ros__parameters"]
-    overrides = dict(_flat(params))
-    overrides.update(mode="rbf_ftc", min_subscribers=0, use_sim_time=True)
+    topics = ["/usv/odom", "/usv/fault", "/clock"]
+    fault_after = controller_fault_steps(run / "logs" / "controller.log")
+    assert len(fault_after) == 1, fault_after  # the S3 fault, logged once by the controller
+    replay_bag = tmp_path / "replay"
+    retime_for_replay(run / "bag", replay_bag, topics, fault_after)
     with BagReader(run / "bag") as bag:
         recorded = _first_per_stamp((time_to_ns(m.header.stamp), m.left, m.right)
                                     for _, _, m in bag.decoded(["/usv/thrust_cmd"]))
         odom_stamps = sorted({time_to_ns(m.header.stamp) for _, _, m in bag.decoded(["/usv/odom"])})
     assert len(odom_stamps) == int(S3_DURATION / 0.1) + 1
 
-    controller = ControllerNode(context=ros_context,
-                                parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()])
     listener = Node("replay_listener", context=ros_context)
     replayed = []
     listener.create_subscription(ThrusterCommand, "/usv/thrust_cmd",
                                  lambda m: replayed.append((time_to_ns(m.header.stamp), m.left, m.right)), RELIABLE)
     executor = SingleThreadedExecutor(context=ros_context)
-    executor.add_node(controller)
     executor.add_node(listener)
-    # rate 5: 105 s of bag in ~21 s; the lock-step run's odometry comes 0.1 s of bag time apart
-    player = subprocess.Popen(["ros2", "run", "usv_sim_pkg", "bag_player", "--ros-args", "-p", f"bag:={run / 'bag'}",
-                               "-p", "rate:=5.0", "-p", "start_delay:=4.0",
-                               "-p", "topics:=['/usv/odom', '/usv/fault', '/clock']"],
-                              env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    log_file = open(tmp_path / "replay_controller.log", "w")
+    controller = subprocess.Popen(["ros2", "run", "usv_control_pkg", "controller", "--ros-args", "--params-file",
+                                   str(run / "params.yaml"), "-p", "mode:=rbf_ftc", "-p", "min_subscribers:=0"],
+                                  env=ros_env, stdout=log_file, stderr=subprocess.STDOUT)
+    player = None
     try:
-        done = spin_until(executor, lambda: player.poll() is not None, 150.0, step=0.005)
-        assert done, "bag_player did not finish"
+        # the controller is up once its command publisher is discovered
+        assert spin_until(executor, lambda: listener.count_publishers("/usv/thrust_cmd") > 0, 60.0)
+        # rate 5: 105 s of sim time in 21 s, odometry 20 ms apart (the controller needs 1-3 ms a step)
+        player = subprocess.Popen(["ros2", "run", "usv_sim_pkg", "bag_player", "--ros-args", "-p",
+                                   f"bag:={replay_bag}", "-p", "rate:=5.0", "-p", "start_delay:=3.0"],
+                                  env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        assert spin_until(executor, lambda: player.poll() is not None, 150.0), "bag_player did not finish"
         last = odom_stamps[-1]
-        spin_until(executor, lambda: any(s == last for s, _, _ in replayed), 10.0, step=0.005)
-        log = player.stdout.read()
-        assert player.returncode == 0, log
+        spin_until(executor, lambda: any(s == last for s, _, _ in replayed), 10.0)
+        assert player.returncode == 0, player.stdout.read()
     finally:
-        if player.poll() is None:
-            player.send_signal(signal.SIGINT)
-            player.wait(timeout=20)
+        for proc in (player, controller):
+            if proc is not None and proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+                proc.wait(timeout=20)
+        log_file.close()
         executor.shutdown()
-        controller.destroy_node()
         listener.destroy_node()
     got = _first_per_stamp(replayed)
     missing = [s for s in odom_stamps if s not in got]
     assert not missing, f"{len(missing)} odometry stamps got no replayed command, first {missing[0] * 1e-9:.1f} s"
     differ = [(s * 1e-9, recorded[s], got[s]) for s in odom_stamps if recorded[s] != got[s]]
-    assert not differ, f"{len(differ)} of {len(odom_stamps)} commands differ; first (t, recorded, replayed): {differ[0]}"
+    worst = max((max(abs(a - b) for a, b in zip(r, g)) for _, r, g in differ), default=0.0)
+    assert not differ, (f"{len(differ)} of {len(odom_stamps)} commands differ (largest by {worst:.3g} N); "
+                        f"first (t, recorded, replayed): {differ[0]}")

@@ -261,10 +261,14 @@ class ControllerNode(Node):
             return
         if faults != self.core.faults:
             used = "used by the strategy" if self.core.config.uses_strategy else "ignored in this mode"
+            # the step that first sees them: the one after the last answered stamp (a replay of the
+            # run places the fault there; the injector's latency decides it, not the fault's stamp)
+            after = (f"from the first step after t = {self._answered[0] * 1e-9:.3f} s"
+                     if self._answered is not None else "from the first step")
             self.get_logger().info(
                 "faults: " + (", ".join(f"{f.thruster.name} {f.kind.name} lambda={f.effectiveness} "
                                         f"T_max={f.max_thrust}" for f in faults.faults) or "healthy")
-                + f" ({used})")
+                + f" ({used}), {after} (status stamped t = {time_to_ns(msg.header.stamp) * 1e-9:.3f} s)")
         self.core.set_faults(faults)
 
     def _on_path(self, msg: Path) -> None:

@@ -38,8 +38,9 @@ def _stamp_ns(stamp) -> int:
 
 
 def quaternion_yaw(q) -> float:
-    """Yaw (rad) of a quaternion with fields x, y, z, w."""
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    """Yaw (rad) of a quaternion with fields x, y, z, w (scale-invariant: the same formula as the
+    nodes' usv_common.geometry.quaternion_to_yaw, so a report sees the yaw the controller saw)."""
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), q.w * q.w + q.x * q.x - q.y * q.y - q.z * q.z)
 
 
 @dataclasses.dataclass(frozen=True)
