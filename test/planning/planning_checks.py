@@ -59,6 +59,8 @@ def check_dynamics(traj, start_state, limits, position_tol=2e-3):
     dt = np.diff(times)
     mid = 0.5 * (states[1:] + states[:-1])
     sel = dt > 1e-6
+    if not np.any(sel):   # a trajectory that stays (the start lies in the goal region): nothing to difference
+        return
     dx = np.diff(states[:, 0])[sel] / dt[sel]
     dy = np.diff(states[:, 1])[sel] / dt[sel]
     speed_fd = np.hypot(dx, dy)
