@@ -235,6 +235,9 @@ if has_node fault_injector; then start fault_injector usv_sim_pkg fault_injector
 start plant usv_sim_pkg plant_simulator -p "max_sim_time:=$DURATION"
 PLANT=$((${#PIDS[@]} - 1))
 wait_for_log plant "plant: control_period" 60
+# With a chart, collision checking must cover the run from t = 0: the plant has to hold the latched
+# /map (a large message; under load it can take seconds) before the controller makes it step.
+if has_node map_loader; then wait_for_log plant "collision checking against" 120; fi
 # The plant waits for the first command (republishing its odometry); the controller answers only
 # once the recorder listens to its outputs (min_subscribers). Start it once the recorder records
 # the plant's topics, so the bag holds the run from t = 0.

@@ -48,6 +48,7 @@ def test_mission_plans_tracks_with_both_controllers_records_and_reports(ros_env,
     for controller in ("traditional", "rbf_ftc"):
         r = m[controller]
         assert r["collisions"] == 0 and r["min_clearance_m"] > 0 and r["fault"] == "none"  # 40 s: fault not reached
+        assert r["collision_check_from_s"] == 0.0  # the plant had the chart before the first step
         assert r["goal_reached"] is False and r["odometry_without_command"] == 0
         assert r["max_ct_before_m"] < 1.0  # starts on the path, at rest
     assert "identical planned path (same seed, same planner): yes" in (report / "summary.md").read_text()

@@ -146,6 +146,7 @@ def test_metrics_of_the_fixture_are_the_constructed_ones(runs, tmp_path):
     assert trad["rms_ct_after_m"] == pytest.approx(1.5) and ftc["rms_ct_after_m"] == pytest.approx(0.1)
     assert trad["collisions"] == 1 and trad["first_collision_s"] == 40.0 and trad["first_collision_xy_m"] == [40.0, 1.5]
     assert trad["min_clearance_m"] == pytest.approx(-0.2) and ftc["collisions"] == 0
+    assert trad["collision_check_from_s"] == 0.0
     assert ftc["min_clearance_m"] == pytest.approx(3.0 - 0.6) and ftc["min_clearance_after_fault_m"] == pytest.approx(2.4)
     # the goal (59, 1.5) with radius 2: the traditional run (y = 1.5) enters it at x = 57; rbf_ftc at
     # y = 0.1 when (59 - x)^2 + 1.4^2 <= 4, i.e. x >= 57.57..., the sample at t = 58

@@ -91,7 +91,8 @@ def _collision_metrics(run: RunData, t_fault) -> dict:
     t, hit, clearance, count = col[:, 0], col[:, 1] > 0.5, col[:, 2], col[:, 3]
     first = float(t[hit][0]) if hit.any() else None
     after = t >= t_fault if t_fault is not None else np.zeros(len(t), bool)
-    res = {"collision_checked": True, "collisions": int(count.max()), "in_collision_steps": int(hit.sum()),
+    res = {"collision_checked": True, "collision_check_from_s": _f(t[0]),
+           "collisions": int(count.max()), "in_collision_steps": int(hit.sum()),
            "min_clearance_m": _f(clearance.min()),
            "min_clearance_after_fault_m": _f(clearance[after].min()) if after.any() else None,
            "first_collision_s": _f(first), "first_collision_xy_m": None}

@@ -221,6 +221,9 @@ def write_report(run_dirs: Sequence[str | Path], out_dir: str | Path, figures: b
         for r in rows:
             if r.get("first_sample_s") and r["first_sample_s"] > 0.15:
                 n.append(f"WARNING: {r['label']}: the bag starts at t = {r['first_sample_s']:.1f} s")
+            if r.get("collision_checked") and (r.get("collision_check_from_s") or 0.0) > (r.get("first_sample_s") or 0.0) + 0.15:
+                n.append(f"WARNING: {r['label']}: collision checking starts at t = {r['collision_check_from_s']:.1f} s "
+                         "(the plant had no /map before): contacts before it are not counted")
             if r.get("commands_missing_from_bag"):
                 n.append(f"{r['label']}: {r['commands_missing_from_bag']} control period(s) with no command in the "
                          f"bag although the plant did not record zero thrust for them: messages the recorder lost "
