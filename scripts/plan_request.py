@@ -22,11 +22,16 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import time
 from pathlib import Path
 
 import yaml
+
+# DDS discovery stays on this host whoever starts us; the domain is the caller's graph's
+# (run_scenario.sh holds one), as for any client joining a running graph.
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 SECTION = "plan_request"
 RETRY_CODES = ("NO_MAP", "BUSY")
