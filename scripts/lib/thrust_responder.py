@@ -12,14 +12,19 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 
-from nav_msgs.msg import Odometry
-from rclpy.node import Node
+# DDS discovery stays on this host whoever starts us (set before rclpy creates a participant);
+# the domain is the graph's we answer (scripts/lib/graph.sh holds one).
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
-from usv_common.node_main import run_node
-from usv_common.qos import RELIABLE
-from usv_interfaces.msg import ThrusterCommand
+from nav_msgs.msg import Odometry  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+
+from usv_common.node_main import run_node  # noqa: E402
+from usv_common.qos import RELIABLE  # noqa: E402
+from usv_interfaces.msg import ThrusterCommand  # noqa: E402
 
 NAME = "thrust_responder"
 
