@@ -1,0 +1,156 @@
+"""Isolation (issue 7 §4): nothing leaves the host, no run hears another.
+
+* every script that starts ROS sets ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST itself, and either
+  holds a ROS_DOMAIN_ID of its own (domain_coordinator, when the caller gives none) or is a client
+  that joins its caller's graph (listed below with the caller that starts it);
+* every test builds its rclpy contexts on a domain of its own (`rclpy.init(context=...,
+  domain_id=...)`), passes `context=` to every node, and `env=` (a fixture's domain) to every
+  subprocess that starts ROS;
+* two scenario runs at the same time, each on the domain its script takes, both complete and
+  neither sees the other's topics (each bag holds one plant's odometry and one controller's
+  status), and this test's own domain sees neither.
+"""
+from __future__ import annotations
+
+import ast
+import os
+import re
+import subprocess
+
+import pytest
+import yaml
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+from conftest import REPO, spin_until
+from usv_common.geometry import time_to_ns
+from usv_core.recording.reader import BagReader
+
+SCRIPTS = REPO / "scripts"
+TESTS = REPO / "test"
+#: Clients that join the graph of the script that starts them (they take its ROS_DOMAIN_ID).
+CLIENTS = {"plan_request.py": "run_scenario.sh", "thrust_responder.py": None}
+#: Scripts that start a graph: they hold a domain of their own when the caller gives none.
+GRAPH_OWNERS = ("run_scenario.sh", "graph.sh", "benchmark_plant.py", "benchmark_recorder.py")
+#: What starts ROS: Python importing rclpy; a shell script running `ros2 run`, the graph library
+#: or run_scenario.sh.
+PY_STARTS_ROS = re.compile(r"^\s*(import rclpy|from rclpy)", re.M)
+SH_STARTS_ROS = re.compile(r"\bros2 run\b|\bgraph_start\b|run_scenario\.sh\" ", re.M)
+
+
+def _script_files():
+    return sorted(p for p in SCRIPTS.rglob("*") if p.is_file() and p.suffix in (".py", ".sh", "")
+                  and p.name != "ros2")
+
+
+def _starts_ros(path) -> bool:
+    lines = path.read_text(errors="replace").splitlines()
+    code = "\n".join(ln for ln in lines if not ln.lstrip().startswith("#"))  # not what comments say
+    return bool((PY_STARTS_ROS if path.suffix == ".py" else SH_STARTS_ROS).search(code))
+
+
+@pytest.mark.parametrize("path", [p for p in _script_files() if _starts_ros(p)],
+                         ids=lambda p: str(p.relative_to(SCRIPTS)))
+def test_isolation_every_ros_script_restricts_discovery_and_owns_or_joins_a_domain(path):
+    text = path.read_text()
+    assert re.search(r"ROS_AUTOMATIC_DISCOVERY_RANGE\"?\]?\s*=\s*\"?LOCALHOST", text), \
+        f"{path.name} starts ROS without setting ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST"
+    if path.name in CLIENTS:
+        caller = CLIENTS[path.name]
+        if caller is not None:
+            assert path.name in (SCRIPTS / caller).read_text(), f"{caller} no longer starts {path.name}"
+            assert caller in GRAPH_OWNERS
+        return
+    owns = "domain_coordinator" in text or "graph_setup" in text or "run_scenario.sh" in text
+    assert owns, f"{path.name} starts ROS without taking a ROS_DOMAIN_ID of its own"
+    if path.name in GRAPH_OWNERS:
+        assert "domain_coordinator" in text
+
+
+ROS_SCRIPT_NAMES = ("run_scenario.sh", "run_mission.sh", "plan_request.py", "thrust_responder.py",
+                    "benchmark_plant.py", "benchmark_recorder.py")
+
+
+def _calls(tree):
+    return [n for n in ast.walk(tree) if isinstance(n, ast.Call)]
+
+
+def _first_arg(call) -> str:
+    if not call.args:
+        return ""
+    a = call.args[0]
+    if isinstance(a, (ast.List, ast.Tuple)):
+        return " ".join(ast.unparse(e) for e in a.elts[:3])
+    return ast.unparse(a)
+
+
+@pytest.mark.parametrize("path", sorted(TESTS.rglob("*.py")), ids=lambda p: str(p.relative_to(TESTS)))
+def test_isolation_every_test_uses_its_own_context_and_domain(path):
+    problems = []
+    for call in _calls(ast.parse(path.read_text())):
+        name, kws = ast.unparse(call.func), {k.arg for k in call.keywords}
+        where = f"{path.relative_to(REPO)}:{call.lineno}"
+        if name == "rclpy.init" and not {"context", "domain_id"} <= kws:
+            problems.append(f"{where}: rclpy.init without context= and domain_id=")
+        if name.endswith("Node") and name[:1].isupper() and "context" not in kws:
+            problems.append(f"{where}: {name}(...) without context=")
+        if name.startswith("subprocess.") and "env" not in kws:
+            head = _first_arg(call)
+            if "'ros2'" in head or any(s in head for s in ROS_SCRIPT_NAMES) or "SCRIPT" in head:
+                problems.append(f"{where}: {name}({head[:60]}...) starts ROS without env=")
+        if name in ("rclpy.spin", "rclpy.spin_once", "rclpy.spin_until_future_complete"):
+            problems.append(f"{where}: {name} spins the global context")
+    assert not problems, "\n".join(problems)
+
+
+def test_isolation_the_fixture_environment_is_local_and_on_its_domain(ros_env, domain_id):
+    assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    assert ros_env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST" and ros_env["ROS_DOMAIN_ID"] == str(domain_id)
+
+
+# --- two scenario runs at once --------------------------------------------------------------------------------
+DURATION = 8.0
+
+
+def test_isolation_two_scenario_runs_at_once_do_not_hear_each_other(ros_context, tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}   # each script takes its own
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    runs = {mode: tmp_path / mode for mode in ("traditional", "rbf_ftc")}
+    procs = {mode: subprocess.Popen([str(SCRIPTS / "run_scenario.sh"), "s3", mode, "--duration", str(DURATION),
+                                     "--out", str(run), "--no-metrics"], env=env, stdout=subprocess.PIPE,
+                                    stderr=subprocess.STDOUT, text=True)
+             for mode, run in runs.items()}
+    probe = Node("isolation_probe", context=ros_context)      # on this test's own domain
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(probe)
+    heard = set()
+    try:
+        def done():
+            for topic in ("/usv/odom", "/clock", "/controller/status"):
+                if probe.count_publishers(topic):
+                    heard.add(topic)
+            return all(p.poll() is not None for p in procs.values())
+        assert spin_until(executor, done, timeout=280.0, step=0.2), "the runs did not finish"
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.terminate()
+                p.wait(timeout=30)
+        executor.shutdown()
+        probe.destroy_node()
+    outputs = {mode: p.stdout.read() for mode, p in procs.items()}
+    for mode, p in procs.items():
+        assert p.returncode == 0, outputs[mode][-3000:]
+    assert not heard, f"this test's domain heard {heard}"
+    domains = {mode: yaml.safe_load((run / "run.yaml").read_text())["ros_domain_id"] for mode, run in runs.items()}
+    assert domains["traditional"] != domains["rbf_ftc"], domains
+    for mode, run in runs.items():
+        with BagReader(run / "bag") as bag:
+            modes = {m.mode for _, _, m in bag.decoded(["/controller/status"])}
+            odom = [time_to_ns(m.header.stamp) for _, _, m in bag.decoded(["/usv/odom"])]
+            actual = [time_to_ns(m.header.stamp) for _, _, m in bag.decoded(["/usv/thrust_actual"])]
+        assert modes == {mode}, f"{mode}'s bag holds the status of {modes}"
+        later = [s for s in odom if s > 0]      # t = 0 is republished until the first command
+        assert len(later) == len(set(later)) == int(DURATION * 10), f"{mode}: one plant's odometry, once per step"
+        assert actual == sorted(actual) and len(actual) == len(set(actual)) == int(DURATION * 10)
+    print(f"two S3 runs at once on domains {domains}: each bag holds only its own plant and controller")
