@@ -49,22 +49,27 @@ def _starts_ros(path) -> bool:
     return bool((PY_STARTS_ROS if path.suffix == ".py" else SH_STARTS_ROS).search(code))
 
 
-@pytest.mark.parametrize("path", [p for p in _script_files() if _starts_ros(p)],
-                         ids=lambda p: str(p.relative_to(SCRIPTS)))
-def test_isolation_every_ros_script_restricts_discovery_and_owns_or_joins_a_domain(path):
-    text = path.read_text()
-    assert re.search(r"ROS_AUTOMATIC_DISCOVERY_RANGE\"?\]?\s*=\s*\"?LOCALHOST", text), \
-        f"{path.name} starts ROS without setting ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST"
-    if path.name in CLIENTS:
-        caller = CLIENTS[path.name]
-        if caller is not None:
-            assert path.name in (SCRIPTS / caller).read_text(), f"{caller} no longer starts {path.name}"
-            assert caller in GRAPH_OWNERS
-        return
-    owns = "domain_coordinator" in text or "graph_setup" in text or "run_scenario.sh" in text
-    assert owns, f"{path.name} starts ROS without taking a ROS_DOMAIN_ID of its own"
-    if path.name in GRAPH_OWNERS:
-        assert "domain_coordinator" in text
+def test_isolation_every_ros_script_restricts_discovery_and_owns_or_joins_a_domain():
+    """One test over every script (a parametrisation would change the README's counts whenever
+    someone adds a script); the failures name the scripts."""
+    starting = [p for p in _script_files() if _starts_ros(p)]
+    assert {p.name for p in starting} >= {"run_scenario.sh", "graph.sh", "plan_request.py"}
+    problems = []
+    for path in starting:
+        text = path.read_text()
+        if not re.search(r"ROS_AUTOMATIC_DISCOVERY_RANGE\"?\]?\s*=\s*\"?LOCALHOST", text):
+            problems.append(f"{path.name} starts ROS without setting ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST")
+        if path.name in CLIENTS:
+            caller = CLIENTS[path.name]
+            if caller is not None and (path.name not in (SCRIPTS / caller).read_text() or caller not in GRAPH_OWNERS):
+                problems.append(f"{path.name}: its caller {caller} no longer starts it with a domain of its own")
+            continue
+        if not ("domain_coordinator" in text or "graph_setup" in text or "run_scenario.sh" in text):
+            problems.append(f"{path.name} starts ROS without taking a ROS_DOMAIN_ID of its own")
+        if path.name in GRAPH_OWNERS and "domain_coordinator" not in text:
+            problems.append(f"{path.name} starts a graph without holding a domain from domain_coordinator")
+    print(f"audited {len(starting)} ROS-starting scripts: {sorted(p.name for p in starting)}")
+    assert not problems, "\n".join(problems)
 
 
 ROS_SCRIPT_NAMES = ("run_scenario.sh", "run_mission.sh", "plan_request.py", "thrust_responder.py",
@@ -84,23 +89,24 @@ def _first_arg(call) -> str:
     return ast.unparse(a)
 
 
-@pytest.mark.parametrize("path", sorted(TESTS.rglob("*.py")), ids=lambda p: str(p.relative_to(TESTS)))
-def test_isolation_every_test_uses_its_own_context_and_domain(path):
-    problems = []
-    for call in _calls(ast.parse(path.read_text())):
-        name, kws = ast.unparse(call.func), {k.arg for k in call.keywords}
-        where = f"{path.relative_to(REPO)}:{call.lineno}"
-        if name == "rclpy.init" and not {"context", "domain_id"} <= kws:
-            problems.append(f"{where}: rclpy.init without context= and domain_id=")
-        if name.endswith("Node") and name[:1].isupper() and "context" not in kws:
-            problems.append(f"{where}: {name}(...) without context=")
-        if name.startswith("subprocess.") and "env" not in kws:
-            head = _first_arg(call)
-            if "'ros2'" in head or any(s in head for s in ROS_SCRIPT_NAMES) or "SCRIPT" in head:
-                problems.append(f"{where}: {name}({head[:60]}...) starts ROS without env=")
-        if name in ("rclpy.spin", "rclpy.spin_once", "rclpy.spin_until_future_complete"):
-            problems.append(f"{where}: {name} spins the global context")
-    assert not problems, "\n".join(problems)
+def test_isolation_every_test_uses_its_own_context_and_domain():
+    problems, files = [], sorted(TESTS.rglob("*.py"))
+    for path in files:
+        for call in _calls(ast.parse(path.read_text())):
+            name, kws = ast.unparse(call.func), {k.arg for k in call.keywords}
+            where = f"{path.relative_to(REPO)}:{call.lineno}"
+            if name == "rclpy.init" and not {"context", "domain_id"} <= kws:
+                problems.append(f"{where}: rclpy.init without context= and domain_id=")
+            if name.endswith("Node") and name[:1].isupper() and "context" not in kws:
+                problems.append(f"{where}: {name}(...) without context=")
+            if name.startswith("subprocess.") and "env" not in kws:
+                head = _first_arg(call)
+                if "'ros2'" in head or any(s in head for s in ROS_SCRIPT_NAMES) or "SCRIPT" in head:
+                    problems.append(f"{where}: {name}({head[:60]}...) starts ROS without env=")
+            if name in ("rclpy.spin", "rclpy.spin_once", "rclpy.spin_until_future_complete"):
+                problems.append(f"{where}: {name} spins the global context")
+    print(f"audited {len(files)} test files")
+    assert len(files) > 40 and not problems, "\n".join(problems)
 
 
 def test_isolation_the_fixture_environment_is_local_and_on_its_domain(ros_env, domain_id):

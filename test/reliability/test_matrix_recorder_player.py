@@ -217,18 +217,18 @@ def player(ctx, bag, **params):
     ("header-zeroed", RecordingError, "cannot read bag"),
     ("empty-file", RecordingError, "cannot read bag"),
 ], ids=lambda c: c if isinstance(c, str) else "")
-def test_parameter_bag_refused_at_start(module_context, bags, case, error, text):
+def test_player_parameter_bag_refused_at_start(module_context, bags, case, error, text):
     with pytest.raises(error, match=text):
         player(module_context, bags[case])
 
 
-def test_parameter_topics_not_in_the_bag_refused_at_start(module_context, bags):
+def test_player_parameter_topics_not_in_the_bag_refused_at_start(module_context, bags):
     with pytest.raises(ConfigError, match="/nope"):
         player(module_context, bags["good"], topics=["/beat", "/nope"])
 
 
 @pytest.mark.parametrize("loop", [False, True], ids=["once", "loop"])
-def test_message_bag_damaged_in_the_middle_plays_the_prefix_then_stops(module_context, bags, loop):
+def test_player_message_bag_damaged_in_the_middle_plays_the_prefix_then_stops(module_context, bags, loop):
     node, done = player(module_context, bags["damaged-middle"], loop=loop)
     peer = Node("player_matrix_peer", context=module_context)
     beats: list[int] = []
