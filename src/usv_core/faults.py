@@ -123,3 +123,38 @@ def fault_state_of(descriptions, thrusters: ThrusterParams) -> FaultState:
         seen.add(fault.thruster)
         state = state.with_fault(fault)
     return state
+
+
+class FaultTimeline:
+    """Fault states as announced on /usv/fault: each takes effect at its announced time.
+
+    The injector announces a fault decided at sim time t for t + activation_delay (the
+    FaultStatus stamp). The plant and the controller hear of it a few milliseconds of wall time
+    later and each applies it to the first control period starting at or after that time, so in
+    lock-step both use it from the same period in every run (the onset is deterministic as long
+    as the message arrives within the delay; a later arrival is applied at once and reported).
+    A stamp of 0 means "from now on". The newest announcement is the truth from its time on: it
+    replaces any announcement that was due at or after it.
+    """
+
+    def __init__(self):
+        self._entries: list[tuple[int, FaultState]] = []  # (activation ns, state), increasing
+
+    def announce(self, activation_ns: int, state: FaultState) -> None:
+        if not isinstance(state, FaultState):
+            raise FaultError("faults", f"expected a FaultState, got {type(state).__name__}")
+        self._entries = [e for e in self._entries if e[0] < activation_ns]
+        self._entries.append((int(activation_ns), state))
+
+    def state_at(self, t_ns: int) -> FaultState:
+        """The faults acting on a control period that starts at `t_ns`; older entries are dropped."""
+        due = [i for i, (a, _) in enumerate(self._entries) if a <= t_ns]
+        if not due:
+            return FaultState()
+        del self._entries[:due[-1]]
+        return self._entries[0][1]
+
+    @property
+    def pending(self) -> list[tuple[int, FaultState]]:
+        """Announced states not yet due at the last `state_at` time (first entry: the active one)."""
+        return list(self._entries)

@@ -170,16 +170,29 @@ def test_fault_messages_set_the_strategy_and_invalid_ones_are_rejected(harness):
     msg = FaultStatus()
     msg.faults = [ThrusterFault(thruster=ThrusterFault.RIGHT, kind=ThrusterFault.PROPORTIONAL,
                                 effectiveness=0.5)]
+    msg.header.stamp.nanosec = 200_000_000  # announced for the step at t = 0.2 s
     h.fault_pub.publish(msg)
-    assert h.spin_until(lambda: h.ctrl.core.faults.right is not None)
+    assert h.spin_until(lambda: h.ctrl.fault_timeline.pending)
+    h.odom(100_000_000)
+    assert h.answered(1)
+    assert h.ctrl.core.faults.right is None      # not yet due
+    h.odom(200_000_000)
+    assert h.answered(2)
+    assert h.ctrl.core.faults.right is not None  # from its announced step on
     assert h.ctrl.core.strategy().effectiveness.tolist() == [1.0, 0.5]
     msg.faults = [ThrusterFault(thruster=ThrusterFault.LEFT, kind=ThrusterFault.PROPORTIONAL,
                                 effectiveness=1.5)]
     h.fault_pub.publish(msg)
     h.spin_until(lambda: False, timeout=0.5)
+    h.odom(300_000_000)
+    assert h.answered(3)
     assert h.ctrl.core.faults.right is not None and h.ctrl.core.faults.left is None  # kept
-    h.fault_pub.publish(FaultStatus())  # healthy again
-    assert h.spin_until(lambda: h.ctrl.core.faults.right is None)
+    h.fault_pub.publish(FaultStatus())  # healthy again, from now on
+    assert h.spin_until(lambda: len(h.ctrl.fault_timeline.pending) == 1
+                        and h.ctrl.fault_timeline.pending[0][0] == 0)
+    h.odom(400_000_000)
+    assert h.answered(4)
+    assert h.ctrl.core.faults.right is None
 
 
 @pytest.mark.parametrize("harness", [dict(LINE, odom_timeout=0.3)], indirect=True)

@@ -129,13 +129,14 @@ def test_a_position_trigger_fires_once_at_the_right_place_and_the_plant_applies_
     assert len(g.injector.published) == 2  # healthy at start, then exactly one change
     fault_msg = g.status[1]
     assert [(f.thruster, f.kind, f.effectiveness) for f in fault_msg.faults] == [(F.RIGHT, F.PROPORTIONAL, 0.5)]
-    onset = time_to_ns(fault_msg.header.stamp)
+    onset = time_to_ns(fault_msg.header.stamp)             # announced for decided + activation_delay
+    decided = onset - 500_000_000
     stamps = sorted(odom)
-    i = stamps.index(onset)
-    assert odom[onset] >= 3.0 and odom[stamps[i - 1]] < 3.0  # the first odometry past x = 3 m
-    # the plant delivers half thrust on the right from (at most one period after) the onset on
+    i = stamps.index(decided)
+    assert odom[decided] >= 3.0 and odom[stamps[i - 1]] < 3.0  # decided at the first odometry past x = 3 m
+    # the plant delivers half thrust on the right from exactly the announced period on
     first_half = min(time_to_ns(a.header.stamp) for a in actual if a.right == 30.0)
-    assert onset <= first_half <= onset + 100_000_000
+    assert first_half == onset
     assert all(a.right == 30.0 for a in actual if time_to_ns(a.header.stamp) > first_half)
     assert all(a.right == 60.0 for a in actual if time_to_ns(a.header.stamp) < onset)
 

@@ -146,20 +146,27 @@ def test_faults_on_usv_fault_shape_the_delivered_thrust(harness):
     status = FaultStatus()
     status.faults = [ThrusterFault(thruster=ThrusterFault.RIGHT, kind=ThrusterFault.PROPORTIONAL, effectiveness=0.5),
                      ThrusterFault(thruster=ThrusterFault.LEFT, kind=ThrusterFault.LIMITING, max_thrust=40.0)]
-    fault_pub.publish(status)
-    assert h.spin_until(lambda: len(h.plant.plant.faults.faults) == 2 and len(h.odom) >= 1)
+    fault_pub.publish(status)  # stamp 0: from the next period on
+    assert h.spin_until(lambda: h.plant.fault_timeline.pending and len(h.odom) >= 1)
     h.command(0, 90.0, 90.0)
     assert h.spin_until(lambda: len(h.actual) == 1)
     assert (h.actual[0].left, h.actual[0].right) == (40.0, 45.0)
+    assert len(h.plant.plant.faults.faults) == 2
     # an invalid fault message is refused and the previous faults stay
     bad = FaultStatus()
     bad.faults = [ThrusterFault(thruster=ThrusterFault.RIGHT, kind=ThrusterFault.PROPORTIONAL, effectiveness=1.5)]
     fault_pub.publish(bad)
     h.spin_until(lambda: False, timeout=0.3)
-    assert len(h.plant.plant.faults.faults) == 2
-    # healthy again
-    fault_pub.publish(FaultStatus())
-    assert h.spin_until(lambda: not h.plant.plant.faults.faults)
+    assert len(h.plant.fault_timeline.state_at(h.plant.plant.time_ns).faults) == 2
+    # announced for a later period: healthy from t = 0.3 s, not before
+    healthy = FaultStatus()
+    healthy.header.stamp.nanosec = 3 * PERIOD_NS
+    fault_pub.publish(healthy)
+    assert h.spin_until(lambda: h.plant.fault_timeline.pending[-1][0] == 3 * PERIOD_NS)
+    for k in (1, 2, 3):
+        h.command(k * PERIOD_NS, 90.0, 90.0)
+        assert h.spin_until(lambda: len(h.actual) == k + 1)
+    assert [(a.left, a.right) for a in h.actual] == [(40.0, 45.0)] * 3 + [(90.0, 90.0)]
 
 
 @pytest.mark.parametrize("harness", [dict(command_timeout=30.0, disturbance_enabled=False,

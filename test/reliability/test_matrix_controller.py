@@ -51,7 +51,12 @@ class ControllerHarness(Peer):
         executor.add_node(node)
         self._stamps = itertools.count(1)
         self.last_stamp = 0
+        # every input matched before the first case (a latched sample sent before the match can
+        # be missed on a loaded machine)
+        path_mode = params.get("reference.source") == "path"
         assert self.spin_until(lambda: self.odom_pub.get_subscription_count() > 0
+                               and self.fault_pub.get_subscription_count() > 0
+                               and (not path_mode or self.path_pub.get_subscription_count() > 0)
                                and node.count_publishers("/usv/thrust_cmd") > 0
                                and node.count_publishers("/rosout") > 0)
 
@@ -209,7 +214,7 @@ class TestFault:
 
     @pytest.mark.parametrize("case, faults, text", FAULT_CASES, ids=[c[0] for c in FAULT_CASES])
     def test_message_fault_refused_keeps_the_previous_faults(self, line, case, faults, text):
-        core = lambda: line.ctrl.core.faults  # noqa: E731
+        core = lambda: line.ctrl.fault_timeline.state_at(2 ** 62)  # noqa: E731 - what the next step uses
         apply_good_faults(line, core)
         before = core()
         since = line.mark()
@@ -222,7 +227,7 @@ class TestFault:
 
     def test_message_fault_unused_field_is_ignored(self, line):
         """A limiting fault's effectiveness (and a proportional one's max_thrust) is not read."""
-        core = lambda: line.ctrl.core.faults  # noqa: E731
+        core = lambda: line.ctrl.fault_timeline.state_at(2 ** 62)  # noqa: E731 - what the next step uses
         publish_faults(line, [fault(kind=ThrusterFault.LIMITING, max_thrust=40.0, effectiveness=math.nan),
                               fault(ThrusterFault.LEFT, effectiveness=0.7, max_thrust=math.inf)])
         assert line.spin_until(lambda: core().right is not None and core().right.max_thrust == 40.0

@@ -46,6 +46,8 @@ class PlantHarness(Peer):
         executor.add_node(self.plant)
         executor.add_node(node)
         assert self.spin_until(lambda: self.cmd_pub.get_subscription_count() > 0 and self.odom
+                               and self.fault_pub.get_subscription_count() > 0
+                               and self.map_pub.get_subscription_count() > 0
                                and node.count_publishers("/rosout") > 0)
 
     def command(self, left, right, stamp_ns=None):
@@ -130,7 +132,7 @@ def publish_faults(h, faults):
 
 @pytest.mark.parametrize("case, faults, text", FAULT_CASES, ids=[c[0] for c in FAULT_CASES])
 def test_message_fault_refused_keeps_the_previous_faults(plant, case, faults, text):
-    current = lambda: plant.plant.plant.faults  # noqa: E731
+    current = lambda: plant.plant.fault_timeline.state_at(plant.plant.plant.time_ns)  # noqa: E731 - the next period's
     publish_faults(plant, GOOD_FAULT)
     assert plant.spin_until(lambda: current().left is not None and current().left.max_thrust == 60.0)
     before = current()
@@ -146,7 +148,7 @@ def test_message_fault_refused_keeps_the_previous_faults(plant, case, faults, te
 
 
 def test_message_fault_unused_field_is_ignored(plant):
-    current = lambda: plant.plant.plant.faults  # noqa: E731
+    current = lambda: plant.plant.fault_timeline.state_at(plant.plant.plant.time_ns)  # noqa: E731 - the next period's
     publish_faults(plant, [fault(kind=ThrusterFault.LIMITING, max_thrust=40.0, effectiveness=math.nan),
                            fault(ThrusterFault.LEFT, effectiveness=0.5, max_thrust=math.inf)])
     assert plant.spin_until(lambda: current().right is not None and current().left is not None)

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import os
-import re
 import signal
 import subprocess
 import sys
@@ -25,7 +24,6 @@ from usv_common.geometry import time_to_ns
 from usv_common.qos import RELIABLE
 from usv_core.maps.scenario import load_scenario
 from usv_core.recording.reader import BagReader
-from usv_core.recording.writer import BagWriter
 from usv_interfaces.msg import ThrusterCommand
 
 S3_DURATION = 105.0
@@ -119,7 +117,7 @@ def test_short_s3_runs_give_a_sane_report(s3_runs, tmp_path):
         assert r["first_sample_s"] == 0.0 and r["odometry_samples"] == int(S3_DURATION / 0.1) + 1
         assert r["odometry_without_command"] == 0 and r["fallback_steps"] == 0, label
         assert r["fault"] == "right proportional lambda = 0.5"
-        assert 75.0 <= r["fault_x_m"] < 75.2 and 85.0 < r["fault_time_s"] < 100.0, label
+        assert 75.3 <= r["fault_x_m"] < 75.6 and 85.0 < r["fault_time_s"] < 100.0, label  # x >= 75 m + 0.5 s
         assert r["max_ct_before_m"] == pytest.approx(5.0, abs=0.01)       # S3 starts 5 m off the line
         assert r["rms_ct_before_settled_m"] < 0.3, label                  # settled on the line before the fault
         assert r["collision_checked"] is False and r["goal_reached"] is None   # no chart, no goal in S3
@@ -140,59 +138,23 @@ def _first_per_stamp(rows):
     return out
 
 
-FAULT_LOG = re.compile(r"faults: .* from the first step after t = ([0-9.]+) s \(status stamped t = ([0-9.]+) s\)")
-
-
-def controller_fault_steps(controller_log) -> dict[int, int]:
-    """FaultStatus stamp (ns) -> stamp (ns) of the last step the controller answered before it
-    received that status, from the controller's own log of the run."""
-    out = {}
-    for line in controller_log.read_text().splitlines():
-        m = FAULT_LOG.search(line)
-        if m:
-            out[round(float(m[2]) * 1e9)] = round(float(m[1]) * 1e9)
-    return out
-
-
-def retime_for_replay(src, dst, topics, fault_after: dict[int, int]) -> None:
-    """Copy `topics` of bag `src` to a new bag `dst`, bytes unchanged, each message logged at its
-    own sim time (header stamp; /clock at its clock value) and each /usv/fault status 1 us after
-    the odometry the controller had last answered when it received it (`fault_after`; else its
-    stamp): the order the controller met its inputs in. The recorder's log order cannot give it:
-    the injector's status reaches the plant, the controller and the recorder with different
-    delays (~10 ms here, more than a lock-step period), so it falls between other odometry
-    messages in the bag than it did at the controller."""
-    with BagReader(src) as bag, BagWriter(dst) as out:
-        info = bag.topics()
-        for t in topics:
-            out.add_topic(t, info[t].type, info[t].qos_profiles)
-        rows = []
-        for raw, (topic, _, msg) in zip(bag.raw(topics), bag.decoded(topics)):
-            stamp = time_to_ns(msg.clock if topic == "/clock" else msg.header.stamp)
-            log = fault_after.get(stamp, stamp) + 1000 if topic == "/usv/fault" else stamp
-            rows.append((log, len(rows), topic, raw.data))
-        for log, _, topic, data in sorted(rows):
-            out.write(topic, log, data)
-
-
 @pytest.mark.slow
 def test_replaying_the_odometry_into_a_fresh_controller_reproduces_the_commands(s3_runs, ros_context, ros_env,
                                                                                tmp_path):
-    """The controller is deterministic given its inputs in order: bag_player feeds the recorded
-    /usv/odom, /usv/fault and /clock of the rbf_ftc run (network training and the fault-tolerant
-    strategy included), in the order the controller met them, into a new controller process
-    started like the run's (`ros2 run`, the run's parameter file); every odometry stamp gets
-    bit-for-bit the recorded command."""
+    """Lock-step is deterministic: bag_player feeds the recorded /usv/odom, /usv/fault and /clock
+    of the rbf_ftc run (network training and the fault-tolerant strategy included), as recorded,
+    into a new controller process started like the run's (`ros2 run`, the run's parameter file);
+    every odometry stamp gets bit-for-bit the recorded command. The fault needs no special
+    handling: it is announced for a later step (the injector's activation_delay) and acts from
+    that step whenever it arrives before it."""
     run = s3_runs["rbf_ftc"]
-    topics = ["/usv/odom", "/usv/fault", "/clock"]
-    fault_after = controller_fault_steps(run / "logs" / "controller.log")
-    assert len(fault_after) == 1, fault_after  # the S3 fault, logged once by the controller
-    replay_bag = tmp_path / "replay"
-    retime_for_replay(run / "bag", replay_bag, topics, fault_after)
+    topics = ["/usv/odom", "/usv/fault"]
     with BagReader(run / "bag") as bag:
         recorded = _first_per_stamp((time_to_ns(m.header.stamp), m.left, m.right)
                                     for _, _, m in bag.decoded(["/usv/thrust_cmd"]))
         odom_stamps = sorted({time_to_ns(m.header.stamp) for _, _, m in bag.decoded(["/usv/odom"])})
+        faults = [m for _, _, m in bag.decoded(["/usv/fault"]) if m.faults]
+    assert len(faults) == 1 and time_to_ns(faults[0].header.stamp) in odom_stamps  # due at a control step
     assert len(odom_stamps) == int(S3_DURATION / 0.1) + 1
 
     listener = Node("replay_listener", context=ros_context)
@@ -211,7 +173,8 @@ def test_replaying_the_odometry_into_a_fresh_controller_reproduces_the_commands(
         assert spin_until(executor, lambda: listener.count_publishers("/usv/thrust_cmd") > 0, 60.0)
         # rate 5: 105 s of sim time in 21 s, odometry 20 ms apart (the controller needs 1-3 ms a step)
         player = subprocess.Popen(["ros2", "run", "usv_sim_pkg", "bag_player", "--ros-args", "-p",
-                                   f"bag:={replay_bag}", "-p", "rate:=5.0", "-p", "start_delay:=3.0"],
+                                   f"bag:={run / 'bag'}", "-p", f"topics:={topics}", "-p", "rate:=5.0",
+                                   "-p", "start_delay:=3.0"],
                                   env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         assert spin_until(executor, lambda: player.poll() is not None, 150.0), "bag_player did not finish"
         last = odom_stamps[-1]

@@ -39,7 +39,7 @@ from usv_core.control.mpc import QP_SOLVERS, SOLVERS, MPCConfig, MPCWeights
 from usv_core.control.rbf import RBFConfig
 from usv_core.control.reference import PolylinePath, ReferenceConfig, StraightLine
 from usv_core.errors import UsvError
-from usv_core.faults import FaultError, fault_state_of
+from usv_core.faults import FaultError, FaultTimeline, fault_state_of
 from usv_core.vessel import load_vessel_config
 from usv_interfaces.msg import ControllerStatus, FaultStatus, ThrusterCommand
 
@@ -177,6 +177,7 @@ class ControllerNode(Node):
         self.settings = s
         vessel = load_vessel_config(s["vessel_config"] or None)
         self.core = TrackingController(vessel, config)
+        self.fault_timeline = FaultTimeline()  # /usv/fault announcements, applied when due
         self.mode = config.mode
         self._thrusters = vessel.thrusters
         self._latest_odom = None        # (stamp ns, state, wall ns received, why refused or '')
@@ -259,17 +260,19 @@ class ControllerNode(Node):
         except FaultError as exc:
             self.get_logger().error(f"/usv/fault rejected ({exc.field}): {exc}; keeping the previous faults")
             return
+        self.fault_timeline.announce(time_to_ns(msg.header.stamp), faults)
+
+    def _apply_due_faults(self, stamp_ns: int) -> None:
+        """The faults announced for the step at `stamp_ns` (usv_core.faults.FaultTimeline): the
+        same control period in which the plant applies them."""
+        faults = self.fault_timeline.state_at(stamp_ns)
         if faults != self.core.faults:
             used = "used by the strategy" if self.core.config.uses_strategy else "ignored in this mode"
-            # the step that first sees them: the one after the last answered stamp (a replay of the
-            # run places the fault there; the injector's latency decides it, not the fault's stamp)
-            after = (f"from the first step after t = {self._answered[0] * 1e-9:.3f} s"
-                     if self._answered is not None else "from the first step")
             self.get_logger().info(
                 "faults: " + (", ".join(f"{f.thruster.name} {f.kind.name} lambda={f.effectiveness} "
                                         f"T_max={f.max_thrust}" for f in faults.faults) or "healthy")
-                + f" ({used}), {after} (status stamped t = {time_to_ns(msg.header.stamp) * 1e-9:.3f} s)")
-        self.core.set_faults(faults)
+                + f" ({used}) from the step at t = {stamp_ns * 1e-9:.3f} s")
+            self.core.set_faults(faults)
 
     def _on_path(self, msg: Path) -> None:
         if not msg.poses:
@@ -324,6 +327,7 @@ class ControllerNode(Node):
 
     # --- the control step: typed errors -> status, in one place ------------------------------
     def _control_step(self, stamp_ns: int, state: np.ndarray) -> ControlOutput:
+        self._apply_due_faults(stamp_ns)
         try:
             return self.core.compute(stamp_ns * 1e-9, state)
         except UsvError as exc:

@@ -4,8 +4,13 @@ on request (/inject_fault), published on the latched /usv/fault on every change 
 The schedule is the `schedule` string-array parameter, one fault per string (format in
 usv_core.fault_schedule), e.g. ['right proportional 0.5 x>=75']. Triggers are evaluated on each
 /usv/odom sample against its header stamp (sim time) and pose, so in lock-step the onset is
-deterministic to one control period. The FaultStatus stamp is the odometry time that fired it
-(manual injections: the node clock, i.e. sim time with use_sim_time).
+deterministic to one control period.
+
+The FaultStatus stamp is when the announced faults take effect (usv_core.faults.FaultTimeline):
+the sim time of the deciding odometry (for manual injections: the latest odometry seen) plus
+`activation_delay`, so the plant and the controller, which hear of it a few milliseconds of wall
+time later, both apply it from the same control period in every lock-step run. The start-up
+status (healthy) and a manual injection before any odometry are stamped 0: "from now on".
 """
 from __future__ import annotations
 
@@ -14,7 +19,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from usv_common.callbacks import guarded
-from usv_common.geometry import MessageError, time_to_seconds
+from usv_common.geometry import MessageError, time_to_ns, time_to_seconds
 from usv_common.node_main import run_node
 from usv_common.params import ParamDeclarer
 from usv_common.qos import LATCHED, RELIABLE
@@ -53,13 +58,18 @@ class FaultInjectorNode(Node):
         entries = p.strs("schedule", [], "Scheduled faults, one per string: '<left|right> "
                          "<proportional|limiting|none> [value] <t|x|y|distance><>=|<=><number>', "
                          "e.g. 'right proportional 0.5 x>=75'", read_only=True)
+        self.activation_delay_ns = int(round(1e9 * p.float(
+            "activation_delay", 0.5, "Sim seconds between deciding a fault and its effect (the "
+            "FaultStatus stamp), so every node applies it from the same control period", lo=0.0, hi=60.0,
+            read_only=True)))
         self.thrusters = load_vessel_config(vessel_path or None).thrusters
+        self._last_odom_ns: int | None = None  # sim time of the latest odometry
         self.injector = FaultInjector(parse_schedule(entries, self.thrusters))
         self.published: list[FaultStatus] = []  # every status sent (for tests and the log)
         self._pub = self.create_publisher(FaultStatus, "/usv/fault", LATCHED)
         self.create_subscription(Odometry, "/usv/odom", self._guarded(self._on_odom), RELIABLE)
         self.create_service(InjectFault, "/inject_fault", self._on_inject)
-        self._publish(self.get_clock().now().to_msg())
+        self._publish(None)
         self.get_logger().info(f"{len(entries)} scheduled fault(s): {entries or 'none'}; /usv/fault: healthy")
 
     def _guarded(self, callback):
@@ -70,6 +80,7 @@ class FaultInjectorNode(Node):
         if msg.header.frame_id not in ("", MAP_FRAME):  # the triggers' x, y are in map
             raise MessageError(f"odometry in frame '{msg.header.frame_id}' is not '{MAP_FRAME}'; ignored")
         p = msg.pose.pose.position
+        self._last_odom_ns = time_to_ns(msg.header.stamp)
         before = self.injector.state
         fired = self.injector.on_odometry(time_to_seconds(msg.header.stamp), p.x, p.y)
         for entry in fired:
@@ -77,7 +88,7 @@ class FaultInjectorNode(Node):
                                       f"{time_to_seconds(msg.header.stamp):.2f} s, x = {p.x:.2f} m, y = {p.y:.2f} m, "
                                       f"travelled {self.injector.distance:.1f} m: {_describe(entry.fault)}")
         if self.injector.state != before:
-            self._publish(msg.header.stamp)
+            self._publish(self._last_odom_ns)
 
     # --- /inject_fault -------------------------------------------------------------------------------
     def _on_inject(self, request: InjectFault.Request, response: InjectFault.Response) -> InjectFault.Response:
@@ -92,7 +103,7 @@ class FaultInjectorNode(Node):
                 changed = self.injector.apply(fault)
                 what = _describe(fault)
             if changed:
-                self._publish(self.get_clock().now().to_msg())
+                self._publish(self._last_odom_ns)
             self.get_logger().info(f"/inject_fault: {what}{'' if changed else ' (no change)'}")
             response.error_code, response.error_msg = InjectFault.Response.SUCCESS, ""
         except FaultError as exc:
@@ -106,9 +117,12 @@ class FaultInjectorNode(Node):
         return response
 
     # --- output ------------------------------------------------------------------------------------------
-    def _publish(self, stamp) -> None:
+    def _publish(self, decided_ns: int | None) -> None:
+        """Announce the injector's faults for decided_ns + activation_delay (None: stamp 0, now)."""
         status = FaultStatus()
-        status.header.stamp = stamp
+        if decided_ns is not None:
+            status.header.stamp.sec, status.header.stamp.nanosec = divmod(
+                decided_ns + self.activation_delay_ns, 1_000_000_000)
         for f in self.injector.state.faults:
             status.faults.append(ThrusterFault(thruster=int(f.thruster), kind=int(f.kind),
                                                effectiveness=float(f.effectiveness),
@@ -116,7 +130,9 @@ class FaultInjectorNode(Node):
         self._pub.publish(status)
         self.published.append(status)
         if status.faults:
-            self.get_logger().info(f"/usv/fault: {[_describe(f) for f in self.injector.state.faults]}")
+            when = (f"from t = {time_to_seconds(status.header.stamp):.2f} s" if decided_ns is not None
+                    else "from now on")
+            self.get_logger().info(f"/usv/fault: {[_describe(f) for f in self.injector.state.faults]} {when}")
 
 
 def main(args=None):

@@ -26,7 +26,7 @@ from usv_common.map_msgs import grid_to_map
 from usv_common.node_main import run_node
 from usv_common.params import ParamDeclarer
 from usv_common.qos import CLOCK, LATCHED, RELIABLE
-from usv_core.faults import FaultError, fault_state_of
+from usv_core.faults import FaultError, FaultTimeline, fault_state_of
 from usv_core.maps.occupancy import MapError
 from usv_core.plant import MIN_INTEGRATION_RATE_HZ, CommandError, PlantSimulator, StepResult
 from usv_core.vessel import load_vessel_config
@@ -74,6 +74,7 @@ class PlantSimulatorNode(Node):
         vessel = load_vessel_config(vessel_path or None)
         self.plant = PlantSimulator(vessel, initial, integration_rate=rate,
                                     disturbance_enabled=disturbance)
+        self.fault_timeline = FaultTimeline()  # /usv/fault announcements, applied when due
         self._period_ns = int(round(self.control_period * 1e9))
         self._on_finished = on_finished or self._shutdown
         self.finished = False
@@ -146,10 +147,19 @@ class PlantSimulatorNode(Node):
         except FaultError as exc:
             self.get_logger().error(f"/usv/fault rejected ({exc.field}): {exc}; keeping the previous faults")
             return
+        activation_ns = time_to_ns(msg.header.stamp)
+        if 0 < activation_ns < self.plant.time_ns:
+            self.get_logger().warning(f"/usv/fault due at t = {activation_ns * 1e-9:.2f} s arrived at t = "
+                                      f"{self.plant.time:.2f} s: applied from now (onset not reproducible)")
+        self.fault_timeline.announce(activation_ns, faults)
+
+    def _apply_due_faults(self) -> None:
+        """Before a period: the faults announced for it (usv_core.faults.FaultTimeline)."""
+        faults = self.fault_timeline.state_at(self.plant.time_ns)
         if faults != self.plant.faults:
             self.get_logger().info(f"faults at t = {self.plant.time:.2f} s: "
                                    f"{[(f.thruster.name, f.kind.name, f.effectiveness, f.max_thrust) for f in faults.faults] or 'healthy'}")
-        self.plant.set_faults(faults)
+            self.plant.set_faults(faults)
 
     def _on_map(self, msg: OccupancyGrid) -> None:
         """The map to check the hull against (in `map`, where the odometry is); a refused one
@@ -203,6 +213,7 @@ class PlantSimulatorNode(Node):
     # --- the step -------------------------------------------------------------------------------------
     def _advance(self, command) -> None:
         """Apply `command` for one control period (zero thrust if it is rejected) and publish."""
+        self._apply_due_faults()
         try:
             result = self.plant.step(command, self.control_period)
         except CommandError as exc:
