@@ -76,93 +76,16 @@ DURATION=$(python -c "import sys; d = float(sys.argv[1]); assert d > 0 or (d == 
 
 STAMP=$(date +%Y%m%d-%H%M%S)
 RUN=${OUT:-$ROOT/runs/$SCENARIO-$CONTROLLER-$STAMP}
-if [ -e "$RUN" ] && [ -n "$(ls -A "$RUN" 2>/dev/null)" ]; then
-  echo "run_scenario.sh: $RUN exists and is not empty" >&2; exit 2
-fi
-mkdir -p "$RUN/logs"
+# Process management (one `ros2 run` per node, teardown on exit / Ctrl-C / any failure, a held
+# ROS_DOMAIN_ID): scripts/lib/graph.sh.
+GRAPH_PROG=run_scenario.sh
+source "$ROOT/scripts/lib/graph.sh"
+graph_setup "$RUN"
 cp "$CONFIG" "$RUN/params.yaml"
-
-PIDS=() NAMES=()
-DOMAIN_HOLDER_PID=""
-teardown() {
-  local code=$?
-  trap - EXIT INT TERM
-  local i
-  for ((i = ${#PIDS[@]} - 1; i >= 0; i--)); do        # reverse start order: the recorder last
-    kill -INT "${PIDS[i]}" 2>/dev/null || true
-    local deadline=$((SECONDS + 10))
-    while kill -0 "${PIDS[i]}" 2>/dev/null && [ $SECONDS -lt $deadline ]; do sleep 0.1; done
-    if kill -0 "${PIDS[i]}" 2>/dev/null; then
-      echo "run_scenario.sh: ${NAMES[i]} ignored SIGINT; SIGTERM" >&2
-      kill -TERM "${PIDS[i]}" 2>/dev/null || true
-      deadline=$((SECONDS + 5))
-      while kill -0 "${PIDS[i]}" 2>/dev/null && [ $SECONDS -lt $deadline ]; do sleep 0.1; done
-      kill -KILL "${PIDS[i]}" 2>/dev/null || true
-    fi
-    wait "${PIDS[i]}" 2>/dev/null || true
-  done
-  [ -n "$DOMAIN_HOLDER_PID" ] && kill "$DOMAIN_HOLDER_PID" 2>/dev/null || true
-  exit "$code"
-}
-trap teardown EXIT
-trap 'exit 130' INT
-trap 'exit 143' TERM
-
-if [ -z "${ROS_DOMAIN_ID:-}" ]; then
-  # Hold a free domain for the whole run (the same coordinator the tests use).
-  exec {DOMAIN_FD}< <(exec python -u -c '
-import os, sys, time, domain_coordinator
-with domain_coordinator.domain_id() as d:
-    print(d, flush=True)
-    parent = os.getppid()
-    while os.getppid() == parent:
-        time.sleep(0.5)
-')
-  DOMAIN_HOLDER_PID=$!
-  read -r ROS_DOMAIN_ID <&"$DOMAIN_FD"
-  export ROS_DOMAIN_ID
-fi
-
-start() {  # start <name> <package> <executable> [ros args...]: ros2 run in the background
+start() {  # start <name> <package> <executable> [ros args...]: ros2 run with the scenario's parameters
   local name=$1 pkg=$2 exe=$3
   shift 3
-  ros2 run "$pkg" "$exe" --ros-args --params-file "$RUN/params.yaml" "$@" >"$RUN/logs/$name.log" 2>&1 &
-  PIDS+=("$!") NAMES+=("$name")
-}
-wait_for_log() {  # wait_for_log <name> <pattern> <timeout s>: until the process logs the pattern
-  local deadline=$((SECONDS + $3)) i j
-  for j in "${!NAMES[@]}"; do [ "${NAMES[j]}" = "$1" ] && i=$j; done
-  until grep -q -- "$2" "$RUN/logs/$1.log" 2>/dev/null; do
-    if ! kill -0 "${PIDS[i]}" 2>/dev/null; then
-      echo "run_scenario.sh: $1 exited during start-up; see $RUN/logs/$1.log" >&2; tail -5 "$RUN/logs/$1.log" >&2; exit 1
-    fi
-    [ $SECONDS -lt $deadline ] || { echo "run_scenario.sh: $1 not ready after $3 s ($RUN/logs/$1.log)" >&2; exit 1; }
-    sleep 0.1
-  done
-}
-
-run_step() {  # run_step <name> <timeout s> <command...>: a foreground step, killable by the teardown
-  local name=$1 limit=$2 deadline i code=0
-  shift 2
-  "$@" >"$RUN/logs/$name.log" 2>&1 &
-  PIDS+=("$!") NAMES+=("$name")
-  local me=$((${#PIDS[@]} - 1))
-  deadline=$((SECONDS + limit))
-  while kill -0 "${PIDS[me]}" 2>/dev/null; do
-    for i in "${!PIDS[@]}"; do
-      if [ "$i" != "$me" ] && ! kill -0 "${PIDS[i]}" 2>/dev/null; then
-        echo "run_scenario.sh: ${NAMES[i]} died during $name; see $RUN/logs/${NAMES[i]}.log" >&2
-        tail -5 "$RUN/logs/${NAMES[i]}.log" >&2; exit 1
-      fi
-    done
-    [ $SECONDS -lt $deadline ] || { echo "run_scenario.sh: $name did not finish within $limit s" >&2; exit 1; }
-    sleep 0.1
-  done
-  wait "${PIDS[me]}" || code=$?
-  unset 'PIDS[me]' 'NAMES[me]'
-  PIDS=("${PIDS[@]}") NAMES=("${NAMES[@]}")
-  cat "$RUN/logs/$name.log"
-  [ "$code" = 0 ] || { echo "run_scenario.sh: $name failed (exit $code; $RUN/logs/$name.log)" >&2; exit 1; }
+  graph_start "$name" "$pkg" "$exe" --ros-args --params-file "$RUN/params.yaml" "$@"
 }
 
 GIT=$(git -C "$ROOT" rev-parse --short HEAD 2>/dev/null || echo unknown)
@@ -184,15 +107,17 @@ else
 fi
 
 start recorder usv_sim_pkg recorder -p "output:=$RUN/bag"
-wait_for_log recorder "recording all topics\|recording \[" 60
-if has_node map_loader; then start map_loader usv_planner_pkg map_loader; wait_for_log map_loader "/map: " 120; fi
+graph_wait_log recorder "recording all topics|recording \[" 60
+if has_node map_loader; then start map_loader usv_planner_pkg map_loader; graph_wait_log map_loader "/map: " 120; fi
 if has_node planner; then start planner usv_planner_pkg planner; fi
 if [ "$PLANNING" = 1 ]; then
-  wait_for_log planner "/map: " 120           # the planner has converted the chart
+  graph_wait_log planner "/map: " 120           # the planner has converted the chart
   PLAN_ARGS=(--params "$RUN/params.yaml" --out "$RUN/plan.yaml")
   [ "$TRACKING" = 1 ] || PLAN_ARGS+=(--planner "$CONTROLLER")
-  run_step plan_request 600 python "$ROOT/scripts/plan_request.py" "${PLAN_ARGS[@]}"
-  wait_for_log recorder "recording /usv/reference_path " 60
+  graph_start_cmd plan_request python "$ROOT/scripts/plan_request.py" "${PLAN_ARGS[@]}"
+  graph_wait_exit plan_request 600
+  cat "$RUN/logs/plan_request.log"
+  graph_wait_log recorder "recording /usv/reference_path " 60
   if [ "$TRACKING" = 1 ] && [ "$DURATION" = 0.0 ]; then
     # 0 = long enough to track the whole plan at the controller's cruise speed, plus the margin
     DURATION=$(python - "$RUN/params.yaml" "$RUN/plan.yaml" <<'EOF'
@@ -210,14 +135,9 @@ EOF
 fi
 if [ "$TRACKING" = 0 ]; then
   # Planning only (S2): the bag holds /map, the path and the tree once the recorder records them.
-  wait_for_log recorder "recording /planner/tree " 60
+  graph_wait_log recorder "recording /planner/tree " 60
   sleep 1  # the recorder flushes at least every flush_period (<= 0.2 s); let the last latched messages land
-  for ((i = ${#PIDS[@]} - 1; i >= 0; i--)); do
-    kill -INT "${PIDS[i]}" 2>/dev/null || true
-    code=0; wait "${PIDS[i]}" || code=$?
-    [ "$code" = 0 ] || { echo "run_scenario.sh: ${NAMES[i]} exited $code (see $RUN/logs/${NAMES[i]}.log)" >&2; exit 1; }
-  done
-  PIDS=() NAMES=()
+  graph_stop || graph_fail "a process failed when the graph was stopped"
   grep -q "bag closed" "$RUN/logs/recorder.log" || { echo "run_scenario.sh: the recorder did not close the bag" >&2; exit 1; }
   python - "$RUN/bag" <<'EOF' || exit 1
 import sys
@@ -231,46 +151,27 @@ EOF
   echo "run_scenario.sh: done; bag: $RUN/bag, plan: $RUN/plan.yaml"
   exit 0
 fi
-if has_node fault_injector; then start fault_injector usv_sim_pkg fault_injector; wait_for_log fault_injector "scheduled fault" 60; fi
+if has_node fault_injector; then start fault_injector usv_sim_pkg fault_injector; graph_wait_log fault_injector "scheduled fault" 60; fi
 start plant usv_sim_pkg plant_simulator -p "max_sim_time:=$DURATION"
-PLANT=$((${#PIDS[@]} - 1))
-wait_for_log plant "plant: control_period" 60
+graph_wait_log plant "plant: control_period" 60
 # With a chart, collision checking must cover the run from t = 0: the plant has to hold the latched
 # /map (a large message; under load it can take seconds) before the controller makes it step.
-if has_node map_loader; then wait_for_log plant "collision checking against" 120; fi
+if has_node map_loader; then graph_wait_log plant "collision checking against" 120; fi
 # The plant waits for the first command (republishing its odometry); the controller answers only
 # once the recorder listens to its outputs (min_subscribers). Start it once the recorder records
 # the plant's topics, so the bag holds the run from t = 0.
-for topic in /clock /usv/odom /usv/thrust_actual; do wait_for_log recorder "recording $topic " 60; done
+for topic in /clock /usv/odom /usv/thrust_actual; do graph_wait_log recorder "recording $topic " 60; done
 start controller usv_control_pkg controller -p "mode:=$CONTROLLER"
-wait_for_log controller "controller (" 60
+graph_wait_log controller "controller \\(" 60
 
 # Lock-step runs much faster than real time; a wall-clock cap guards against a hung graph.
 LIMIT=$(python -c "import sys; print(int(120 + 2 * float(sys.argv[1])))" "$DURATION")
 T0=$SECONDS
-while kill -0 "${PIDS[PLANT]}" 2>/dev/null; do
-  for i in "${!PIDS[@]}"; do
-    if [ "$i" != "$PLANT" ] && ! kill -0 "${PIDS[i]}" 2>/dev/null; then
-      echo "run_scenario.sh: ${NAMES[i]} died during the run; see $RUN/logs/${NAMES[i]}.log" >&2
-      tail -5 "$RUN/logs/${NAMES[i]}.log" >&2; exit 1
-    fi
-  done
-  [ $((SECONDS - T0)) -lt "$LIMIT" ] || { echo "run_scenario.sh: the plant did not finish within $LIMIT s wall" >&2; exit 1; }
-  sleep 0.2
-done
-PLANT_CODE=0
-wait "${PIDS[PLANT]}" || PLANT_CODE=$?
-[ "$PLANT_CODE" = 0 ] || { echo "run_scenario.sh: plant_simulator exited $PLANT_CODE; see $RUN/logs/plant.log" >&2; exit 1; }
+graph_wait_exit plant "$LIMIT"     # fails if the plant exits non-zero, another process dies, or the cap passes
 WALL=$((SECONDS - T0))
 
 # Stop the others (reverse order) so the recorder closes the bag last.
-for ((i = ${#PIDS[@]} - 1; i >= 0; i--)); do
-  [ "$i" = "$PLANT" ] && continue
-  kill -INT "${PIDS[i]}" 2>/dev/null || true
-  code=0; wait "${PIDS[i]}" || code=$?
-  [ "$code" = 0 ] || echo "run_scenario.sh: ${NAMES[i]} exited $code (see $RUN/logs/${NAMES[i]}.log)" >&2
-done
-PIDS=() NAMES=()
+graph_stop || graph_fail "a process failed when the graph was stopped"
 grep -q "bag closed" "$RUN/logs/recorder.log" || { echo "run_scenario.sh: the recorder did not close the bag" >&2; exit 1; }
 echo "wall_seconds: $WALL" >>"$RUN/run.yaml"
 echo "run_scenario.sh: done in ${WALL} s wall; bag: $RUN/bag"
