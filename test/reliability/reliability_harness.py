@@ -95,15 +95,44 @@ ROSOUT_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
 
 @pytest.fixture(scope="module")
 def module_context():
-    """An rclpy Context on a ROS_DOMAIN_ID no other test process holds, for one module."""
+    """An rclpy Context on a ROS_DOMAIN_ID no other test process holds, for one module - and on
+    which nothing else talks: domain_coordinator hands out the lowest free id, so an id comes back
+    as soon as a test releases it, and a process that outlived its test (or a participant still
+    being torn down) would be heard; such a domain is kept held and the next one taken."""
+    import contextlib
+
     import domain_coordinator
     import rclpy
     from rclpy.context import Context
-    with domain_coordinator.domain_id() as did:
-        ctx = Context()
-        rclpy.init(context=ctx, domain_id=did)
+    with contextlib.ExitStack() as held:
+        for _ in range(10):
+            did = held.enter_context(domain_coordinator.domain_id())
+            ctx = Context()
+            rclpy.init(context=ctx, domain_id=did)
+            others = _other_nodes(ctx)
+            if not others:
+                break
+            print(f"ROS_DOMAIN_ID {did} is not quiet ({others[:5]}); taking another")
+            rclpy.try_shutdown(context=ctx)
+        else:
+            raise RuntimeError("no quiet ROS_DOMAIN_ID found")
         yield ctx
         rclpy.try_shutdown(context=ctx)
+
+
+def _other_nodes(ctx, listen: float = 0.5) -> list[str]:
+    """Nodes of other participants seen on ctx's domain within `listen` s."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    probe = Node("quiet_domain_probe", context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(probe)
+    try:
+        spin_until(executor, lambda: False, listen)
+        return [n for n in probe.get_node_names() if n != "quiet_domain_probe"]
+    finally:
+        executor.shutdown()
+        probe.destroy_node()
 
 
 def spin_until(executor, predicate: Callable[[], bool], timeout: float = 10.0, step: float = 0.02) -> bool:

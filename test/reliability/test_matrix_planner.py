@@ -50,7 +50,8 @@ class PlannerHarness(Peer):
         self.client = node.create_client(PlanPath, "/plan_path")
         executor.add_node(self.planner)
         executor.add_node(node)
-        assert self.spin_until(lambda: node.count_publishers("/rosout") > 0 and self.client.service_is_ready())
+        assert self.spin_until(lambda: node.count_publishers("/rosout") > 0 and self.client.service_is_ready()
+                               and self.map_pub.get_subscription_count() > 0)
 
     def publish_map(self, grid):
         old = self.planner._context  # noqa: SLF001 - the node's current map
