@@ -75,7 +75,7 @@ PARAMETERS = {
         "command_timeout": "double-range", "first_command_timeout": "double-range",
         "odom_republish_period": "double-range", "rate_factor": "double-range", "max_sim_time": "double-range",
     },
-    "fault_injector": {"vessel_config": "str", "schedule": "strs"},
+    "fault_injector": {"vessel_config": "str", "schedule": "strs", "activation_delay": "double-range"},
     "recorder": {
         "output": "str", "topics": "strs", "discovery_period": "double-range", "flush_period": "double-range",
         "compression": "str-choice", "queue_depth": "int-range",
