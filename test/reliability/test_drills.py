@@ -166,51 +166,58 @@ def test_drill_kill9_controller_then_restart(graph, tmp_path):
     assert g.spin_until(lambda: g.sim_time() >= 8.0, 120.0), g.procs["controller"].log()[-2000:]
     g.procs["controller"].kill9()
     kill_wall = time.monotonic()
-    assert g.spin_until(lambda: g.cmds, 1.0)
-    last_answered = max(g.cmds)
-    # the plant carries on alone: zero thrust, one step per command_timeout
-    assert g.spin_until(lambda: sum(1 for s, *_ in g.actual if s > last_answered) >= 4, 30.0)
-    after = [(s, l, r) for s, l, r in g.actual if s > last_answered]
-    assert all((l, r) == (0.0, 0.0) for _, l, r in after)
-    gaps = np.diff([w for s, w, _ in g.odom if s > last_answered][:5])
-    print(f"controller killed at t = {last_answered * 1e-9:.1f} s; plant steps every {np.round(gaps, 2)} s wall alone")
+    at_kill = g.odom[-1][0]
+    # the plant carries on alone: zero thrust, one step per command_timeout (seen from the plant's
+    # own outputs; the commands are checked in the bag below)
+    def alone():
+        return [(t, l, r) for t, l, r in g.actual if t > at_kill + PERIOD_NS]
+    assert g.spin_until(lambda: len(alone()) >= 4, 30.0), g.procs["plant"].log()[-1500:]
+    assert all((l, r) == (0.0, 0.0) for _, l, r in alone())
+    gaps = np.diff([w for t, w, _ in g.odom if t > at_kill + PERIOD_NS][:5])
+    print(f"controller killed at t = {at_kill * 1e-9:.1f} s; plant steps every {np.round(gaps, 2)} s wall alone")
     assert np.all(gaps > 0.8 * COMMAND_TIMEOUT) and np.all(gaps < 4 * COMMAND_TIMEOUT + 1.0)
     assert "applying zero thrust" in g.procs["plant"].log()
 
     g.start("controller2", *s3_args("usv_control_pkg", "controller", "-p", "mode:=traditional"))
-    n_cmds = len(g.cmds)
-    assert g.spin_until(lambda: len(g.cmds) > n_cmds, 120.0), g.procs["controller2"].log()[-2000:]
-    back = min(c for c in g.cmds[n_cmds:])
-    print(f"restarted controller answers from t = {back * 1e-9:.1f} s "
-          f"({time.monotonic() - kill_wall:.1f} s wall after the kill)")
-    assert g.spin_until(lambda: g.procs["plant"].popen.poll() is not None, 180.0), "the plant did not finish"
+    # alone, the plant would need (40 - 8) s / 0.1 s timeouts of 0.5 s wall (~160 s) to finish
+    assert g.spin_until(lambda: g.procs["plant"].popen.poll() is not None, 150.0), \
+        "the plant did not finish: " + g.procs["controller2"].log()[-2000:]
     g.spin_until(lambda: False, 0.5)
-
-    # tracking resumed: every step after the restart answered by the MPC, speed back at the reference
-    resumed = [s for s in g.status if time_to_ns(s.header.stamp) >= back and "no odometry" not in s.message]
-    assert len(resumed) >= 100 and all(s.ok for s in resumed[5:]), [s.message for s in resumed if not s.ok][:3]
-    answered_after = sorted(set(c for c in g.cmds if c >= back))
-    odom_after = sorted(set(s for s, *_ in g.odom if s >= back))
-    assert answered_after == odom_after, "every odometry after the restart is answered"
-    u_at_back = next(m.twist.twist.linear.x for s, _, m in g.odom if s == back)
-    u_end = g.odom[-1][2].twist.twist.linear.x
-    ct_end = abs(resumed[-1].cross_track_error)
-    print(f"surge speed {u_at_back:.2f} m/s when the controller came back, {u_end:.2f} m/s at the end; "
-          f"cross-track error at the end {ct_end:.2f} m")
-    assert abs(u_end - 0.8) < 0.1 and ct_end < 1.0
-
     codes = g.close()
-    assert codes["recorder"] == 0 and codes["controller2"] == 0
-    # the bag: complete up to the kill (one command per odometry), zero thrust after it
+    assert codes["plant"] == 0 and codes["recorder"] == 0 and codes["controller2"] == 0, codes
+
+    # the record of the run is the bag (this in-process observer once missed every message of the
+    # restarted controller while the plant and the recorder got them)
     with BagReader(bag) as r:
-        odom = sorted({time_to_ns(m.header.stamp) for _, _, m in r.decoded(["/usv/odom"])})
+        odom = {time_to_ns(m.header.stamp): m for _, _, m in r.decoded(["/usv/odom"])}
         cmds = [time_to_ns(m.header.stamp) for _, _, m in r.decoded(["/usv/thrust_cmd"])]
         actual = {time_to_ns(m.header.stamp): (m.left, m.right) for _, _, m in r.decoded(["/usv/thrust_actual"])}
-    assert odom == list(range(0, odom[-1] + 1, PERIOD_NS)) and odom[-1] == 40 * 10 ** 9, "odometry every step"
-    before = [s for s in odom if s <= last_answered]
-    assert sorted(set(cmds) & set(before)) == before, "every odometry up to the kill has its command"
-    assert set(actual) == set(odom[:-1]), "a delivered thrust for every step"
-    assert all(actual[s] == (0.0, 0.0) for s in odom[:-1] if last_answered < s < back)
+        status = [m for _, _, m in r.decoded(["/controller/status"])]
+    stamps = sorted(odom)
+    assert stamps == list(range(0, stamps[-1] + 1, PERIOD_NS)) and stamps[-1] == 40 * 10 ** 9, "odometry every step"
+    assert set(actual) == set(stamps[:-1]), "a delivered thrust for every step"
+    # complete up to the kill: every odometry has its command
+    answered = set(cmds)
+    gap = next(t for t in stamps if t > 0 and t not in answered)      # the first step after the kill
+    before = [t for t in stamps if t < gap]
+    assert abs(gap - at_kill) <= 2 * PERIOD_NS, (gap, at_kill)
+    assert sorted(answered & set(before)) == before, "every odometry up to the kill has its command"
+    # zero thrust from the kill until the restarted controller's first answer
+    back = min(c for c in cmds if c > gap)
+    assert (back - gap) // PERIOD_NS >= 4
+    assert all(actual[t] == (0.0, 0.0) for t in stamps if gap <= t < back)
+    # tracking resumed: every step from then on answered by the MPC, speed back at the reference
+    assert sorted(set(c for c in cmds if c >= back)) == [t for t in stamps if t >= back]
+    resumed = [m for m in status if time_to_ns(m.header.stamp) >= back and "no odometry" not in m.message]
+    assert len(resumed) >= 100 and all(m.ok for m in resumed[5:]), [m.message for m in resumed if not m.ok][:3]
+    u_back, u_end = odom[back].twist.twist.linear.x, odom[stamps[-1]].twist.twist.linear.x
+    ct_end = abs(resumed[-1].cross_track_error)
+    seen = {t: w for t, w, _ in g.odom}
+    delay = f"{seen[back] - kill_wall:.1f} s wall after the kill" if back in seen else "(not seen here)"
+    print(f"restarted controller answered from t = {back * 1e-9:.1f} s {delay}; surge speed {u_back:.2f} m/s "
+          f"then, {u_end:.2f} m/s at the end; cross-track error at the end {ct_end:.2f} m; this observer saw "
+          f"{sum(1 for c in g.cmds if c >= back)} of its {len([c for c in cmds if c >= back])} commands")
+    assert abs(u_end - 0.8) < 0.1 and ct_end < 1.0
 
 
 @pytest.mark.parametrize("timing", ["lockstep", "realtime"])
