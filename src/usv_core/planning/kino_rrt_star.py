@@ -75,15 +75,10 @@ class KinoRRTStar(Planner):
             if self.goal_vertices and self.settings.stop_at_first_solution:
                 return TerminationReason.ITERATIONS
             self.iterations += 1
-            xr, yr = self.uniform_sampling()
-            i_nearest = tree.nearest(xr, yr)
-            px, py = tree.pos[i_nearest]
-            dx, dy = xr - px, yr - py
-            dist = math.hypot(dx, dy)
-            if dist < 1e-9:
+            steered = tree.steer(*self.uniform_sampling(), eta)   # Nearest_Neighbor, at most eta away
+            if steered is None:
                 continue
-            if dist > eta:
-                xr, yr = px + dx * eta / dist, py + dy * eta / dist
+            i_nearest, xr, yr, _ = steered
             target = np.array([[xr, yr]])
             edge = steering.connect(tree.states([i_nearest]), target)          # extend (TPBVP)
             if not (edge.ok[0] and self.edges_collision_free(edge)[0]):

@@ -69,16 +69,11 @@ class RRTStar(Planner):
             if reason is not None:
                 return reason
             self.iterations += 1
-            xr, yr = self.random_sampling()
-            i_nearest = tree.nearest(xr, yr)
-            px, py = tree.pos[i_nearest]
-            dx, dy = xr - px, yr - py
-            dist = math.hypot(dx, dy)
-            if dist < 1e-9:
+            steered = tree.steer(*self.random_sampling(), eta)   # Nearest_Neighbor, at most eta away
+            if steered is None:
                 continue
-            if dist > eta:                       # steer: at most eta towards the sample
-                xr, yr = px + dx * eta / dist, py + dy * eta / dist
-                dist = eta
+            i_nearest, xr, yr, dist = steered
+            px, py = tree.pos[i_nearest]
             if not self.validity.segment_valid((px, py), (xr, yr)):   # Obstacle_free
                 continue
             near, d2 = tree.near(xr, yr, self.near_radius(tree.n + 1))

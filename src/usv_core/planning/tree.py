@@ -7,6 +7,8 @@ steering parameters of the edge from its parent.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 #: Columns of KinoTree.edge: the EdgeBatch fields needed to rebuild an edge from its parent.
@@ -57,6 +59,19 @@ class Tree:
     def nearest(self, x: float, y: float) -> int:
         """Nearest_Neighbor (Euclidean on positions)."""
         return int(np.argmin(self.sq_distances(x, y)))
+
+    def steer(self, x: float, y: float, eta: float) -> tuple[int, float, float, float] | None:
+        """Nearest_Neighbor of the sample (x, y) and the point at most `eta` m from it towards the
+        sample: (nearest index, x_new, y_new, distance); None when the sample is on the vertex."""
+        i = self.nearest(x, y)
+        px, py = self.pos[i]
+        dx, dy = x - px, y - py
+        dist = math.hypot(dx, dy)
+        if dist < 1e-9:
+            return None
+        if dist > eta:
+            return i, px + dx * eta / dist, py + dy * eta / dist, eta
+        return i, x, y, dist
 
     def near(self, x: float, y: float, radius: float) -> tuple[np.ndarray, np.ndarray]:
         """(indices, squared distances) of the vertices within `radius` m of (x, y)."""
