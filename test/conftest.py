@@ -2,6 +2,7 @@
 pattern), discovery stays on this host, and every spin is bounded."""
 from __future__ import annotations
 
+import itertools
 import os
 import time
 from pathlib import Path
@@ -15,11 +16,24 @@ REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = REPO.parent / "shared" / "data"
 
 
+_DOMAIN_ROTATION = itertools.count(os.getpid())
+
+
+def free_domain():
+    """Context manager: a ROS_DOMAIN_ID (1-100) no other test process on this machine holds
+    (domain_coordinator's port lock). The search starts one id further for each call, so
+    consecutive tests do not reuse an id at once: a participant still being torn down, or a
+    process that outlived its test, is not heard by the next test."""
+    import domain_coordinator
+    start = next(_DOMAIN_ROTATION)
+    candidates = (1 + (start + i) % 100 for i in itertools.count())
+    return domain_coordinator.domain_id(selector=lambda: next(candidates))
+
+
 @pytest.fixture
 def domain_id():
-    """A ROS_DOMAIN_ID no other test process on this machine holds (domain_coordinator)."""
-    import domain_coordinator
-    with domain_coordinator.domain_id() as did:
+    """A ROS_DOMAIN_ID of this test's own (see free_domain)."""
+    with free_domain() as did:
         yield did
 
 

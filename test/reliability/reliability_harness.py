@@ -10,8 +10,7 @@ from __future__ import annotations
 import array
 import math
 import os
-import time
-from typing import Callable, Iterable
+from typing import Iterable
 
 import numpy as np
 import pytest
@@ -19,6 +18,7 @@ from nav_msgs.msg import OccupancyGrid
 from rcl_interfaces.msg import Log
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from conftest import free_domain, spin_until  # noqa: F401 - spin_until is re-exported to the matrices
 from usv_common.map_msgs import map_to_grid
 from usv_core.maps.occupancy import OccupancyMap
 from usv_core.vessel import load_vessel_config
@@ -101,12 +101,11 @@ def module_context():
     being torn down) would be heard; such a domain is kept held and the next one taken."""
     import contextlib
 
-    import domain_coordinator
     import rclpy
     from rclpy.context import Context
     with contextlib.ExitStack() as held:
         for _ in range(10):
-            did = held.enter_context(domain_coordinator.domain_id())
+            did = held.enter_context(free_domain())
             ctx = Context()
             rclpy.init(context=ctx, domain_id=did)
             others = _other_nodes(ctx)
@@ -133,16 +132,6 @@ def _other_nodes(ctx, listen: float = 0.5) -> list[str]:
     finally:
         executor.shutdown()
         probe.destroy_node()
-
-
-def spin_until(executor, predicate: Callable[[], bool], timeout: float = 10.0, step: float = 0.02) -> bool:
-    """Spin until `predicate()` holds or `timeout` s pass; returns the predicate."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        executor.spin_once(timeout_sec=step)
-    return predicate()
 
 
 class Peer:
