@@ -29,7 +29,7 @@ from usv_core.recording.reader import BagReader
 SCRIPTS = REPO / "scripts"
 TESTS = REPO / "test"
 #: Clients that join the graph of the script that starts them (they take its ROS_DOMAIN_ID).
-CLIENTS = {"plan_request.py": "run_scenario.sh", "thrust_responder.py": None}
+CLIENTS = {"plan_request.py": "run_scenario.sh"}
 #: Scripts that start a graph: they hold a domain of their own when the caller gives none.
 GRAPH_OWNERS = ("run_scenario.sh", "graph.sh", "benchmark_plant.py", "benchmark_recorder.py")
 #: What starts ROS: Python importing rclpy; a shell script running `ros2 run`, the graph library
@@ -72,8 +72,8 @@ def test_isolation_every_ros_script_restricts_discovery_and_owns_or_joins_a_doma
     assert not problems, "\n".join(problems)
 
 
-ROS_SCRIPT_NAMES = ("run_scenario.sh", "run_mission.sh", "plan_request.py", "thrust_responder.py",
-                    "benchmark_plant.py", "benchmark_recorder.py")
+ROS_SCRIPT_NAMES = ("run_scenario.sh", "run_mission.sh", "plan_request.py", "benchmark_plant.py",
+                    "benchmark_recorder.py")
 
 
 def _calls(tree):
