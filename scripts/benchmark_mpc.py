@@ -117,7 +117,6 @@ class DoMPCShadow:
         return self._tvp
 
     def solve(self, state, ref_xy, ref_tangent, ref_speed, u_prev, weights=None):
-        n = self.cfg.horizon
         self._ref[1:, 0:2] = ref_xy
         self._ref[1:, 2] = ref_tangent
         self._ref[1:, 3] = ref_speed

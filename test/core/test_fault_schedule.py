@@ -6,7 +6,7 @@ import math
 import pytest
 
 from usv_core.errors import ConfigError
-from usv_core.fault_schedule import FaultInjector, parse_entry, parse_schedule
+from usv_core.fault_schedule import FaultInjector, parse_schedule
 from usv_core.faults import FaultKind, Thruster, ThrusterFault
 from usv_core.vessel import load_vessel_config
 

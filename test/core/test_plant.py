@@ -1,7 +1,6 @@
 """PlantSimulator (core, no ROS): thrusters, faults, validation, time, collisions."""
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np

@@ -2,10 +2,8 @@
 refused at start with exit code 1 and a message naming the parameter (subprocess drills)."""
 from __future__ import annotations
 
-import math
 import signal
 import subprocess
-import time
 
 import pytest
 import yaml

@@ -17,7 +17,6 @@ import os
 import re
 import subprocess
 
-import pytest
 import yaml
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node

@@ -18,7 +18,7 @@ import numpy as np
 
 from usv_core.report.errors import ReportError
 from usv_core.report.evaluation import evaluate_run
-from usv_core.report.figures import display_name, write_figures
+from usv_core.report.figures import write_figures
 from usv_core.report.rundata import RunData, load_run
 from usv_core.vessel import load_vessel_config
 
