@@ -112,6 +112,15 @@ def test_network_trains_only_in_the_rbf_modes():
     assert log.outputs[-1].nn_residual > 0.0
 
 
+def test_network_trains_on_the_delivered_thrust_under_the_strategy():
+    c = controller("rbf_ftc")
+    c.set_faults(FaultState().with_fault(HALF_RIGHT))
+    first = c.compute(0.0, ON_LINE)
+    c.compute(0.1, ON_LINE + [0.08, 0.0, 0.0, 0.0, 0.0, 0.0])
+    q = c.network.buffer[-1][0]
+    np.testing.assert_allclose(q[3:], [first.thrust[0], 0.5 * first.thrust[1]])
+
+
 def test_no_path_and_invalid_states_give_zero_thrust_with_a_reason():
     c = TrackingController(VESSEL)
     out = c.compute(0.0, ON_LINE)

@@ -222,7 +222,7 @@ class TrackingController:
         predicted = np.asarray(self.model.step(x_prev, command, lam, dt)).reshape(-1)
         target = (state[3:] - predicted[3:]) / dt
         try:
-            self.network.train(np.concatenate([x_prev[3:], command]), target, dt)
+            self.network.train(np.concatenate([x_prev[3:], lam * command]), target, dt)
         except RBFError:
             self.training_errors += 1
 

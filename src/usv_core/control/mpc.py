@@ -182,7 +182,9 @@ class TrackingMPC:
         step = model.step(xk, uk, lk, dt)
         if network is not None:
             Wk = ca.SX.sym("W", network.num_weights, N_OUTPUTS)
-            qk = ca.vertcat(xk[3], xk[4], xk[5], uk[0], uk[1])
+            # The network's thrust features are the delivered thrust lam .* u: the plant input
+            # the network learned its corrections against (eq. 31 makes u_f the model's input).
+            qk = ca.vertcat(xk[3], xk[4], xk[5], lk[0] * uk[0], lk[1] * uk[1])
             step = step + ca.vertcat(0, 0, 0, dt * nn_fun(qk, Wk))
             step_fun = ca.Function("F", [xk, uk, lk, Wk], [step])
         else:

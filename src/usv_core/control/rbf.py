@@ -1,6 +1,7 @@
 """RBF neural network that learns the nominal model's error online (SPEC §5; paper eq. 21-27).
 
-Features q = [u, v, r, T_l, T_r] (m/s, m/s, rad/s, N, N). Each feature is normalised to
+Features q = [u, v, r, T_l, T_r] (m/s, m/s, rad/s, N, N; the thrusts as delivered, lam .* T,
+which the controller and the MPC pass in under the fault-tolerant strategy). Each feature is normalised to
 z = (q - mid) / half_range over the operating box `feature_low .. feature_high`, and
 
     h_j(q) = exp(-||z - c_j||^2 / (2 sigma_j^2)),   j = 1..m        (eq. 25, Gaussian units)
