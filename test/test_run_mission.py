@@ -156,5 +156,13 @@ graph_wait_exit sleeper 120
     while not pid_file.exists() and time.monotonic() < deadline:
         time.sleep(0.05)  # waiting for an external process's file, not for ROS messages
     proc.send_signal(signal.SIGINT)
-    assert proc.wait(timeout=60) == 130
+    try:
+        code = proc.wait(timeout=60)
+    except subprocess.TimeoutExpired:  # seen once in a full run, not reproduced since: keep the evidence
+        tree = subprocess.run(["ps", "-eo", "pid,ppid,stat,wchan:24,etimes,args", "--forest"],
+                              capture_output=True, text=True).stdout
+        proc.kill()
+        _, err = proc.communicate()
+        pytest.fail(f"the script ignored SIGINT for 60 s; its stderr:\n{err}\nprocesses:\n{tree}")
+    assert code == 130
     assert not _alive(int(pid_file.read_text()))
