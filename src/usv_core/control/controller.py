@@ -10,7 +10,8 @@ Each control step `compute(t, state)`:
 1. checks the state (finite and within STATE_LIMITS) and that a path is set, else zero thrust
    with an error;
 2. trains the network on the transition since the previous step (modes rbf / rbf_ftc): the
-   previous state and the command sent then -> this state, target per `rbf` module docstring;
+   previous state and the thrust delivered then (lam .* command) -> this state, target per `rbf`
+   module docstring;
 3. builds the reference horizon, applies the strategy, solves the MPC (warm-started);
 4. on a solver failure applies the previous plan shifted by the steps since it was computed, for
    at most `max_fallback_steps` steps, then zero thrust; the output says which (`fallback`).

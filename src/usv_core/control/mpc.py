@@ -8,6 +8,7 @@ u = [T_l, T_r] in N). Problem, for the reference of `reference.ReferenceHorizon`
         + sum_{i=0..N-1} ( w_T ||u_i||^2 + w_dT ||u_i - u_{i-1}||^2 )   (u_{-1}: last command)
     s.t.  x_0 = measured state
           x_{i+1} = F_nom(x_i, lam .* u_i; dt) + dt B_d nn(q_i; W)    (eq. 21, 31)
+          q_i = [x_i[3:6], lam .* u_i]  (surge, sway, yaw rate; the delivered thrust)
           u_min <= u_i <= u_max                                       (eq. 23, 34)
 
 e_ct / e_at: the position error to reference point i in the path frame (cross / along track);
