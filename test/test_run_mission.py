@@ -7,6 +7,7 @@ import json
 import os
 import signal
 import subprocess
+import sys
 import time
 
 import numpy as np
@@ -149,7 +150,12 @@ graph_start_cmd sleeper bash -c 'echo $$ > "$GRAPH_RUN/sleeper.pid"; exec sleep 
 echo started
 graph_wait_exit sleeper 120
 """)
-    proc = subprocess.Popen([str(script)], env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # As from a terminal: SIGINT at its default. A test runner started in the background of a
+    # non-interactive shell (`nohup ... &`) hands its children SIGINT *ignored*, and bash cannot
+    # trap a signal that was ignored on entry (POSIX), so the script would never see the Ctrl-C.
+    reset_sigint = "import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_DFL); os.execv(sys.argv[1], sys.argv[1:])"
+    proc = subprocess.Popen([sys.executable, "-c", reset_sigint, str(script)], env=ros_env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert proc.stdout.readline().strip() == "started"
     pid_file = tmp_path / "run" / "sleeper.pid"
     deadline = time.monotonic() + 30
@@ -158,11 +164,9 @@ graph_wait_exit sleeper 120
     proc.send_signal(signal.SIGINT)
     try:
         code = proc.wait(timeout=60)
-    except subprocess.TimeoutExpired:  # seen once in a full run, not reproduced since: keep the evidence
-        tree = subprocess.run(["ps", "-eo", "pid,ppid,stat,wchan:24,etimes,args", "--forest"],
-                              capture_output=True, text=True).stdout
+    except subprocess.TimeoutExpired:
         proc.kill()
         _, err = proc.communicate()
-        pytest.fail(f"the script ignored SIGINT for 60 s; its stderr:\n{err}\nprocesses:\n{tree}")
+        pytest.fail(f"the script ignored SIGINT for 60 s; its stderr:\n{err}")
     assert code == 130
     assert not _alive(int(pid_file.read_text()))
