@@ -119,6 +119,29 @@ def test_republished_odometry_gets_the_same_answer_and_older_stamps_are_stale(ha
     assert h.answered(4) and h.status[3].ok
 
 
+def test_sim_time_going_back_starts_a_new_run_answered_like_a_fresh_controller(harness):
+    """A bag replayed in a loop: /clock jumps back; the new run's odometry (older than the last
+    answered) is answered by the MPC, not refused as stale, and exactly as the first run's was."""
+    h = harness
+
+    def clock(t_ns):
+        h.clock_pub.publish(Clock(clock=Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)))
+
+    start = (0.0, 0.5, 0.0, 0.8, 0.0, 0.0)
+    clock(100_000_000_000)
+    assert h.spin_until(lambda: h.ctrl.get_clock().now().nanoseconds == 100_000_000_000)
+    for k in range(3):
+        h.odom(100_000_000_000 + k * 100_000_000, (0.08 * k, 0.5, 0.0, 0.8, 0.0, 0.0) if k else start)
+        assert h.answered(k + 1)
+    first_run = h.cmds[0]
+    clock(5_000_000_000)  # the loop restarts the bag
+    assert h.spin_until(lambda: h.ctrl.get_clock().now().nanoseconds == 5_000_000_000)
+    h.odom(5_000_000_000, start)
+    assert h.answered(4)
+    assert h.status[3].ok and h.status[3].fallback == ControllerStatus.FALLBACK_NONE, h.status[3].message
+    assert (h.cmds[3].left, h.cmds[3].right) == (first_run.left, first_run.right)
+
+
 def test_non_finite_odometry_gets_zero_thrust_and_the_node_keeps_running(harness):
     h = harness
     h.odom(100_000_000, (0.0, 0.0, 0.0, math.nan, 0.0, 0.0))

@@ -26,7 +26,8 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock, ClockType, JumpThreshold
+from rclpy.duration import Duration
 from rclpy.node import Node
 
 from usv_common.callbacks import guarded
@@ -195,6 +196,10 @@ class ControllerNode(Node):
             self.create_subscription(Path, "/usv/reference_path", self._guarded(self._on_path), LATCHED)
         else:
             self.core.set_path(StraightLine(s["line_origin"], s["line_heading"]))
+        # Sim time going back (a bag replayed in a loop, a restarted simulator) starts a new run.
+        self._jump_handle = self.get_clock().create_jump_callback(
+            JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1), on_clock_change=False),
+            post_callback=self._guarded(self._on_time_jump))
         if s["timing"] == "realtime":
             self.create_timer(1.0 / s["control_rate"], self._guarded(self._on_control_tick))
         else:
@@ -238,6 +243,17 @@ class ControllerNode(Node):
                     f"{last_stamp * 1e-9:.3f} s", reset=False), remember=False)
                 return
         self._publish(stamp, self.core.zero_output(refused) if refused else self._control_step(stamp, state))
+
+    def _on_time_jump(self, jump) -> None:
+        """The node clock went back by -jump.delta: forget the last answer and restart the core, so
+        the new run's odometry is answered (not refused as older) exactly as by a fresh controller."""
+        self.get_logger().warning(
+            f"sim time jumped back by {-jump.delta.nanoseconds * 1e-9:.3f} s (to "
+            f"{self.get_clock().now().nanoseconds * 1e-9:.3f} s): a new run, the controller starts over "
+            f"(warm start, network, last answered odometry reset; path and faults kept)")
+        self._answered = None
+        self._latest_odom = None
+        self.core.restart()
 
     def _outputs_subscribed(self) -> bool:
         """True once every output has `min_subscribers` subscribers (checked until it holds)."""

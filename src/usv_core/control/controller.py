@@ -149,6 +149,16 @@ class TrackingController:
             return fault_tolerant_strategy(self.faults, self.vessel.thrusters)
         return healthy_strategy(self.vessel.thrusters)
 
+    def restart(self) -> None:
+        """Start over as if new (a new run: sim time went back): forget the previous step, the
+        warm start, the shifted plan and what the network learned; the path and faults stay."""
+        self._last = None
+        self._plan = None
+        self._plan_age = 0
+        self.mpc.reset()
+        if self.network is not None:
+            self.network.reset()
+
     # --- one control step ------------------------------------------------------------------
     def zero_output(self, message: str, reset: bool = True, **errors) -> ControlOutput:
         """Zero thrust with an error message (bad input, no reference, stale odometry...).
