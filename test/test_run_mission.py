@@ -155,7 +155,8 @@ graph_wait_exit sleeper 120
     # trap a signal that was ignored on entry (POSIX), so the script would never see the Ctrl-C.
     reset_sigint = "import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_DFL); os.execv(sys.argv[1], sys.argv[1:])"
     proc = subprocess.Popen([sys.executable, "-c", reset_sigint, str(script)], env=ros_env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
     assert proc.stdout.readline().strip() == "started"
     pid_file = tmp_path / "run" / "sleeper.pid"
     deadline = time.monotonic() + 30
@@ -165,7 +166,7 @@ graph_wait_exit sleeper 120
     try:
         code = proc.wait(timeout=60)
     except subprocess.TimeoutExpired:
-        proc.kill()
+        os.killpg(proc.pid, signal.SIGKILL)  # the script and its sleeper
         _, err = proc.communicate()
         pytest.fail(f"the script ignored SIGINT for 60 s; its stderr:\n{err}")
     assert code == 130

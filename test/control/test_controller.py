@@ -113,12 +113,23 @@ def test_network_trains_only_in_the_rbf_modes():
 
 
 def test_network_trains_on_the_delivered_thrust_under_the_strategy():
+    """Each transition is learned with the thrust delivered over it: the lam in force then (the
+    fault announced after the first step does not rescale the first step's command)."""
     c = controller("rbf_ftc")
+    first = c.compute(0.0, ON_LINE)
     c.set_faults(FaultState().with_fault(HALF_RIGHT))
+    second = c.compute(0.1, ON_LINE + [0.08, 0.0, 0.0, 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(c.network.buffer[-1][0][3:], first.thrust)
+    c.compute(0.2, ON_LINE + [0.16, 0.0, 0.0, 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(c.network.buffer[-1][0][3:], [second.thrust[0], 0.5 * second.thrust[1]])
+
+
+def test_without_the_strategy_the_network_trains_on_the_commanded_thrust():
+    c = controller("rbf")
+    c.set_faults(FaultState().with_fault(HALF_RIGHT))   # rbf does not use what it is told
     first = c.compute(0.0, ON_LINE)
     c.compute(0.1, ON_LINE + [0.08, 0.0, 0.0, 0.0, 0.0, 0.0])
-    q = c.network.buffer[-1][0]
-    np.testing.assert_allclose(q[3:], [first.thrust[0], 0.5 * first.thrust[1]])
+    np.testing.assert_allclose(c.network.buffer[-1][0][3:], first.thrust)
 
 
 def test_no_path_and_invalid_states_give_zero_thrust_with_a_reason():

@@ -223,7 +223,8 @@ class TrackingController:
 
     # --- online learning -------------------------------------------------------------------
     def _train_on_transition(self, t: float, state: np.ndarray) -> None:
-        """Feed (previous state, command) -> state to the network: y = (nu - F_nom(...)_nu) / dt."""
+        """Feed (previous state, thrust delivered then = lam .* command, with the lam in force then)
+        -> state to the network: y = (nu - F_nom(x_prev, lam .* command)_nu) / dt."""
         if self.network is None or not self.config.train or self._last is None:
             return
         t_prev, x_prev, command, lam = self._last

@@ -10,11 +10,13 @@ z = (q - mid) / half_range over the operating box `feature_low .. feature_high`,
 The output corrects the velocity states only (B_d selects u, v, r). It is expressed as an
 acceleration error (m/s^2, m/s^2, rad/s^2): the prediction model is
 
-    x_{k+1} = F_nom(x_k, u_k) + dt * B_d nn(q_k)
+    x_{k+1} = F_nom(x_k, lam .* u_k) + dt * B_d nn(q_k),   q_k = [nu_k, lam .* u_k]
 
 and the training target of a measured transition (x_k, u_k) -> x_{k+1} over dt seconds is
 
-    y_k = B_d^+ (x_{k+1} - F_nom(x_k, u_k)) / dt                    (eq. 24)
+    y_k = B_d^+ (x_{k+1} - F_nom(x_k, lam .* u_k)) / dt             (eq. 24)
+
+(lam = [1, 1] unless the fault-tolerant strategy knows of a proportional fault).
 
 which is SPEC §5's form divided by dt (so the same network serves any MPC step).
 
