@@ -44,17 +44,12 @@ from usv_core.maps.url import load_map_url  # noqa: E402
 from usv_core.planning import (PlannerSettings, PlanningContext, ProblemDefinition,  # noqa: E402
                                Termination, Trajectory, make_planner)
 from usv_core.planning.cost import path_cost  # noqa: E402
+from usv_core.planning.kinodynamic_model import propagate  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 OURS = ("kino_rrt_star_smart", "kino_rrt_star", "rrt_star_smart", "rrt_star")
 OMPL_PLANNERS = ("ompl_rrtstar", "ompl_informed_rrtstar", "ompl_control_rrt")
 PROPOSED = "kino_rrt_star_smart"
-PAPER_TABLE1 = {  # samples -> planner -> (time s, cost, length m), paper Table 1 (means of 10 runs)
-    2500: {"rrt_star_smart": (0.45, None, 608.73), "kino_rrt_star": (0.67, 748.65, 752.49),
-           PROPOSED: (0.56, 534.57, 612.31)},
-    5000: {"rrt_star_smart": (0.63, None, 572.46), "kino_rrt_star": (1.34, 647.55, 698.65),
-           PROPOSED: (0.92, 455.93, 555.58)},
-}
 
 
 @dataclasses.dataclass
@@ -159,27 +154,6 @@ def run_ompl(problem: Problem, name: str, seconds: float, ompl_seed: int, settin
                elapsed, length, cost, 0, iterations, None, goal_d, elapsed, math.nan, math.nan)
 
 
-def _propagate(x, y, th, v, w, u1, u2, duration, h=0.1):
-    """SPEC §2 model, RK4 with steps <= h s (pure Python: the OMPL propagator callback)."""
-    n = max(1, int(math.ceil(duration / h)))
-    dt = duration / n
-    for _ in range(n):
-        c1, s1 = math.cos(th), math.sin(th)
-        th2 = th + 0.5 * dt * w
-        v2 = v + 0.5 * dt * u1
-        c2, s2 = math.cos(th2), math.sin(th2)
-        th4 = th + dt * w + 0.5 * dt * dt * u2
-        v4 = v + dt * u1
-        c4, s4 = math.cos(th4), math.sin(th4)
-        # v and w are linear in t, theta quadratic: RK4 (Simpson) on x, y; exact for theta, v, w
-        x += dt / 6.0 * (v * c1 + 4.0 * v2 * c2 + v4 * c4)
-        y += dt / 6.0 * (v * s1 + 4.0 * v2 * s2 + v4 * s4)
-        th += dt * w + 0.5 * dt * dt * u2
-        v += dt * u1
-        w += dt * u2
-    return x, y, th, v, w
-
-
 def _run_ompl_control(problem: Problem, seconds: float, ompl_seed: int, settings: PlannerSettings) -> Run:
     ob, oc, _, _ = _ompl()
     ctx = problem.context
@@ -208,15 +182,15 @@ def _run_ompl_control(problem: Problem, seconds: float, ompl_seed: int, settings
         p, q = st[0], st[1]
         return 0.0 <= q[0] <= v_max and -w_max <= q[1] <= w_max and is_valid(p.getX(), p.getY())
 
-    def propagate(start, control, duration, result):
+    def ompl_propagator(start, control, duration, result):
         p, q = start[0], start[1]
-        x, y, th, v, w = _propagate(p.getX(), p.getY(), p.getYaw(), q[0], q[1], control[0], control[1], duration)
+        x, y, th, v, w = propagate((p.getX(), p.getY(), p.getYaw(), q[0], q[1]), (control[0], control[1]), duration)
         r = result[0]
         r.setX(x), r.setY(y), r.setYaw(math.atan2(math.sin(th), math.cos(th)))
         result[1][0], result[1][1] = v, w
 
     ss.setStateValidityChecker(valid)
-    ss.setStatePropagator(propagate)
+    ss.setStatePropagator(ompl_propagator)
     si = ss.getSpaceInformation()
     # at most v_max * step = check_step metres between validity checks, like our motion checker
     si.setPropagationStepSize(ctx.validity.check_step / v_max)

@@ -23,7 +23,7 @@ KINDS = ("messages", "service requests", "parameters at start", "parameters at r
 MODULE_NODE = {"test_matrix_map_loader": "map_loader", "test_matrix_planner": "planner",
                "test_matrix_controller": "controller", "test_matrix_plant": "plant_simulator",
                "test_matrix_fault_injector": "fault_injector"}
-DRILL_NODE = {"controller": "controller", "recorder": "recorder", "planner": "planner", "map_loader": "map_loader"}
+DRILL_NODES = ("controller", "recorder", "planner", "map_loader")  # named in the drills' test names
 PROPERTY_NODE = {"map": "map_loader", "s57": "map_loader", "planner": "planner", "plant": "plant_simulator",
                  "rbf": "controller", "controller": "controller"}
 
@@ -52,7 +52,7 @@ def classify(node_id: str) -> tuple[str, str]:
             return "graph", "parameters at start"
         return node, "parameters at start" if function == "test_parameter_refused_at_start" else "parameters at run time"
     if module == "test_drills":
-        return next(v for k, v in DRILL_NODE.items() if f"_{k}" in function), "drills"
+        return next(n for n in DRILL_NODES if f"_{n}" in function), "drills"
     if module == "test_properties":
         return next(v for k, v in PROPERTY_NODE.items() if f"_{k}" in function), "properties"
     if module in ("test_isolation", "test_readme_counts"):
@@ -62,7 +62,7 @@ def classify(node_id: str) -> tuple[str, str]:
 
 def table(ids: list[str]) -> str:
     counts = collections.Counter(classify(i) for i in ids)
-    rows = [n for n in (*NODES, "graph")]
+    rows = [*NODES, "graph"]
     head = "| node | " + " | ".join(KINDS) + " | total |"
     lines = [head, "|" + "---|" * (len(KINDS) + 2)]
     for n in rows:

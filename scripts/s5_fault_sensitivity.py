@@ -19,7 +19,6 @@ from --start on); the traditional MPC has no state to lose.
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 import time
 
@@ -27,15 +26,14 @@ import numpy as np
 
 from usv_core.control.closed_loop import FaultEvent, run_closed_loop
 from usv_core.control.controller import ControllerConfig, TrackingController
+from usv_core.errors import ConfigError
+from usv_core.fault_schedule import parse_entry
 from usv_core.faults import FaultError, ThrusterFault
 from usv_core.metrics import path_errors
 from usv_core.plant import PlantSimulator
 from usv_core.report import ReportError
 from usv_core.report.rundata import load_run
 from usv_core.vessel import load_vessel_config
-
-TRIGGER = re.compile(r"\b([xy])\s*(>=|<=)\s*([-+]?\d+(?:\.\d*)?)\s*$")
-
 
 def parse_fault(text: str, thrusters) -> ThrusterFault:
     parts = text.split(":")
@@ -65,15 +63,20 @@ def main(argv=None) -> int:
         print(f"s5_fault_sensitivity.py: {exc}", file=sys.stderr)
         return 2
     schedule = run.section("fault_injector").get("schedule") or []
-    match = TRIGGER.search(schedule[0]) if schedule else None
-    if run.chart is None or match is None:
+    try:
+        scheduled = parse_entry(schedule[0], vessel.thrusters) if schedule else None
+    except ConfigError:
+        scheduled = None
+    if run.chart is None or scheduled is None or scheduled.trigger.variable not in ("x", "y"):
         print(f"s5_fault_sensitivity.py: {args.run} needs a /map and an x/y-triggered schedule", file=sys.stderr)
         return 2
-    axis, op, threshold = "xy".index(match[1]), match[2], float(match[3])
-    trigger = (lambda t, s: s[axis] >= threshold) if op == ">=" else (lambda t, s: s[axis] <= threshold)
+    where = scheduled.trigger
+
+    def trigger(t, s):
+        return where.holds({"x": s[0], "y": s[1]})
     i0 = min(int(np.searchsorted(run.odom[:, 0], args.start)), len(run.odom) - 1)
     t0, x0 = float(run.odom[i0, 0]), run.odom[i0, 1:7]
-    print(f"start t = {t0:.1f} s at ({x0[0]:.1f}, {x0[1]:.1f}) m; fault when {match[1]} {op} {threshold:g} m; "
+    print(f"start t = {t0:.1f} s at ({x0[0]:.1f}, {x0[1]:.1f}) m; fault when {where.variable} {where.operator} {where.threshold:g} m; "
           f"{args.duration:g} s simulated; hull radius {vessel.hull.radius} m")
     print(f"{'mode':12s} {'fault':14s} {'onset t s':>9s} {'max|e_ct| after m':>17s} {'min clearance m':>15s} "
           f"{'contacts':>8s} {'progress after m':>16s} {'wall s':>6s}")

@@ -3,17 +3,13 @@
 
     python scripts/scenario_metrics.py RUN_DIR [RUN_DIR ...] [--json FILE]
 
-RUN_DIR is what scripts/run_scenario.sh made: run.yaml (scenario, controller), params.yaml (the
-parameter file of the run) and bag/. From the bag: /usv/odom (the vessel's pose at each sim time),
-/usv/fault (the fault onset = the stamp of the first non-empty FaultStatus), /controller/status
-(solve times, fallbacks), /usv/thrust_cmd and /usv/thrust_actual; the reference is the
-controller's straight line from params.yaml or the recorded /usv/reference_path.
-
-Per run: RMS and max cross-track error before the fault (the whole segment, and "settled" from
-the scenario's settle_time), after the fault, the RMS / max yaw deviation from the path after the
-fault and the course change after it (usv_core.metrics), plus the lock-step bookkeeping (odometry
-samples, commands, fallbacks, solve time). With several runs of one scenario, the ratios to the
-traditional controller's run are printed too.
+RUN_DIR is what scripts/run_scenario.sh made (run.yaml, params.yaml, bag/). The metrics are the
+report's (usv_core.report: load_run + evaluate_run; scripts/report.py writes them with figures):
+RMS and max cross-track error before the fault (the whole segment, and "settled" from the
+scenario's settle_time), after the fault, the RMS / max yaw deviation from the path after the
+fault and the course change after it, plus the lock-step bookkeeping (odometry samples,
+commands, fallbacks, solve time). This script prints them as one table per scenario and, with
+several runs of one scenario, the ratios to the traditional controller's run.
 """
 from __future__ import annotations
 
@@ -23,92 +19,21 @@ import math
 import sys
 from pathlib import Path
 
-import numpy as np
-import yaml
-
-from usv_core.control.reference import PolylinePath, StraightLine
-from usv_core.metrics import tracking_metrics
-from usv_core.recording.reader import BagReader
+from usv_core.report import ReportError
+from usv_core.report.evaluation import evaluate_run
+from usv_core.report.rundata import load_run
 
 
-def _ns(stamp) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+def run_metrics(run_dir: Path) -> dict:
+    """evaluate_run's metrics of one run, plus where the vessel ended (x, m)."""
+    run = load_run(run_dir)
+    if len(run.odom) == 0:
+        raise ReportError(f"{run_dir}: the bag has no /usv/odom")
+    return {**evaluate_run(run), "final_x_m": float(run.odom[-1, 1])}
 
 
-def _yaw(q) -> float:
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-
-
-def load_run(run_dir: Path) -> dict:
-    manifest = yaml.safe_load((run_dir / "run.yaml").read_text())
-    params = yaml.safe_load((run_dir / "params.yaml").read_text())
-    scenario = (params.get("scenario") or {}).get("ros__parameters") or {}
-    ctrl = (params.get("controller") or {}).get("ros__parameters") or {}
-    ref = ctrl.get("reference") or {}
-    odom, faults, status, cmds, actual, paths = [], [], [], [], [], []
-    with BagReader(run_dir / "bag") as bag:
-        wanted = [t for t in ("/usv/odom", "/usv/fault", "/controller/status", "/usv/thrust_cmd",
-                              "/usv/thrust_actual", "/usv/reference_path") if t in bag.topics()]
-        for topic, _, msg in bag.decoded(wanted):
-            if topic == "/usv/odom":
-                p, q, tw = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
-                odom.append((_ns(msg.header.stamp), p.x, p.y, _yaw(q), tw.linear.x, tw.linear.y, tw.angular.z))
-            elif topic == "/usv/fault":
-                faults.append((_ns(msg.header.stamp), len(msg.faults)))
-            elif topic == "/controller/status":
-                status.append((_ns(msg.header.stamp), msg.solve_time, msg.fallback, msg.ok))
-            elif topic == "/usv/thrust_cmd":
-                cmds.append((_ns(msg.header.stamp), msg.left, msg.right))
-            elif topic == "/usv/thrust_actual":
-                actual.append((_ns(msg.header.stamp), msg.left, msg.right))
-            elif topic == "/usv/reference_path":
-                paths.append([(ps.pose.position.x, ps.pose.position.y) for ps in msg.poses])
-    if not odom:
-        raise SystemExit(f"{run_dir}: the bag has no /usv/odom")
-    if ref.get("source", "path") == "line":
-        path = StraightLine(ref.get("line_origin", [0.0, 0.0]), float(ref.get("line_heading", 0.0)))
-    elif paths:
-        path = PolylinePath(paths[-1])
-    else:
-        raise SystemExit(f"{run_dir}: path reference but no /usv/reference_path in the bag")
-    return {"dir": run_dir, "manifest": manifest, "scenario": scenario, "path": path,
-            "odom": np.array(odom, dtype=float), "faults": faults, "status": status,
-            "cmds": cmds, "actual": actual}
-
-
-def run_metrics(run: dict) -> dict:
-    odom = run["odom"]
-    # one sample per sim time (the plant republishes its first odometry until the first command)
-    _, first = np.unique(odom[:, 0], return_index=True)
-    odom = odom[np.sort(first)]
-    t = odom[:, 0] * 1e-9
-    onset = next((s * 1e-9 for s, n in run["faults"] if n > 0), None)
-    settle = float(run["scenario"].get("settle_time", 0.0))
-    whole = tracking_metrics(t, odom[:, 1:3], odom[:, 3], run["path"], onset)
-    settled = tracking_metrics(t, odom[:, 1:3], odom[:, 3], run["path"], onset, before_start=settle)
-    solve = np.array([s[1] for s in run["status"]]) * 1e3 if run["status"] else np.zeros(1)
-    fallbacks = sum(1 for s in run["status"] if s[2] != 0)
-    cmd_stamps = [c[0] for c in run["cmds"]]
-    odom_stamps = set(odom[:, 0].astype(np.int64).tolist())
-    fault_x = None
-    if onset is not None:
-        fault_x = float(odom[np.searchsorted(t, onset - 1e-9), 1])
-    return {
-        "run": str(run["dir"]), "scenario": run["manifest"].get("scenario"),
-        "controller": run["manifest"].get("controller"),
-        "first_sample_s": float(t[0]), "sim_time_s": float(t[-1] - t[0]), "odometry_samples": int(len(t)),
-        "commands": len(cmd_stamps),
-        "odometry_without_command": int(len(odom_stamps - set(cmd_stamps))),
-        "fallback_steps": int(fallbacks),
-        "solve_time_p50_ms": float(np.percentile(solve, 50)), "solve_time_p99_ms": float(np.percentile(solve, 99)),
-        "fault_time_s": onset, "fault_x_m": fault_x, "settle_time_s": settle,
-        "rms_ct_before_m": whole.rms_ct_before, "max_ct_before_m": whole.max_ct_before,
-        "rms_ct_before_settled_m": settled.rms_ct_before, "max_ct_before_settled_m": settled.max_ct_before,
-        "rms_ct_after_m": whole.rms_ct_after, "max_ct_after_m": whole.max_ct_after,
-        "rms_yaw_after_rad": whole.rms_yaw_after, "max_yaw_after_rad": whole.max_yaw_after,
-        "yaw_change_after_rad": whole.yaw_deviation_after, "final_ct_m": whole.final_ct,
-        "final_x_m": float(odom[-1, 1]),
-    }
+def _ratio(r: dict, base: dict, key: str) -> float:
+    return r[key] / base[key] if r.get(key) is not None and base.get(key) else math.nan
 
 
 COLUMNS = [  # key, header, width, format
@@ -133,7 +58,11 @@ def main(argv=None) -> int:
     ap.add_argument("runs", nargs="+", type=Path, help="run directories of scripts/run_scenario.sh")
     ap.add_argument("--json", type=Path, help="also write the metrics here")
     args = ap.parse_args(argv)
-    results = [run_metrics(load_run(d)) for d in args.runs]
+    try:
+        results = [run_metrics(d) for d in args.runs]
+    except ReportError as exc:
+        print(f"scenario_metrics.py: {exc}", file=sys.stderr)
+        return 2
     by_scenario: dict[str, list[dict]] = {}
     for r in results:
         by_scenario.setdefault(r["scenario"], []).append(r)
@@ -148,10 +77,9 @@ def main(argv=None) -> int:
             for r in rows:
                 if r is base:
                     continue
-                after = r["rms_ct_after_m"] / base["rms_ct_after_m"] if base["rms_ct_after_m"] else math.nan
-                before = r["rms_ct_before_m"] / base["rms_ct_before_m"] if base["rms_ct_before_m"] else math.nan
-                settled = (r["rms_ct_before_settled_m"] / base["rms_ct_before_settled_m"]
-                           if base["rms_ct_before_settled_m"] else math.nan)
+                after = _ratio(r, base, "rms_ct_after_m")
+                before = _ratio(r, base, "rms_ct_before_m")
+                settled = _ratio(r, base, "rms_ct_before_settled_m")
                 r["ratio_rms_ct_after_vs_traditional"] = after
                 r["ratio_rms_ct_before_vs_traditional"] = before
                 r["ratio_rms_ct_before_settled_vs_traditional"] = settled

@@ -22,12 +22,10 @@ from typing import Sequence
 
 from usv_core.errors import ConfigError
 from usv_core.faults import FaultError, FaultKind, FaultState, Thruster, ThrusterFault
+from usv_core.limits import MAX_COORDINATE
 from usv_core.vessel import ThrusterParams
 
 TRIGGER_VARIABLES = ("t", "x", "y", "distance")
-#: m: an odometry position beyond this magnitude is refused as implausible (no chart is that
-#: large) - one bogus sample would otherwise fire every position and distance trigger.
-MAX_COORDINATE = 1e7
 _ENTRY = re.compile(
     r"^\s*(?P<thruster>\w+)\s+(?P<kind>\w+)\s+(?:(?P<value>[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|nan|inf)\s+)?"
     r"(?P<var>\w+)\s*(?P<op>>=|<=)\s*(?P<threshold>[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$",

@@ -31,6 +31,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 
 from usv_common.callbacks import guarded
+from usv_common.fault_msgs import faults_of_message
 from usv_common.geometry import MessageError, time_to_ns, unit_quaternion_yaw, yaw_to_quaternion
 from usv_common.node_main import run_node
 from usv_common.params import ParamDeclarer, refuse_run_time_changes
@@ -40,7 +41,7 @@ from usv_core.control.mpc import QP_SOLVERS, SOLVERS, MPCConfig, MPCWeights
 from usv_core.control.rbf import RBFConfig
 from usv_core.control.reference import PolylinePath, ReferenceConfig, StraightLine
 from usv_core.errors import UsvError
-from usv_core.faults import FaultError, FaultTimeline, fault_state_of
+from usv_core.faults import FaultError, FaultTimeline
 from usv_core.vessel import load_vessel_config
 from usv_interfaces.msg import ControllerStatus, FaultStatus, ThrusterCommand
 
@@ -271,8 +272,7 @@ class ControllerNode(Node):
 
     def _on_fault(self, msg: FaultStatus) -> None:
         try:
-            faults = fault_state_of([(f.thruster, f.kind, f.effectiveness, f.max_thrust) for f in msg.faults],
-                                    self._thrusters)
+            faults = faults_of_message(msg, self._thrusters)
         except FaultError as exc:
             self.get_logger().error(f"/usv/fault rejected ({exc.field}): {exc}; keeping the previous faults")
             return

@@ -19,6 +19,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from usv_common.callbacks import guarded
+from usv_common.fault_msgs import fault_status_message
 from usv_common.geometry import MessageError, time_to_ns, time_to_seconds
 from usv_common.node_main import run_node
 from usv_common.params import ParamDeclarer
@@ -26,7 +27,7 @@ from usv_common.qos import LATCHED, RELIABLE
 from usv_core.fault_schedule import FaultInjector, parse_schedule
 from usv_core.faults import FaultError, FaultKind, ThrusterFault as CoreFault
 from usv_core.vessel import load_vessel_config
-from usv_interfaces.msg import FaultStatus, ThrusterFault
+from usv_interfaces.msg import FaultStatus
 from usv_interfaces.srv import InjectFault
 
 NAME = "fault_injector"
@@ -119,14 +120,8 @@ class FaultInjectorNode(Node):
     # --- output ------------------------------------------------------------------------------------------
     def _publish(self, decided_ns: int | None) -> None:
         """Announce the injector's faults for decided_ns + activation_delay (None: stamp 0, now)."""
-        status = FaultStatus()
-        if decided_ns is not None:
-            status.header.stamp.sec, status.header.stamp.nanosec = divmod(
-                decided_ns + self.activation_delay_ns, 1_000_000_000)
-        for f in self.injector.state.faults:
-            status.faults.append(ThrusterFault(thruster=int(f.thruster), kind=int(f.kind),
-                                               effectiveness=float(f.effectiveness),
-                                               max_thrust=float(f.max_thrust) if f.kind is FaultKind.LIMITING else 0.0))
+        status = fault_status_message(
+            self.injector.state, None if decided_ns is None else decided_ns + self.activation_delay_ns)
         self._pub.publish(status)
         self.published.append(status)
         if status.faults:

@@ -21,12 +21,13 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from usv_common.callbacks import guarded
+from usv_common.fault_msgs import faults_of_message
 from usv_common.geometry import MessageError, time_to_ns, yaw_to_quaternion
 from usv_common.map_msgs import grid_to_map
 from usv_common.node_main import run_node
 from usv_common.params import ParamDeclarer
 from usv_common.qos import CLOCK, LATCHED, RELIABLE
-from usv_core.faults import FaultError, FaultTimeline, fault_state_of
+from usv_core.faults import FaultError, FaultTimeline
 from usv_core.maps.occupancy import MapError
 from usv_core.plant import MIN_INTEGRATION_RATE_HZ, CommandError, PlantSimulator, StepResult
 from usv_core.vessel import load_vessel_config
@@ -142,8 +143,7 @@ class PlantSimulatorNode(Node):
 
     def _on_fault(self, msg: FaultStatus) -> None:
         try:
-            faults = fault_state_of([(f.thruster, f.kind, f.effectiveness, f.max_thrust) for f in msg.faults],
-                                    self.plant.vessel.thrusters)
+            faults = faults_of_message(msg, self.plant.vessel.thrusters)
         except FaultError as exc:
             self.get_logger().error(f"/usv/fault rejected ({exc.field}): {exc}; keeping the previous faults")
             return

@@ -29,10 +29,11 @@ from usv_core.control.ftc import fault_tolerant_strategy, healthy_strategy
 from usv_core.control.model import NominalModel
 from usv_core.control.mpc import MPCConfig, TrackingMPC
 from usv_core.control.rbf import RBFConfig, RBFError, RBFNetwork
-from usv_core.control.reference import MAX_COORDINATE, ReferenceConfig, ReferenceGenerator
+from usv_core.control.reference import ReferenceConfig, ReferenceGenerator
 from usv_core.dynamics import STATE_NAMES
 from usv_core.errors import UsvError
 from usv_core.faults import FaultState
+from usv_core.limits import MAX_COORDINATE
 from usv_core.vessel import VesselConfig
 
 MODES = ("traditional", "rbf", "rbf_ftc")

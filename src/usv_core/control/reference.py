@@ -25,11 +25,7 @@ import math
 import numpy as np
 
 from usv_core.errors import UsvError
-
-
-#: m: path coordinates beyond this magnitude are refused as implausible (no chart is that large;
-#: the controller's STATE_LIMITS use the same bound for the measured position).
-MAX_COORDINATE = 1e7
+from usv_core.limits import MAX_COORDINATE
 
 
 class ReferenceError(UsvError, ValueError):

@@ -26,8 +26,8 @@ import numpy as np
 import yaml
 
 from usv_core.maps.errors import MapDataError, MapMetadataError, MapNotFoundError, MapTooLargeError, is_file
-from usv_core.maps.occupancy import (MAX_COORDINATE, MAX_RESOLUTION, MIN_RESOLUTION, OCCUPIED, UNKNOWN,
-                                     OccupancyMap)
+from usv_core.limits import MAX_COORDINATE
+from usv_core.maps.occupancy import MAX_RESOLUTION, MIN_RESOLUTION, OCCUPIED, UNKNOWN, OccupancyMap
 from usv_core.maps.raster import MAX_CELLS
 from usv_core.maps.yaml_keys import Keys, read_yaml_mapping
 

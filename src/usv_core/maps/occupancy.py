@@ -20,14 +20,14 @@ from functools import cached_property
 import numpy as np
 
 from usv_core.errors import UsvError
+from usv_core.limits import MAX_COORDINATE
 
 #: Values of nav_msgs/OccupancyGrid.data.
 FREE, OCCUPIED, UNKNOWN = 0, 100, -1
 #: Plausible map geometry (beyond it every query is meaningless: a 1e300 m cell made the
 #: float32 clearance grid infinite, i.e. everything free): 1 mm to 1 km per cell, and an
-#: origin within 1e7 m of the frame's origin (no chart is that large).
+#: origin within MAX_COORDINATE (usv_core.limits) of the frame's origin.
 MIN_RESOLUTION, MAX_RESOLUTION = 1e-3, 1e3   # m per cell
-MAX_COORDINATE = 1e7                         # m
 
 
 class MapError(UsvError):

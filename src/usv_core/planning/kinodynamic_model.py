@@ -7,7 +7,7 @@ State X = [x, y, theta, v, w] (m, m, rad, m/s, rad/s), controls u = [u1, u2] (m/
 
 Trajectories are piecewise-constant controls ("phases"). A phase with u1 = 0 (constant speed)
 or with u2 = w = 0 (straight line) integrates in closed form (Fresnel integrals for the clothoid
-arcs), which is what the steering function produces; `propagate_rk4` integrates any phase
+arcs), which is what the steering function produces; `propagate` integrates any phase
 numerically (the OMPL control-based baseline uses it).
 """
 from __future__ import annotations
@@ -62,24 +62,26 @@ class KinodynamicLimits:
         return min(self.alpha_max, -self.alpha_min)
 
 
-def state_derivative(state, control) -> np.ndarray:
-    """dX/dt of eq. 6 for X = [x, y, theta, v, w] and u = [u1, u2]."""
-    _, _, theta, v, w = (float(c) for c in state)
-    return np.array([v * math.cos(theta), v * math.sin(theta), w, float(control[0]), float(control[1])])
+def propagate(state, control, duration: float, max_step: float = 0.1) -> tuple[float, ...]:
+    """Eq. 6 from `state` [x, y, theta, v, w] under constant `control` [u1, u2] for `duration` s.
 
-
-def propagate_rk4(state, control, duration: float, max_step: float = 0.01) -> np.ndarray:
-    """Integrate eq. 6 from `state` under constant `control` for `duration` s (RK4, step <= max_step)."""
-    x = np.asarray(state, dtype=float).copy()
+    Steps of at most `max_step` s: v, w and theta are advanced exactly (linear / quadratic in t),
+    x and y with Simpson's rule, whose midpoint heading is taken as theta + w dt / 2 (without the
+    u2 dt^2 / 8 term, as the benchmarks' OMPL runs were made). Pure Python on scalars:
+    it is the OMPL control-based baseline's propagator callback (scripts/benchmark_planners.py).
+    """
+    x, y, th, v, w = (float(c) for c in state)
+    u1, u2 = float(control[0]), float(control[1])
     n = max(1, int(math.ceil(duration / max_step)))
-    h = duration / n
+    dt = duration / n
     for _ in range(n):
-        k1 = state_derivative(x, control)
-        k2 = state_derivative(x + 0.5 * h * k1, control)
-        k3 = state_derivative(x + 0.5 * h * k2, control)
-        k4 = state_derivative(x + h * k3, control)
-        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return x
+        th2 = th + 0.5 * dt * w
+        th4 = th + dt * w + 0.5 * dt * dt * u2
+        v2, v4 = v + 0.5 * dt * u1, v + dt * u1
+        x += dt / 6.0 * (v * math.cos(th) + 4.0 * v2 * math.cos(th2) + v4 * math.cos(th4))
+        y += dt / 6.0 * (v * math.sin(th) + 4.0 * v2 * math.sin(th2) + v4 * math.sin(th4))
+        th, v, w = th4, v4, w + dt * u2
+    return x, y, th, v, w
 
 
 def integrate_phase(state, u1: float, u2: float, t) -> np.ndarray:
@@ -87,7 +89,7 @@ def integrate_phase(state, u1: float, u2: float, t) -> np.ndarray:
 
     Closed form for the two phase kinds the steering function emits: constant speed (u1 = 0:
     straight line, circular arc or clothoid) and straight-line speed change (u2 = 0 and w = 0).
-    Raises ValueError for other phases (use propagate_rk4).
+    Raises ValueError for other phases (use propagate).
     """
     x0, y0, th0, v0, w0 = (float(c) for c in state)
     t = np.atleast_1d(np.asarray(t, dtype=float))
@@ -118,7 +120,7 @@ def integrate_phase(state, u1: float, u2: float, t) -> np.ndarray:
         out[:, W] = 0.0
         return out
     raise ValueError("integrate_phase: no closed form for a phase with u1 != 0 while turning "
-                     f"(u1={u1}, u2={u2}, w0={w0}); use propagate_rk4")
+                     f"(u1={u1}, u2={u2}, w0={w0}); use propagate")
 
 
 def _clothoid_displacement(th0, w0, u2, t):

@@ -31,12 +31,6 @@ def _f(value) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def _at(t: np.ndarray, values: np.ndarray, when: float):
-    """values at the first sample with t >= when (the last one if none)."""
-    i = min(int(np.searchsorted(t, when - 1e-9)), len(t) - 1)
-    return values[i]
-
-
 def evaluate_run(run: RunData, vessel=None) -> dict:
     """The module docstring's metrics of `run`."""
     vessel = vessel or load_vessel_config()
@@ -54,12 +48,13 @@ def evaluate_run(run: RunData, vessel=None) -> dict:
     ct, dev, progress = run.path_errors()
     whole = metrics_from_errors(t, yaw, ct, dev, t_fault)
     settled = metrics_from_errors(t, yaw, ct, dev, t_fault, before_start=settle)
+    fault_xy = xy[run.odom_index(t_fault)] if onset else None
     out.update({
         "sim_time_s": _f(t[-1] - t[0]), "first_sample_s": _f(t[0]), "odometry_samples": int(len(t)),
         "fault": onset.describe() if onset else "none",
         "fault_time_s": _f(t_fault),
-        "fault_x_m": _f(_at(t, xy[:, 0], t_fault)) if onset else None,
-        "fault_y_m": _f(_at(t, xy[:, 1], t_fault)) if onset else None,
+        "fault_x_m": _f(fault_xy[0]) if onset else None,
+        "fault_y_m": _f(fault_xy[1]) if onset else None,
         "settle_time_s": settle,
         "rms_ct_before_m": _f(whole.rms_ct_before), "max_ct_before_m": _f(whole.max_ct_before),
         "rms_ct_before_settled_m": _f(settled.rms_ct_before),
@@ -97,8 +92,7 @@ def _collision_metrics(run: RunData, t_fault) -> dict:
            "min_clearance_after_fault_m": _f(clearance[after].min()) if after.any() else None,
            "first_collision_s": _f(first), "first_collision_xy_m": None}
     if first is not None and len(run.odom):
-        res["first_collision_xy_m"] = [_f(_at(run.odom[:, 0], run.odom[:, 1], first)),
-                                       _f(_at(run.odom[:, 0], run.odom[:, 2], first))]
+        res["first_collision_xy_m"] = [_f(v) for v in run.odom[run.odom_index(first), 1:3]]
     return res
 
 

@@ -31,7 +31,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from usv_core.control.reference import StraightLine
-from usv_core.report.rundata import RunData
+from usv_core.report.rundata import RunData, display_name
 
 COLOURS = {"traditional": "tab:red", "rbf": "tab:orange", "rbf_ftc": "tab:blue"}
 OTHER_COLOURS = ("tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan")
@@ -40,11 +40,6 @@ DPI = 110
 
 def colour(run: RunData, index: int) -> str:
     return COLOURS.get(run.label, OTHER_COLOURS[index % len(OTHER_COLOURS)])
-
-
-def display_name(run: RunData) -> str:
-    return {"traditional": "traditional MPC", "rbf": "RBF-MPC",
-            "rbf_ftc": "RBF-MPC + fault-tolerant strategy"}.get(run.label, run.label)
 
 
 def _save(fig: Figure, path: Path) -> Path:
@@ -73,7 +68,7 @@ def _time_series(runs, out: Path, title: str, panels, hlines: dict | None = None
                 if data is None or len(data[0]) == 0:
                     continue
                 ax.plot(data[0], data[1], style, color=colour(run, i), linewidth=1.0,
-                        label=display_name(run) + suffix)
+                        label=display_name(run.label) + suffix)
         if mark_faults:
             _mark_faults(ax, runs)
         if vline is not None:
@@ -122,17 +117,17 @@ def trajectory_figure(runs: Sequence[RunData], out: Path) -> Path:
             if len(run.odom) == 0:
                 continue
             ax.plot(run.odom[:, 1], run.odom[:, 2], "-", color=colour(run, i), linewidth=1.2,
-                    label=display_name(run))
+                    label=display_name(run.label))
             onset = run.fault_onset
             if onset is not None:
-                j = min(int(np.searchsorted(run.odom[:, 0], onset.time - 1e-9)), len(run.odom) - 1)
+                j = run.odom_index(onset.time)
                 ax.plot(run.odom[j, 1], run.odom[j, 2], "x", color=colour(run, i), markersize=9,
                         markeredgewidth=2, label=f"fault onset ({onset.describe()})" if k == 0 else None)
             if len(run.collision):
                 hit = run.collision[:, 1] > 0.5
                 if hit.any():
                     tj = run.collision[hit, 0]
-                    idx = np.minimum(np.searchsorted(run.odom[:, 0], tj - 1e-9), len(run.odom) - 1)
+                    idx = run.odom_index(tj)
                     ax.plot(run.odom[idx, 1], run.odom[idx, 2], "o", color=colour(run, i), markersize=5,
                             markerfacecolor="none", label="collision" if k == 0 else None)
         goal = base.goal()
@@ -153,7 +148,7 @@ def trajectory_figure(runs: Sequence[RunData], out: Path) -> Path:
     axes[0].legend(loc="best", fontsize=8)
     if onsets:
         onset, run = onsets[0]
-        j = min(int(np.searchsorted(run.odom[:, 0], onset.time - 1e-9)), len(run.odom) - 1)
+        j = run.odom_index(onset.time)
         cx, cy = run.odom[j, 1], run.odom[j, 2]
         # The enlarged view: from just before the onset to 60 s of sim time after it.
         pts = np.vstack([r.odom[(r.odom[:, 0] >= onset.time - 10) & (r.odom[:, 0] <= onset.time + 60), 1:3]
@@ -221,8 +216,8 @@ def write_figures(runs: Sequence[RunData], out_dir: str | Path, arm: float,
     o = lambda col: (lambda r: (r.odom[:, 0], r.odom[:, col]))  # noqa: E731
     cmd = lambda col: (lambda r: (r.cmd[:, 0], r.cmd[:, col]) if len(r.cmd) else None)  # noqa: E731
     act = lambda col: (lambda r: (r.actual[:, 0], r.actual[:, col]) if len(r.actual) else None)  # noqa: E731
-    surge = lambda a: (lambda r: (a(r)[:, 0], a(r)[:, 1] + a(r)[:, 2]) if len(a(r)) else None)  # noqa: E731
-    moment = lambda a: (lambda r: (a(r)[:, 0], arm * (a(r)[:, 2] - a(r)[:, 1])) if len(a(r)) else None)  # noqa: E731
+    surge = lambda r: (r.cmd[:, 0], r.cmd[:, 1] + r.cmd[:, 2]) if len(r.cmd) else None  # noqa: E731
+    moment = lambda r: (r.cmd[:, 0], arm * (r.cmd[:, 2] - r.cmd[:, 1])) if len(r.cmd) else None  # noqa: E731
     files = [trajectory_figure(runs, out / "trajectory.png")]
     files.append(_time_series(runs, out / "yaw.png", "Yaw angle",
                               [("yaw psi (rad)", [(lambda r: (r.odom[:, 0], np.unwrap(r.odom[:, 3])), "-", "")])]))
@@ -235,8 +230,8 @@ def write_figures(runs: Sequence[RunData], out_dir: str | Path, arm: float,
                               [("left thrust T_l (N)", [(act(1), "-", "")]),
                                ("right thrust T_r (N)", [(act(2), "-", "")])]))
     files.append(_time_series(runs, out / "force_moment.png", "MPC output: surge force and yaw moment",
-                              [("surge force tau_u (N)", [(surge(lambda r: r.cmd), "-", "")]),
-                               ("yaw moment tau_r (N m)", [(moment(lambda r: r.cmd), "-", "")])]))
+                              [("surge force tau_u (N)", [(surge, "-", "")]),
+                               ("yaw moment tau_r (N m)", [(moment, "-", "")])]))
     files.append(_time_series(runs, out / "mpc_vs_real.png", "MPC output (solid) vs real thrust (dashed)",
                               [("left T_l (N)", [(cmd(1), "-", ": MPC output"), (act(1), "--", ": real")]),
                                ("right T_r (N)", [(cmd(2), "-", ": MPC output"), (act(2), "--", ": real")])]))
@@ -259,13 +254,10 @@ def _fault_window_figure(runs: Sequence[RunData], out: Path, corridor: float | N
         keep = (tau >= -before) & (tau <= after)
         return tau[keep], keep
 
-    def from_odom(column):
+    def from_errors(column):  # 0: cross-track, 1: yaw deviation (RunData.path_errors)
         def fn(run):
             w = window(run, run.odom)
-            if w is None:
-                return None
-            data = run.path_errors()[column] if isinstance(column, int) else column(run)
-            return w[0], data[w[1]]
+            return None if w is None else (w[0], run.path_errors()[column][w[1]])
         return fn
 
     def thrust(name, col):
@@ -275,8 +267,8 @@ def _fault_window_figure(runs: Sequence[RunData], out: Path, corridor: float | N
             return None if w is None else (w[0], arr[w[1], col])
         return fn
 
-    panels = [("cross-track error (m)", [(from_odom(0), "-", "")]),
-              ("yaw deviation from the path (rad)", [(from_odom(1), "-", "")]),
+    panels = [("cross-track error (m)", [(from_errors(0), "-", "")]),
+              ("yaw deviation from the path (rad)", [(from_errors(1), "-", "")]),
               ("left T_l (N)", [(thrust("cmd", 1), "-", ": MPC output"), (thrust("actual", 1), "--", ": real")]),
               ("right T_r (N)", [(thrust("cmd", 2), "-", ": MPC output"), (thrust("actual", 2), "--", ": real")])]
     return _time_series(runs, out, "Around the fault onset", panels, hlines={0: [-corridor, corridor]}

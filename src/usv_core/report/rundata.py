@@ -24,8 +24,16 @@ from usv_core.recording.errors import RecordingError
 from usv_core.recording.reader import BagReader
 from usv_core.report.errors import ReportError
 
-TOPICS = ("/usv/odom", "/usv/thrust_cmd", "/usv/thrust_actual", "/usv/disturbance", "/usv/fault",
+TOPICS = ("/usv/odom", "/usv/thrust_cmd", "/usv/thrust_actual", "/usv/fault",
           "/usv/collision", "/controller/status", "/usv/reference_path", "/map")
+#: Controller labels as the figures and the summary name them.
+CONTROLLER_NAMES = {"traditional": "traditional MPC", "rbf": "RBF-MPC",
+                    "rbf_ftc": "RBF-MPC + fault-tolerant strategy"}
+
+
+def display_name(label: str) -> str:
+    """How a run label (the controller mode, usually) is shown."""
+    return CONTROLLER_NAMES.get(label, label)
 
 
 def stamp_s(stamp) -> float:
@@ -70,7 +78,6 @@ class RunData:
     odom: np.ndarray         # (n, 7) t (s), x, y (m), yaw (rad), u, v (m/s), r (rad/s)
     cmd: np.ndarray          # (n, 3) t, T_l, T_r (N) commanded (the MPC output)
     actual: np.ndarray       # (n, 3) t, T_l, T_r (N) delivered (after saturation and faults)
-    disturbance: np.ndarray  # (n, 4) t, tau_wu (N), tau_wv (N), tau_wr (N m)
     collision: np.ndarray    # (n, 4) t, in_collision (0/1), hull clearance (m), collision_count
     status: np.ndarray       # (n, 6) t, solve_time (s), fallback, ok (0/1), goal_reached (0/1), nn_residual
     faults: list[FaultEvent]
@@ -109,6 +116,12 @@ class RunData:
         if self.path_xy is None:
             raise ReportError(f"{self.run_dir}: the controller tracks /usv/reference_path but the bag has none")
         return PolylinePath(self.path_xy)
+
+    def odom_index(self, when):
+        """Index of the first odometry sample at or after sim time `when` (s; the last one if
+        none); `when` may be an array."""
+        i = np.searchsorted(self.odom[:, 0], np.asarray(when) - 1e-9)
+        return np.minimum(i, len(self.odom) - 1)
 
     def path_errors(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(cross-track (m), yaw deviation (rad), progress (m)) per odometry sample, computed once."""
@@ -155,7 +168,8 @@ def load_run(run_dir: str | Path) -> RunData:
     faults, path_xy, path_t, chart = [], None, None, None
     try:
         with BagReader(run_dir / "bag") as bag:
-            present = [t for t in TOPICS if t in bag.topics()]
+            recorded = bag.topics()
+            present = [t for t in TOPICS if t in recorded]
             for topic, _, msg in bag.decoded(present):
                 if topic == "/usv/odom":
                     p, tw = msg.pose.pose.position, msg.twist.twist
@@ -164,9 +178,6 @@ def load_run(run_dir: str | Path) -> RunData:
                                         tw.linear.x, tw.linear.y, tw.angular.z))
                 elif topic in ("/usv/thrust_cmd", "/usv/thrust_actual"):
                     rows[topic].append((_stamp_ns(msg.header.stamp), msg.left, msg.right))
-                elif topic == "/usv/disturbance":
-                    w = msg.wrench
-                    rows[topic].append((_stamp_ns(msg.header.stamp), w.force.x, w.force.y, w.torque.z))
                 elif topic == "/usv/collision":
                     rows[topic].append((_stamp_ns(msg.header.stamp), float(msg.in_collision),
                                         msg.clearance, float(msg.collision_count)))
@@ -192,7 +203,6 @@ def load_run(run_dir: str | Path) -> RunData:
         run_dir=run_dir, manifest=manifest, params=params, plan=plan,
         odom=_first_per_stamp(rows["/usv/odom"], 7), cmd=_first_per_stamp(rows["/usv/thrust_cmd"], 3),
         actual=_first_per_stamp(rows["/usv/thrust_actual"], 3),
-        disturbance=_first_per_stamp(rows["/usv/disturbance"], 4),
         collision=_first_per_stamp(rows["/usv/collision"], 4),
         status=_first_per_stamp(rows["/controller/status"], 6),
         faults=faults, path_xy=path_xy, path_t=path_t, chart=chart)

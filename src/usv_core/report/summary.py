@@ -19,7 +19,7 @@ import numpy as np
 from usv_core.report.errors import ReportError
 from usv_core.report.evaluation import evaluate_run
 from usv_core.report.figures import write_figures
-from usv_core.report.rundata import RunData, load_run
+from usv_core.report.rundata import RunData, display_name, load_run
 from usv_core.vessel import load_vessel_config
 
 LOG = logging.getLogger(__name__)
@@ -160,7 +160,7 @@ def markdown(scenario_rows: dict[str, list[dict]], figures: dict[str, list[Path]
         if desc:
             parts += [desc, ""]
         for r in rows:
-            parts.append(f"- `{r['label']}`: {display_name_of(r)} — run `{r['run']}`")
+            parts.append(f"- `{r['label']}`: {display_name(r['label'])} — run `{r['run']}`")
         if any(r.get("odometry_samples") for r in rows):
             parts += ["", metrics_table(rows), ""]
         table = plan_table(rows)
@@ -177,11 +177,6 @@ def markdown(scenario_rows: dict[str, list[dict]], figures: dict[str, list[Path]
                 rel = f.relative_to(out_dir) if f.is_relative_to(out_dir) else f
                 parts.append(f"![{f.stem}]({rel.as_posix()})")
     return "\n".join(parts) + "\n"
-
-
-def display_name_of(row: dict) -> str:
-    return {"traditional": "traditional MPC", "rbf": "RBF-MPC",
-            "rbf_ftc": "RBF-MPC + fault-tolerant strategy"}.get(row["label"], row["label"])
 
 
 def write_report(run_dirs: Sequence[str | Path], out_dir: str | Path, figures: bool = True) -> Report:
@@ -204,8 +199,7 @@ def write_report(run_dirs: Sequence[str | Path], out_dir: str | Path, figures: b
             row = evaluate_run(run, vessel)
             row["description"] = run.section("scenario").get("description")
             if run.plan:
-                row["plan"] = {k: run.plan.get(k) for k in ("planner", "seed", "path_length_m", "path_cost",
-                                                           "planning_time_s", "iterations", "tpbvp_calls")}
+                row["plan"] = {k: run.plan.get(k) for k, _, _ in PLAN_COLUMNS}
             rows.append(row)
         rows_by[scenario] = rows
         n = notes.setdefault(scenario, [])

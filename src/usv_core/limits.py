@@ -1,0 +1,6 @@
+"""Plausibility limits shared by the core's input checks."""
+
+#: m: no chart is that large. A map origin, path point or measured position beyond it is refused
+#: as a broken sensor, a unit error or a corrupt file (one such sample would otherwise make a
+#: map's queries, the MPC's QP or the fault triggers meaningless).
+MAX_COORDINATE = 1e7
