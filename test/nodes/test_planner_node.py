@@ -85,10 +85,10 @@ class Harness:
             self.executor.add_node(n)
 
     def publish_map(self, occ_map):
-        old = self.planner._context
+        old = self.planner._planning
         self.map_pub.publish(map_to_grid(occ_map))
-        assert spin_until(self.executor, lambda: self.planner._context is not old, 10.0)
-        np.testing.assert_array_equal(self.planner._context.map.occupied, occ_map.occupied)
+        assert spin_until(self.executor, lambda: self.planner._planning is not old, 10.0)
+        np.testing.assert_array_equal(self.planner._planning.map.occupied, occ_map.occupied)
 
     def call_async(self, request):
         assert self.client.wait_for_service(timeout_sec=10.0)
@@ -263,7 +263,7 @@ def test_round_trip_with_map_loader_in_one_executor(ros_context):
     from usv_core.maps.url import load_map_url
     h = Harness(ros_context, loader_params={"map_url": "benchmark:0", "publish_inflated": False})
     try:
-        assert spin_until(h.executor, lambda: h.planner._context is not None, 20.0)
+        assert spin_until(h.executor, lambda: h.planner._planning is not None, 20.0)
         resp = h.call(plan_request(start=(20.0, 20.0), goal=(480.0, 480.0), yaw=math.pi / 4,
                                    max_iterations=3000, seed=5))
         occ = load_map_url("benchmark:0").map

@@ -125,7 +125,7 @@ class PlannerNode(Node):
         KinodynamicLimits.from_planning(self.vessel.planning, self.settings.cruise_speed)  # refuse cruise > v_max now
         self.check_step = check_step if check_step > 0.0 else None
 
-        self._context: PlanningContext | None = None
+        self._planning: PlanningContext | None = None  # of the current /map (not rclpy's Node._context)
         self._busy = threading.Lock()
         self._cancel = threading.Event()
         self._path_pub = self.create_publisher(Path, "/usv/reference_path", LATCHED)
@@ -146,7 +146,7 @@ class PlannerNode(Node):
         except Exception as exc:  # noqa: BLE001 - a bad map must not kill the node
             self.get_logger().error(f"/map: unexpected error, keeping the previous map: {exc!r}")
             return
-        self._context = context
+        self._planning = context
         m = context.map
         self.get_logger().info(f"/map: {m.width} x {m.height} cells of {m.resolution:g} m, "
                                f"|X_free| = {context.space.free_area:.0f} m^2 for a "
@@ -195,7 +195,7 @@ class PlannerNode(Node):
 
     # --- request -> problem -> result ----------------------------------------------------------------------
     def _solve(self, request: PlanPath.Request) -> tuple[PlanResult, list[str]]:
-        context = self._context
+        context = self._planning
         if context is None:
             raise errors.NoMapError("no /map received yet")
         frame = context.map.frame_id
@@ -233,7 +233,7 @@ class PlannerNode(Node):
     def _fill(self, response: PlanPath.Response, result: PlanResult) -> None:
         traj = result.trajectory
         times, states = traj.sample(self.path_period)
-        frame = self._context.map.frame_id
+        frame = self._planning.map.frame_id
         path = Path()
         path.header.frame_id = frame
         path.header.stamp = self.get_clock().now().to_msg()
@@ -251,7 +251,7 @@ class PlannerNode(Node):
         response.path_cost = float(result.path_cost)
 
     def _publish_tree(self, result: PlanResult) -> None:
-        frame = self._context.map.frame_id if self._context else "map"
+        frame = self._planning.map.frame_id if self._planning else "map"
         stamp = self.get_clock().now().to_msg()
         markers = MarkerArray()
         clear = Marker(action=Marker.DELETEALL)
