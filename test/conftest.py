@@ -14,6 +14,8 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = REPO.parent / "shared" / "data"
+#: The NOAA ENC cell packaged with usv_core (not the copy under SHARED_DATA).
+ENC_CELL = REPO / "src" / "usv_core" / "data" / "enc" / "US5AK5SI" / "US5AK5SI.000"
 
 
 _DOMAIN_ROTATION = itertools.count(os.getpid())

@@ -10,25 +10,37 @@ from __future__ import annotations
 import array
 import math
 import os
-from typing import Iterable
+from typing import Callable, Iterable
 
 import numpy as np
 import pytest
 from nav_msgs.msg import OccupancyGrid
 from rcl_interfaces.msg import Log
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from conftest import free_domain, spin_until  # noqa: F401 - spin_until is re-exported to the matrices
 from usv_common.map_msgs import map_to_grid
 from usv_core.maps.occupancy import OccupancyMap
 from usv_core.vessel import load_vessel_config
-from usv_interfaces.msg import ThrusterFault
+from usv_interfaces.msg import FaultStatus, ThrusterFault
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 #: The bad values of a numeric field: NaN, both infinities, and a huge finite number.
 BAD_NUMBERS = {"nan": math.nan, "inf": math.inf, "-inf": -math.inf, "huge": 1e300}
-HEALTHY_MAX_THRUST = load_vessel_config().thrusters.max_thrust  # N
+THRUSTERS = load_vessel_config().thrusters
+HEALTHY_MAX_THRUST = THRUSTERS.max_thrust  # N
+PERIOD_NS = 100_000_000  # the lock-step period of the plant and the controller
+
+
+def set_field(obj, dotted: str, value) -> None:
+    """Set the (nested) attribute `dotted` ("a.b.c") of `obj` to `value`."""
+    *path, last = dotted.split(".")
+    for part in path:
+        obj = getattr(obj, part)
+    setattr(obj, last, value)
 
 
 # --- /usv/fault cases, shared by every node that subscribes to it (plant, controller) ------------
@@ -49,6 +61,14 @@ FAULT_CASES = [
     ("max_thrust=healthy-maximum", [fault(kind=ThrusterFault.LIMITING, max_thrust=HEALTHY_MAX_THRUST)], "max_thrust"),
 ]
 
+
+def publish_faults(h, faults):
+    """Publish a FaultStatus holding `faults` on the harness's /usv/fault publisher."""
+    msg = FaultStatus()
+    msg.faults = list(faults)
+    h.fault_pub.publish(msg)
+
+
 # --- /map cases, shared by every node that subscribes to it (plant, planner) ---------------------
 def good_grid(frame="map") -> OccupancyGrid:
     occ = np.zeros((60, 80), dtype=bool)
@@ -60,11 +80,7 @@ def good_grid(frame="map") -> OccupancyGrid:
 def mutated(**changes) -> OccupancyGrid:
     grid = good_grid()
     for field, value in changes.items():
-        obj = grid
-        *path, last = field.split(".")
-        for part in path:
-            obj = getattr(obj, part)
-        setattr(obj, last, value)
+        set_field(grid, field, value)
     return grid
 
 
@@ -135,14 +151,25 @@ def _other_nodes(ctx, listen: float = 0.5) -> list[str]:
 
 
 class Peer:
-    """A test node beside the node under test: it records /rosout and drives the executor."""
+    """A test node `name` beside the node under test (built first, in its context): both spin in
+    one `executor_factory(context=...)` executor; the peer records /rosout; `close()` tears both
+    down."""
 
-    def __init__(self, node, executor, watched: str):
-        self.node = node
-        self.executor = executor
-        self.watched = watched          # the node under test's name on /rosout
+    def __init__(self, under_test, name: str, executor_factory: Callable = SingleThreadedExecutor):
+        self.under_test = under_test
+        self.node = Node(name, context=under_test.context)
+        self.executor = executor_factory(context=under_test.context)
+        self.executor.add_node(under_test)
+        self.executor.add_node(self.node)
+        self.watched = under_test.get_name()  # the node under test's name on /rosout
         self.logs: list[Log] = []
-        node.create_subscription(Log, "/rosout", self.logs.append, ROSOUT_QOS)
+        self.node.create_subscription(Log, "/rosout", self.logs.append, ROSOUT_QOS)
+
+    def close(self) -> None:
+        """Shut the executor down, then destroy the node under test and the peer."""
+        self.executor.shutdown()
+        self.under_test.destroy_node()
+        self.node.destroy_node()
 
     def spin_until(self, predicate, timeout: float = 10.0) -> bool:
         return spin_until(self.executor, predicate, timeout)

@@ -32,7 +32,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from conftest import REPO, spin_until
+from conftest import ENC_CELL, REPO, spin_until
 from usv_common.geometry import time_to_ns
 from usv_common.map_msgs import map_to_grid
 from usv_common.qos import CLOCK, LATCHED, RELIABLE
@@ -43,7 +43,6 @@ from usv_interfaces.msg import ControllerStatus, ThrusterCommand
 from usv_interfaces.srv import LoadMap, PlanPath
 
 S3 = REPO / "config" / "s3.yaml"
-CELL = REPO / "src" / "usv_core" / "data" / "enc" / "US5AK5SI" / "US5AK5SI.000"
 PERIOD_NS = 100_000_000
 COMMAND_TIMEOUT = 0.5   # s wall, the plant's in these drills
 MAX_LOSS_S = 0.5
@@ -363,7 +362,7 @@ def test_drill_map_loader_keeps_the_previous_map_on_corrupt_charts(graph, tmp_pa
         g.node.destroy_subscription(sub)
         return got[-1]
 
-    cell = CELL.read_bytes()
+    cell = ENC_CELL.read_bytes()
     (tmp_path / "TRUNC.000").write_bytes(cell[:len(cell) // 3])
     ring = bytearray(cell)
     ring[970] = 0                              # an unclosed polygon ring for GDAL / shapely

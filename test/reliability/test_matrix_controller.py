@@ -16,19 +16,14 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from reliability_harness import BAD_NUMBERS, FAULT_CASES, GOOD_FAULT, Peer, fault, module_context  # noqa: F401
+from reliability_harness import (BAD_NUMBERS, FAULT_CASES, GOOD_FAULT, PERIOD_NS, THRUSTERS, Peer,  # noqa: F401
+                                 fault, ids, module_context, publish_faults, set_field)
 from usv_common.geometry import time_to_ns, yaw_to_quaternion
 from usv_common.qos import LATCHED, RELIABLE
 from usv_control_pkg.controller_node import ControllerNode
-from usv_core.vessel import load_vessel_config
 from usv_interfaces.msg import ControllerStatus, FaultStatus, ThrusterCommand, ThrusterFault
-
-THRUSTERS = load_vessel_config().thrusters
-PERIOD_NS = 100_000_000
 
 
 class ControllerHarness(Peer):
@@ -37,9 +32,8 @@ class ControllerHarness(Peer):
     def __init__(self, ctx, params):
         self.ctrl = ControllerNode(context=ctx, parameter_overrides=[
             Parameter(k, value=v) for k, v in params.items()])
-        node = Node("controller_matrix_peer", context=ctx)
-        executor = SingleThreadedExecutor(context=ctx)
-        super().__init__(node, executor, "controller")
+        super().__init__(self.ctrl, "controller_matrix_peer")
+        node = self.node
         self.cmds: list[ThrusterCommand] = []
         self.status: list[ControllerStatus] = []
         node.create_subscription(ThrusterCommand, "/usv/thrust_cmd", self.cmds.append, RELIABLE)
@@ -47,8 +41,6 @@ class ControllerHarness(Peer):
         self.odom_pub = node.create_publisher(Odometry, "/usv/odom", RELIABLE)
         self.fault_pub = node.create_publisher(FaultStatus, "/usv/fault", LATCHED)
         self.path_pub = node.create_publisher(Path, "/usv/reference_path", LATCHED)
-        executor.add_node(self.ctrl)
-        executor.add_node(node)
         self._stamps = itertools.count(1)
         self.last_stamp = 0
         # every input matched before the first case (a latched sample sent before the match can
@@ -95,11 +87,6 @@ class ControllerHarness(Peer):
         for t in (cmd.left, cmd.right):
             assert math.isfinite(t) and THRUSTERS.min_thrust - 1e-6 <= t <= THRUSTERS.max_thrust + 1e-6
 
-    def close(self):
-        self.executor.shutdown()
-        self.ctrl.destroy_node()
-        self.node.destroy_node()
-
 
 def assert_zero_answer(cmd, status, *texts):
     assert (cmd.left, cmd.right) == (0.0, 0.0)
@@ -115,14 +102,6 @@ def line(module_context):
     h.assert_good_answer()
     yield h
     h.close()
-
-
-def _set(msg: Odometry, field: str, value: float) -> None:
-    obj = msg
-    *path, last = field.split(".")
-    for part in path:
-        obj = getattr(obj, part)
-    setattr(obj, last, value)
 
 
 #: field -> (what the status says for NaN / inf, what it says for a huge value); None = ignored.
@@ -147,10 +126,10 @@ ODOM_CASES = [(f"{field}={name}", field, value) for field in ODOM_FIELDS for nam
 class TestOdometry:
     """/usv/odom: every odometry is answered; bad ones with zero thrust and the reason."""
 
-    @pytest.mark.parametrize("case, field, value", ODOM_CASES, ids=[c[0] for c in ODOM_CASES])
+    @pytest.mark.parametrize("case, field, value", ODOM_CASES, ids=ids(ODOM_CASES))
     def test_message_odometry_bad_number(self, line, case, field, value):
         msg = line.odometry(line.next_stamp())
-        _set(msg, field, value)
+        set_field(msg, field, value)
         cmd, status = line.answer(msg)
         expected = ODOM_FIELDS[field]
         if expected is None:
@@ -196,12 +175,6 @@ class TestOdometry:
 
 
 # --- /usv/fault ---------------------------------------------------------------------------------------------
-def publish_faults(h, faults):
-    msg = FaultStatus()
-    msg.faults = list(faults)
-    h.fault_pub.publish(msg)
-
-
 def apply_good_faults(h, core_faults):
     """Publish GOOD_FAULT and wait until the node holds it."""
     publish_faults(h, GOOD_FAULT)
@@ -212,7 +185,7 @@ def apply_good_faults(h, core_faults):
 class TestFault:
     """/usv/fault: refused messages keep the previous faults."""
 
-    @pytest.mark.parametrize("case, faults, text", FAULT_CASES, ids=[c[0] for c in FAULT_CASES])
+    @pytest.mark.parametrize("case, faults, text", FAULT_CASES, ids=ids(FAULT_CASES))
     def test_message_fault_refused_keeps_the_previous_faults(self, line, case, faults, text):
         core = lambda: line.ctrl.fault_timeline.state_at(2 ** 62)  # noqa: E731 - what the next step uses
         apply_good_faults(line, core)
@@ -286,7 +259,7 @@ PATH_CASES = [
 class TestReferencePath:
     """/usv/reference_path: refused paths leave no reference (zero thrust)."""
 
-    @pytest.mark.parametrize("case, msg, text", PATH_CASES, ids=[c[0] for c in PATH_CASES])
+    @pytest.mark.parametrize("case, msg, text", PATH_CASES, ids=ids(PATH_CASES))
     def test_message_reference_path_refused_leaves_no_reference(self, tracker, case, msg, text):
         set_good_path(tracker)
         tracker.assert_good_answer()

@@ -11,11 +11,9 @@ import math
 
 import pytest
 from nav_msgs.msg import Odometry
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from reliability_harness import BAD_NUMBERS, HEALTHY_MAX_THRUST, Peer, fault, module_context  # noqa: F401
+from reliability_harness import BAD_NUMBERS, HEALTHY_MAX_THRUST, Peer, fault, ids, module_context  # noqa: F401
 from usv_common.qos import LATCHED, RELIABLE
 from usv_interfaces.msg import FaultStatus, ThrusterFault
 from usv_interfaces.srv import InjectFault
@@ -30,15 +28,12 @@ class InjectorHarness(Peer):
     def __init__(self, ctx):
         self.injector = FaultInjectorNode(context=ctx, parameter_overrides=[
             Parameter("schedule", Parameter.Type.STRING_ARRAY, SCHEDULE)])
-        node = Node("fault_injector_matrix_peer", context=ctx)
-        executor = SingleThreadedExecutor(context=ctx)
-        super().__init__(node, executor, "fault_injector")
+        super().__init__(self.injector, "fault_injector_matrix_peer")
+        node = self.node
         self.status: list[FaultStatus] = []
         node.create_subscription(FaultStatus, "/usv/fault", self.status.append, LATCHED)
         self.odom_pub = node.create_publisher(Odometry, "/usv/odom", RELIABLE)
         self.client = node.create_client(InjectFault, "/inject_fault")
-        executor.add_node(self.injector)
-        executor.add_node(node)
         self.x, self.t = 0.0, 0
         assert self.spin_until(lambda: self.status and self.odom_pub.get_subscription_count() > 0
                                and node.count_publishers("/rosout") > 0 and self.client.service_is_ready())
@@ -62,11 +57,6 @@ class InjectorHarness(Peer):
         self.odom_pub.publish(self.odometry())
         assert self.spin_until(lambda: self.injector.injector.distance == before + (1.0 if self.x > 1.0 else 0.0)
                                and self.injector.injector._last_xy == (self.x, 0.0))  # noqa: SLF001
-
-    def close(self):
-        self.executor.shutdown()
-        self.injector.destroy_node()
-        self.node.destroy_node()
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +84,7 @@ REQUEST_CASES = [
 ]
 
 
-@pytest.mark.parametrize("case, f, code, text", REQUEST_CASES, ids=[c[0] for c in REQUEST_CASES])
+@pytest.mark.parametrize("case, f, code, text", REQUEST_CASES, ids=ids(REQUEST_CASES))
 def test_service_inject_fault_refused(injector, case, f, code, text):
     assert injector.inject(fault(ThrusterFault.LEFT, F.LIMITING, max_thrust=60.0)).error_code == R.SUCCESS
     assert injector.spin_until(lambda: injector.status[-1].faults and injector.status[-1].faults[0].max_thrust == 60.0)
@@ -137,7 +127,7 @@ ODOM_CASES = [
 ]
 
 
-@pytest.mark.parametrize("case, change, text", ODOM_CASES, ids=[c[0] for c in ODOM_CASES])
+@pytest.mark.parametrize("case, change, text", ODOM_CASES, ids=ids(ODOM_CASES))
 def test_message_odometry_refused(injector, case, change, text):
     distance, fired = injector.injector.injector.distance, list(injector.injector.injector.fired)
     since = injector.mark()

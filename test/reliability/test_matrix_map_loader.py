@@ -15,11 +15,10 @@ import pytest
 import yaml
 from nav_msgs.msg import OccupancyGrid
 from nav_msgs.srv import GetMap
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from reliability_harness import BAD_NUMBERS, Peer, module_context  # noqa: F401
+from conftest import ENC_CELL
+from reliability_harness import BAD_NUMBERS, Peer, ids, module_context  # noqa: F401
 from usv_common.qos import LATCHED
 from usv_core.maps.nav2_yaml import save_nav2_map
 from usv_core.maps.occupancy import OccupancyMap
@@ -27,7 +26,6 @@ from usv_interfaces.srv import LoadMap
 from usv_planner_pkg.map_loader_node import MapLoaderNode
 
 R = LoadMap.Response
-CELL = Path(__file__).resolve().parents[2] / "src" / "usv_core" / "data" / "enc" / "US5AK5SI" / "US5AK5SI.000"
 #: A one-byte corruption of the cell that makes GDAL hand out an unclosed polygon ring.
 GEOS_CORRUPTION = (970, 0)
 
@@ -36,15 +34,12 @@ class LoaderHarness(Peer):
     def __init__(self, ctx, start_url: str):
         self.loader = MapLoaderNode(context=ctx, parameter_overrides=[
             Parameter("map_url", value=start_url), Parameter("publish_inflated", value=False)])
-        node = Node("map_loader_matrix_peer", context=ctx)
-        executor = SingleThreadedExecutor(context=ctx)
-        super().__init__(node, executor, "map_loader")
+        super().__init__(self.loader, "map_loader_matrix_peer")
+        node = self.node
         self.maps: list[OccupancyGrid] = []
         node.create_subscription(OccupancyGrid, "/map", self.maps.append, LATCHED)
         self.load_client = node.create_client(LoadMap, "/load_map")
         self.get_client = node.create_client(GetMap, "/get_map")
-        executor.add_node(self.loader)
-        executor.add_node(node)
         assert self.spin_until(lambda: self.maps and node.count_publishers("/rosout") > 0)
 
     def load(self, url: str) -> LoadMap.Response:
@@ -53,11 +48,6 @@ class LoaderHarness(Peer):
     def served_shape(self) -> tuple[int, int]:
         m = self.call(self.get_client, GetMap.Request()).map
         return m.info.width, m.info.height
-
-    def close(self):
-        self.executor.shutdown()
-        self.loader.destroy_node()
-        self.node.destroy_node()
 
 
 class Charts:
@@ -140,24 +130,25 @@ CASES = [
      R.INVALID_MAP_DATA, "cut.png"),
     ("image.zero-size", lambda c: c.image("zero.pgm", b"P5\n0 0\n255\n"), R.INVALID_MAP_DATA, "zero.pgm"),
     ("image.empty-file", lambda c: c.image("nothing.png", b""), R.INVALID_MAP_DATA, "nothing.png"),
-    ("enc.truncated-cell", lambda c: c.cell("TRUNC.000", CELL.read_bytes()[:100_000]), R.INVALID_MAP_DATA, "TRUNC.000"),
+    ("enc.truncated-cell", lambda c: c.cell("TRUNC.000", ENC_CELL.read_bytes()[:100_000]),
+     R.INVALID_MAP_DATA, "TRUNC.000"),
     ("enc.empty-cell", lambda c: c.cell("EMPTY.000", b""), R.INVALID_MAP_DATA, "EMPTY.000"),
-    ("enc.corrupt-geometry", lambda c: c.cell("RING.000", _corrupt(CELL.read_bytes(), *GEOS_CORRUPTION)),
+    ("enc.corrupt-geometry", lambda c: c.cell("RING.000", _corrupt(ENC_CELL.read_bytes(), *GEOS_CORRUPTION)),
      R.INVALID_MAP_DATA, "RING.000"),
     ("enc.not-a-cell", lambda c: c.cell("TEXT.000", b"hello, chart\n" * 100), R.INVALID_MAP_DATA, "TEXT.000"),
-    *[(f"enc.option.resolution={name}", (lambda c, v=value: f"{CELL}?resolution={v}"),
+    *[(f"enc.option.resolution={name}", (lambda c, v=value: f"{ENC_CELL}?resolution={v}"),
        R.INVALID_MAP_METADATA, "resolution") for name, value in BAD_NUMBERS.items()],
-    *[(f"enc.option.{opt}={name}", (lambda c, o=opt, v=value: f"{CELL}?{o}={v}"),
+    *[(f"enc.option.{opt}={name}", (lambda c, o=opt, v=value: f"{ENC_CELL}?{o}={v}"),
        R.INVALID_MAP_METADATA, opt) for opt in ("safety_depth", "point_radius", "line_width")
       for name, value in BAD_NUMBERS.items() if name != "huge"],
-    *[(f"enc.option.bbox={name}", (lambda c, v=value: f"{CELL}?bbox=59.59,-151.43,{v},-151.39"),
+    *[(f"enc.option.bbox={name}", (lambda c, v=value: f"{ENC_CELL}?bbox=59.59,-151.43,{v},-151.39"),
        R.INVALID_MAP_METADATA, "bbox") for name, value in BAD_NUMBERS.items() if name != "huge"],
-    ("enc.option.bbox=huge", lambda c: f"{CELL}?bbox=59.59,-151.43,1e300,-151.39", R.INVALID_WINDOW, "window"),
-    ("enc.option.bbox-outside-cell", lambda c: f"{CELL}?bbox=61,-150,61.1,-149.9", R.INVALID_WINDOW, "outside the coverage"),
-    ("enc.option.bbox-inverted", lambda c: f"{CELL}?bbox=59.61,-151.43,59.59,-151.39", R.INVALID_WINDOW, "south < north"),
-    ("enc.option.resolution-too-fine", lambda c: f"{CELL}?resolution=0.01", R.MAP_TOO_LARGE, "cells"),
-    ("enc.option.unknown", lambda c: f"{CELL}?colour=red", R.INVALID_URL, "unknown map URL option"),
-    ("enc.option.twice", lambda c: f"{CELL}?resolution=5&resolution=6", R.INVALID_URL, "twice"),
+    ("enc.option.bbox=huge", lambda c: f"{ENC_CELL}?bbox=59.59,-151.43,1e300,-151.39", R.INVALID_WINDOW, "window"),
+    ("enc.option.bbox-outside-cell", lambda c: f"{ENC_CELL}?bbox=61,-150,61.1,-149.9", R.INVALID_WINDOW, "outside the coverage"),
+    ("enc.option.bbox-inverted", lambda c: f"{ENC_CELL}?bbox=59.61,-151.43,59.59,-151.39", R.INVALID_WINDOW, "south < north"),
+    ("enc.option.resolution-too-fine", lambda c: f"{ENC_CELL}?resolution=0.01", R.MAP_TOO_LARGE, "cells"),
+    ("enc.option.unknown", lambda c: f"{ENC_CELL}?colour=red", R.INVALID_URL, "unknown map URL option"),
+    ("enc.option.twice", lambda c: f"{ENC_CELL}?resolution=5&resolution=6", R.INVALID_URL, "twice"),
     ("enc.missing-cell", lambda c: str(c.root / "MISSING.000"), R.MAP_DOES_NOT_EXIST, "does not exist"),
     ("url.empty", lambda c: "", R.INVALID_URL, "empty map URL"),
     ("url.unknown-scheme", lambda c: "ftp://charts/cell.000", R.INVALID_URL, "unknown map URL scheme"),
@@ -189,7 +180,7 @@ def loader(module_context, charts):
     h.close()
 
 
-@pytest.mark.parametrize("case, build, code, words", CASES, ids=[c[0] for c in CASES])
+@pytest.mark.parametrize("case, build, code, words", CASES, ids=ids(CASES))
 def test_service_load_map_refused_keeps_the_previous_map(loader, charts, case, build, code, words):
     if loader.loader.current.url != charts.a:
         assert loader.load(charts.a).error_code == R.RESULT_SUCCESS

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import sys
+from functools import partial
 from pathlib import Path as FsPath
 
 import numpy as np
@@ -17,10 +18,9 @@ import pytest
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid
 from rclpy.executors import MultiThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from reliability_harness import BAD_NUMBERS, MAP_CASES, Peer, good_grid, module_context  # noqa: F401
+from reliability_harness import BAD_NUMBERS, MAP_CASES, Peer, good_grid, ids, module_context, set_field  # noqa: F401
 from usv_common.geometry import yaw_to_quaternion
 from usv_common.map_msgs import grid_to_map
 from usv_common.qos import LATCHED
@@ -43,20 +43,18 @@ class PlannerHarness(Peer):
         self.planner = PlannerNode(context=ctx, parameter_overrides=[
             Parameter("default_planner", value="rrt_star"), Parameter("default_max_iterations", value=400),
             Parameter("max_iterations_cap", value=ITERATIONS_CAP), Parameter("max_time_limit", value=TIME_CAP)])
-        node = Node("planner_matrix_peer", context=ctx)
-        executor = MultiThreadedExecutor(num_threads=4, context=ctx)
-        super().__init__(node, executor, "planner")
+        super().__init__(self.planner, "planner_matrix_peer",
+                         executor_factory=partial(MultiThreadedExecutor, num_threads=4))
+        node = self.node
         self.map_pub = node.create_publisher(OccupancyGrid, "/map", LATCHED)
         self.client = node.create_client(PlanPath, "/plan_path")
-        executor.add_node(self.planner)
-        executor.add_node(node)
         assert self.spin_until(lambda: node.count_publishers("/rosout") > 0 and self.client.service_is_ready()
                                and self.map_pub.get_subscription_count() > 0)
 
     def publish_map(self, grid):
-        old = self.planner._context  # noqa: SLF001 - the node's current map
+        old = self.planner._planning  # noqa: SLF001 - the node's current map
         self.map_pub.publish(grid)
-        assert self.spin_until(lambda: self.planner._context is not old)  # noqa: SLF001
+        assert self.spin_until(lambda: self.planner._planning is not old)  # noqa: SLF001
 
     def plan(self, request) -> PlanPath.Response:
         return self.call(self.client, request, timeout=60.0)
@@ -65,15 +63,10 @@ class PlannerHarness(Peer):
         resp = self.plan(request(frame=frame))
         assert resp.error_code == R.SUCCESS, resp.error_msg
         xy = np.array([(p.pose.position.x, p.pose.position.y) for p in resp.path.poses])
-        assert len(xy) >= 2 and resp.path.header.frame_id == self.planner._context.map.frame_id  # noqa: SLF001
+        assert len(xy) >= 2 and resp.path.header.frame_id == self.planner._planning.map.frame_id  # noqa: SLF001
         assert math.dist(xy[0], START) < 1e-6 and math.dist(xy[-1], GOAL) <= RADIUS + 1e-6
         assert min_clearance(xy, grid_to_map(good_grid())).min() >= CLEARANCE
         assert all(math.isfinite(v) for v in (resp.path_length, resp.path_cost, resp.planning_time))
-
-    def close(self):
-        self.executor.shutdown()
-        self.planner.destroy_node()
-        self.node.destroy_node()
 
 
 @pytest.fixture(scope="module")
@@ -98,11 +91,7 @@ def request(frame="map", **fields) -> PlanPath.Request:
     req.start, req.goal = pose(START, frame=frame), pose(GOAL, frame=frame)
     req.goal_radius, req.max_iterations, req.planner, req.seed = RADIUS, 400, "rrt_star", 3
     for field, value in fields.items():
-        obj = req
-        *path, last = field.split(".")
-        for part in path:
-            obj = getattr(obj, part)
-        setattr(obj, last, value)
+        set_field(req, field, value)
     return req
 
 
@@ -151,7 +140,7 @@ REQUEST_CASES = [(f"{field}={name}", field, value, *FIELD_OUTCOMES[field][name])
 ]
 
 
-@pytest.mark.parametrize("case, field, value, code, text", REQUEST_CASES, ids=[c[0] for c in REQUEST_CASES])
+@pytest.mark.parametrize("case, field, value, code, text", REQUEST_CASES, ids=ids(REQUEST_CASES))
 def test_service_plan_path_field(planner, case, field, value, code, text):
     since = planner.mark()
     resp = planner.plan(request(**{field: value}))
@@ -185,13 +174,13 @@ def test_service_plan_path_goal_unreachable_then_served(planner):
 
 
 # --- /map -----------------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("case, grid, text", MAP_CASES, ids=[c[0] for c in MAP_CASES])
+@pytest.mark.parametrize("case, grid, text", MAP_CASES, ids=ids(MAP_CASES))
 def test_message_map_refused_keeps_the_previous_map(planner, case, grid, text):
-    before = planner.planner._context  # noqa: SLF001
+    before = planner.planner._planning  # noqa: SLF001
     since = planner.mark()
     planner.map_pub.publish(grid)
     planner.wait_rejection(since, "/map refused, keeping the previous map", text)
-    assert planner.planner._context is before  # noqa: SLF001
+    assert planner.planner._planning is before  # noqa: SLF001
     planner.assert_good_answer()
 
 

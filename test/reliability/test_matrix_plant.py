@@ -12,20 +12,14 @@ import math
 
 import pytest
 from nav_msgs.msg import OccupancyGrid, Odometry
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from reliability_harness import (BAD_NUMBERS, FAULT_CASES, GOOD_FAULT, MAP_CASES, Peer, fault,  # noqa: F401
-                                 good_grid, module_context)
+from reliability_harness import (BAD_NUMBERS, FAULT_CASES, GOOD_FAULT, MAP_CASES, PERIOD_NS,  # noqa: F401
+                                 THRUSTERS, Peer, fault, good_grid, ids, module_context, publish_faults)
 from usv_common.geometry import time_to_ns
 from usv_common.qos import LATCHED, RELIABLE
-from usv_core.vessel import load_vessel_config
 from usv_interfaces.msg import FaultStatus, ThrusterCommand, ThrusterFault
 from usv_sim_pkg.plant_simulator_node import PlantSimulatorNode
-
-THRUSTERS = load_vessel_config().thrusters
-PERIOD_NS = 100_000_000
 
 
 class PlantHarness(Peer):
@@ -33,9 +27,8 @@ class PlantHarness(Peer):
         self.plant = PlantSimulatorNode(context=ctx, on_finished=lambda: None, parameter_overrides=[
             Parameter("command_timeout", value=60.0), Parameter("disturbance_enabled", value=False),
             Parameter("initial_state", value=[20.0, 20.0, 0.0, 0.5, 0.0, 0.0])])
-        node = Node("plant_matrix_peer", context=ctx)
-        executor = SingleThreadedExecutor(context=ctx)
-        super().__init__(node, executor, "plant_simulator")
+        super().__init__(self.plant, "plant_matrix_peer")
+        node = self.node
         self.odom: list[Odometry] = []
         self.actual: list[ThrusterCommand] = []
         node.create_subscription(Odometry, "/usv/odom", self.odom.append, RELIABLE)
@@ -43,8 +36,6 @@ class PlantHarness(Peer):
         self.cmd_pub = node.create_publisher(ThrusterCommand, "/usv/thrust_cmd", RELIABLE)
         self.fault_pub = node.create_publisher(FaultStatus, "/usv/fault", LATCHED)
         self.map_pub = node.create_publisher(OccupancyGrid, "/map", LATCHED)
-        executor.add_node(self.plant)
-        executor.add_node(node)
         assert self.spin_until(lambda: self.cmd_pub.get_subscription_count() > 0 and self.odom
                                and self.fault_pub.get_subscription_count() > 0
                                and self.map_pub.get_subscription_count() > 0
@@ -72,11 +63,6 @@ class PlantHarness(Peer):
         assert (actual.left, actual.right) == (30.0, 20.0) or self.plant.plant.faults.faults
         assert all(math.isfinite(v) for v in self.plant.plant.state)
 
-    def close(self):
-        self.executor.shutdown()
-        self.plant.destroy_node()
-        self.node.destroy_node()
-
 
 @pytest.fixture(scope="module")
 def plant(module_context):
@@ -90,7 +76,7 @@ def plant(module_context):
 CMD_CASES = [(f"{side}={name}", side, value) for side in ("left", "right") for name, value in BAD_NUMBERS.items()]
 
 
-@pytest.mark.parametrize("case, side, value", CMD_CASES, ids=[c[0] for c in CMD_CASES])
+@pytest.mark.parametrize("case, side, value", CMD_CASES, ids=ids(CMD_CASES))
 def test_message_thrust_cmd_bad_number(plant, case, side, value):
     rejected = plant.plant.rejected_commands
     since = plant.mark()
@@ -124,13 +110,7 @@ def test_message_thrust_cmd_huge_negative_is_saturated(plant):
 
 
 # --- /usv/fault -------------------------------------------------------------------------------------------
-def publish_faults(h, faults):
-    msg = FaultStatus()
-    msg.faults = list(faults)
-    h.fault_pub.publish(msg)
-
-
-@pytest.mark.parametrize("case, faults, text", FAULT_CASES, ids=[c[0] for c in FAULT_CASES])
+@pytest.mark.parametrize("case, faults, text", FAULT_CASES, ids=ids(FAULT_CASES))
 def test_message_fault_refused_keeps_the_previous_faults(plant, case, faults, text):
     current = lambda: plant.plant.fault_timeline.state_at(plant.plant.plant.time_ns)  # noqa: E731 - the next period's
     publish_faults(plant, GOOD_FAULT)
@@ -170,7 +150,7 @@ def set_good_map(h):
 
 
 @pytest.mark.parametrize("case, grid, text", MAP_CASES + [("frame=odom", good_grid("odom"), "frame 'odom'")],
-                         ids=[c[0] for c in MAP_CASES] + ["frame=odom"])
+                         ids=ids(MAP_CASES) + ["frame=odom"])
 def test_message_map_refused_keeps_the_previous_map(plant, case, grid, text):
     set_good_map(plant)
     before = plant.plant.plant.occupancy

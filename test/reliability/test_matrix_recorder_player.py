@@ -14,14 +14,13 @@ import math
 
 import pytest
 from nav_msgs.msg import Odometry
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 from rosbags.typesys import Stores, get_typestore
 from std_msgs.msg import Header, String
 
-from reliability_harness import BAD_NUMBERS, Peer, module_context  # noqa: F401
+from reliability_harness import BAD_NUMBERS, Peer, ids, module_context  # noqa: F401
 from usv_common.qos import RELIABLE
 from usv_core.errors import ConfigError
 from usv_core.recording.errors import RecordingError
@@ -39,9 +38,8 @@ class RecorderHarness(Peer):
     def __init__(self, ctx, bag):
         self.recorder = RecorderNode(context=ctx, parameter_overrides=[
             Parameter("output", value=str(bag)), Parameter("discovery_period", value=0.05)])
-        node = Node("recorder_matrix_peer", context=ctx)
-        executor = SingleThreadedExecutor(context=ctx)
-        super().__init__(node, executor, "recorder")
+        super().__init__(self.recorder, "recorder_matrix_peer")
+        node = self.node
         self.bag = bag
         self.written: list[tuple[str, bytes]] = []   # what reached the bag writer, in order
         write = self.recorder.writer.write
@@ -55,8 +53,6 @@ class RecorderHarness(Peer):
         self.beat_pub = node.create_publisher(Header, "/beat", RELIABLE)
         self.types = {"/usv/thrust_cmd": ThrusterCommand, "/usv/odom": Odometry, "/beat": Header}
         self.sent: dict[str, list[str]] = {topic: [] for topic in self.types}
-        executor.add_node(self.recorder)
-        executor.add_node(node)
         assert self.spin_until(lambda: all(p.get_subscription_count() > 0 for p in
                                            (self.cmd_pub, self.odom_pub, self.beat_pub)))
 
@@ -78,9 +74,7 @@ class RecorderHarness(Peer):
 
     def close(self):
         self.recorder.on_shutdown()
-        self.executor.shutdown()
-        self.recorder.destroy_node()
-        self.node.destroy_node()
+        super().close()
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +88,7 @@ def recorder(module_context, tmp_path_factory):
 PAYLOAD_CASES = [(f"thrust_cmd.{side}={n}", side, v) for side in ("left", "right") for n, v in BAD_NUMBERS.items()]
 
 
-@pytest.mark.parametrize("case, side, value", PAYLOAD_CASES, ids=[c[0] for c in PAYLOAD_CASES])
+@pytest.mark.parametrize("case, side, value", PAYLOAD_CASES, ids=ids(PAYLOAD_CASES))
 def test_message_payload_recorded_as_sent(recorder, case, side, value):
     msg = ThrusterCommand(left=1.0, right=2.0)
     setattr(msg, side, value)
@@ -230,21 +224,15 @@ def test_player_parameter_topics_not_in_the_bag_refused_at_start(module_context,
 @pytest.mark.parametrize("loop", [False, True], ids=["once", "loop"])
 def test_player_message_bag_damaged_in_the_middle_plays_the_prefix_then_stops(module_context, bags, loop):
     node, done = player(module_context, bags["damaged-middle"], loop=loop)
-    peer = Node("player_matrix_peer", context=module_context)
+    h = Peer(node, "player_matrix_peer")
     beats: list[int] = []
-    peer.create_subscription(Header, "/beat", lambda m: beats.append(int(m.frame_id)), RELIABLE)
-    executor = SingleThreadedExecutor(context=module_context)
-    executor.add_node(node)
-    executor.add_node(peer)
-    h = Peer(peer, executor, "bag_player")
+    h.node.create_subscription(Header, "/beat", lambda m: beats.append(int(m.frame_id)), RELIABLE)
     try:
         since = h.mark()
         assert h.spin_until(lambda: bool(done), timeout=30.0), "the player did not stop"
         h.settle(0.2)
         h.wait_rejection(since, "corrupt", "stopping after")
     finally:
-        executor.shutdown()
-        node.destroy_node()
-        peer.destroy_node()
+        h.close()
     assert node.corrupt and node.finished and node.loops == 0
     assert 0 < len(beats) < N_BEATS and beats == list(range(len(beats))), "a prefix, each message once"

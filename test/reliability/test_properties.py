@@ -28,6 +28,7 @@ import yaml
 from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
+from conftest import ENC_CELL
 from usv_core.maps.enc import EncOptions, load_enc
 from usv_core.maps.errors import MapError
 from usv_core.maps.nav2_yaml import load_nav2_map
@@ -37,8 +38,6 @@ from usv_core.maps.url import load_map_url
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "planning"))
 from planning_checks import check_clearance, check_dynamics, check_goal  # noqa: E402
-
-CELL = Path(__file__).resolve().parents[2] / "src" / "usv_core" / "data" / "enc" / "US5AK5SI" / "US5AK5SI.000"
 
 
 def bounded(max_examples: int):
@@ -63,7 +62,7 @@ scalars = st.one_of(
     st.none(), st.booleans(), st.integers(),
     st.sampled_from([10 ** 400, -10 ** 400, 10 ** 309, 2 ** 63, -1, 0]),   # YAML integers are unbounded
     st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=20),
-    st.sampled_from(["m.pgm", "a.png", "US5AK5SI.000", str(CELL), "trinary", "raw", "scale", "", "..", "/"]))
+    st.sampled_from(["m.pgm", "a.png", "US5AK5SI.000", str(ENC_CELL), "trinary", "raw", "scale", "", "..", "/"]))
 documents = st.recursive(
     scalars,
     lambda inner: st.one_of(st.lists(inner, max_size=5),
@@ -81,7 +80,7 @@ def _pgm_bytes() -> bytes:
 
 NAV2_TEMPLATE = {"image": "m.pgm", "resolution": 0.5, "origin": [0.0, 0.0, 0.0], "negate": 0,
                  "occupied_thresh": 0.65, "free_thresh": 0.196, "mode": "trinary"}
-SCENARIO_TEMPLATE = {"name": "fuzz", "chart": str(CELL), "resolution": 25.0, "safety_depth": 1.0,
+SCENARIO_TEMPLATE = {"name": "fuzz", "chart": str(ENC_CELL), "resolution": 25.0, "safety_depth": 1.0,
                      "window": {"origin_lat": 59.59, "origin_lon": -151.43, "width": 1500.0, "height": 1200.0},
                      "start": {"x": 100.0, "y": 100.0, "lat": 59.5909, "lon": -151.4282, "yaw": 0.0},
                      "goal": {"x": 1200.0, "y": 1000.0, "lat": 59.5990, "lon": -151.4089}, "goal_radius": 10.0}
@@ -173,7 +172,7 @@ def test_map_images_raise_only_map_errors(fmt, cut, flips, mode):
         only_map_errors(load_nav2_map, path)
 
 
-CELL_BYTES = CELL.read_bytes()
+CELL_BYTES = ENC_CELL.read_bytes()
 
 
 @bounded(250)

@@ -19,7 +19,7 @@ import yaml
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
-from conftest import REPO, spin_until
+from conftest import REPO, free_domain, spin_until
 from usv_common.geometry import time_to_ns
 from usv_common.qos import RELIABLE
 from usv_core.maps.scenario import load_scenario
@@ -33,8 +33,7 @@ SCRIPT = REPO / "scripts" / "run_scenario.sh"
 @pytest.fixture(scope="module")
 def module_env():
     """One ROS_DOMAIN_ID for the module's scenario runs (they run one after the other)."""
-    import domain_coordinator
-    with domain_coordinator.domain_id() as did:
+    with free_domain() as did:
         env = dict(os.environ, ROS_DOMAIN_ID=str(did), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
         yield env
 
