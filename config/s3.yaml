@@ -11,7 +11,7 @@ scenario:
 
 plant_simulator:
   ros__parameters:
-    mode: lockstep
+    timing: lockstep
     initial_state: [0.0, 5.0, 0.0, 0.5, 0.0, 0.0]   # x, y (m), psi (rad), u, v (m/s), r (rad/s)
     disturbance_enabled: true
     control_period: 0.1
@@ -28,9 +28,9 @@ controller:
       line_origin: [0.0, 0.0]
       line_heading: 0.0
       cruise_speed: 0.8
-      look_ahead: 5.0
     mpc:
       horizon: 20
+      look_ahead: 5.0
       dt: 0.1
 
 fault_injector:

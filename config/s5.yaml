@@ -39,7 +39,7 @@ plan_request:
 
 plant_simulator:
   ros__parameters:
-    mode: lockstep
+    timing: lockstep
     initial_state: [250.0, 150.0, 0.0, 0.0, 0.0, 0.0]   # x, y (m), psi (rad), u, v (m/s), r (rad/s)
     disturbance_enabled: true
     control_period: 0.1
@@ -55,9 +55,9 @@ controller:
     reference:
       source: path
       cruise_speed: 0.8
-      look_ahead: 5.0
     mpc:
       horizon: 20
+      look_ahead: 5.0
       dt: 0.1
 
 fault_injector:

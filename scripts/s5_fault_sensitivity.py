@@ -3,7 +3,7 @@
 several faults striking at the same place — without the ROS graph (core closed loop).
 
     python scripts/s5_fault_sensitivity.py RUN_DIR [--start 1400] [--duration 400] \
-        [--faults left:p:0.5 left:p:0.25 left:p:0 left:l:20] [--modes traditional rbf_ftc]
+        [--faults "left proportional 0.5" "left limiting 20"] [--modes traditional rbf_ftc]
 
 RUN_DIR: a recorded S5 run (scripts/run_scenario.sh s5 ...): its planned path, chart, fault
 trigger (`y>=V` / `x>=V` from params.yaml's schedule) and the vessel state at --start s of sim
@@ -11,8 +11,9 @@ time (the initial state of every run here). Each (mode, fault) pair is simulated
 usv_core.control.closed_loop (TrackingController + PlantSimulator, the lock-step protocol
 without messages; the fault reaches plant and controller at the same step) and printed as a row:
 max |cross-track| after the fault, minimum hull clearance, contact events, and the progress
-along the path after the fault (a vessel that cannot hold its course makes little). A fault is
-`<left|right>:p:<lambda>` (proportional) or `<left|right>:l:<T_max N>` (limiting).
+along the path after the fault (a vessel that cannot hold its course makes little). A fault is a
+fault-schedule entry without its trigger, `<left|right> <proportional|limiting> <value>`; the
+trigger is the recorded run's.
 Note: a run starting mid-mission starts with an untrained RBF network (rbf modes learn online
 from --start on); the traditional MPC has no state to lose.
 """
@@ -24,26 +25,15 @@ import time
 
 import numpy as np
 
-from usv_core.control.closed_loop import FaultEvent, run_closed_loop
+from usv_core.control.closed_loop import run_closed_loop
 from usv_core.control.controller import ControllerConfig, TrackingController
 from usv_core.errors import ConfigError
-from usv_core.fault_schedule import parse_entry
-from usv_core.faults import FaultError, ThrusterFault
+from usv_core.fault_schedule import FaultInjectorConfig, parse_entry
 from usv_core.metrics import path_errors
 from usv_core.plant import PlantSimulator
 from usv_core.report import ReportError
 from usv_core.report.rundata import load_run
 from usv_core.vessel import load_vessel_config
-
-def parse_fault(text: str, thrusters) -> ThrusterFault:
-    parts = text.split(":")
-    if len(parts) != 3 or parts[0] not in ("left", "right") or parts[1] not in ("p", "l"):
-        raise ValueError(f"fault {text!r}: expected <left|right>:p:<lambda> or <left|right>:l:<T_max>")
-    value = float(parts[2])
-    thruster = 0 if parts[0] == "left" else 1
-    if parts[1] == "p":
-        return ThrusterFault.validated(thruster, 1, value, 0.0, thrusters)
-    return ThrusterFault.validated(thruster, 2, 1.0, value, thrusters)
 
 
 def main(argv=None) -> int:
@@ -51,42 +41,40 @@ def main(argv=None) -> int:
     ap.add_argument("run", help="a recorded S5 run directory")
     ap.add_argument("--start", type=float, default=1400.0, help="sim time (s) of the recorded state to start from")
     ap.add_argument("--duration", type=float, default=400.0, help="sim seconds to simulate")
-    ap.add_argument("--faults", nargs="+", default=["left:p:0.5", "left:p:0.25", "left:p:0", "left:l:20"])
+    ap.add_argument("--faults", nargs="+", default=["left proportional 0.5", "left proportional 0.25",
+                                                    "left proportional 0", "left limiting 20"])
     ap.add_argument("--modes", nargs="+", default=["traditional", "rbf_ftc"])
     args = ap.parse_args(argv)
     vessel = load_vessel_config()
     try:
         run = load_run(args.run)
         path = run.reference_path()
-        faults = [parse_fault(f, vessel.thrusters) for f in args.faults]
-    except (ReportError, FaultError, ValueError) as exc:
+        recorded = run.section("fault_injector")
+        schedule = recorded.get("schedule") or []
+        trigger = parse_entry(schedule[0], vessel.thrusters).trigger if schedule else None
+        if run.chart is None or trigger is None or trigger.variable not in ("x", "y"):
+            raise ReportError(f"{args.run} needs a /map and an x/y-triggered fault schedule")
+        configs = [FaultInjectorConfig(schedule=(f"{text} {trigger}",),
+                                       activation_delay=float(recorded.get("activation_delay", 0.5)))
+                   for text in args.faults]
+        for c in configs:
+            c.validate().injector(vessel.thrusters)  # a bad fault text is refused before any run
+    except (ReportError, ConfigError) as exc:
         print(f"s5_fault_sensitivity.py: {exc}", file=sys.stderr)
         return 2
-    schedule = run.section("fault_injector").get("schedule") or []
-    try:
-        scheduled = parse_entry(schedule[0], vessel.thrusters) if schedule else None
-    except ConfigError:
-        scheduled = None
-    if run.chart is None or scheduled is None or scheduled.trigger.variable not in ("x", "y"):
-        print(f"s5_fault_sensitivity.py: {args.run} needs a /map and an x/y-triggered schedule", file=sys.stderr)
-        return 2
-    where = scheduled.trigger
-
-    def trigger(t, s):
-        return where.holds({"x": s[0], "y": s[1]})
     i0 = min(int(np.searchsorted(run.odom[:, 0], args.start)), len(run.odom) - 1)
     t0, x0 = float(run.odom[i0, 0]), run.odom[i0, 1:7]
-    print(f"start t = {t0:.1f} s at ({x0[0]:.1f}, {x0[1]:.1f}) m; fault when {where.variable} {where.operator} {where.threshold:g} m; "
+    print(f"start t = {t0:.1f} s at ({x0[0]:.1f}, {x0[1]:.1f}) m; fault when {trigger} m; "
           f"{args.duration:g} s simulated; hull radius {vessel.hull.radius} m")
-    print(f"{'mode':12s} {'fault':14s} {'onset t s':>9s} {'max|e_ct| after m':>17s} {'min clearance m':>15s} "
+    print(f"{'mode':12s} {'fault':22s} {'onset t s':>9s} {'max|e_ct| after m':>17s} {'min clearance m':>15s} "
           f"{'contacts':>8s} {'progress after m':>16s} {'wall s':>6s}")
     for mode in args.modes:
-        for text, fault in zip(args.faults, faults):
+        for text, config in zip(args.faults, configs):
             controller = TrackingController(vessel, ControllerConfig(mode=mode))
             controller.set_path(path)
             plant = PlantSimulator(vessel, x0, start_time=t0, occupancy=run.chart)
             wall = time.monotonic()
-            log = run_closed_loop(controller, plant, args.duration, 0.1, FaultEvent(fault, trigger))
+            log = run_closed_loop(controller, plant, args.duration, 0.1, config.injector(vessel.thrusters))
             wall = time.monotonic() - wall
             ct, _, progress = path_errors(log.state[:, :2], log.state[:, 2], path)
             after = log.t >= log.fault_time if log.fault_time is not None else np.zeros(len(log.t), bool)
@@ -94,7 +82,7 @@ def main(argv=None) -> int:
             onset = f"{log.fault_time:.1f}" if log.fault_time is not None else "-"
             worst = f"{np.abs(ct[after]).max():.2f}" if after.any() else "-"
             moved = f"{progress[-1] - progress[after][0]:.0f}" if after.any() else "-"
-            print(f"{mode:12s} {text:14s} {onset:>9s} {worst:>17s} {clearance.min():15.2f} "
+            print(f"{mode:12s} {text:22s} {onset:>9s} {worst:>17s} {clearance.min():15.2f} "
                   f"{plant.collision_count:8d} {moved:>16s} {wall:6.0f}")
     return 0
 

@@ -1,4 +1,4 @@
-"""Fault schedule of the fault injector (issue 6 §1; SPEC §6-7): which thruster fault starts when.
+"""Fault schedule of the fault injector (SPEC §6-7): which thruster fault starts when.
 
 One entry per string, `<thruster> <kind> [<value>] <trigger>`, case-insensitive:
 
@@ -23,6 +23,7 @@ from typing import Sequence
 from usv_core.errors import ConfigError
 from usv_core.faults import FaultError, FaultKind, FaultState, Thruster, ThrusterFault
 from usv_core.limits import MAX_COORDINATE
+from usv_core.params import check_params, param
 from usv_core.vessel import ThrusterParams
 
 TRIGGER_VARIABLES = ("t", "x", "y", "distance")
@@ -91,17 +92,46 @@ def parse_schedule(entries: Sequence[str], thrusters: ThrusterParams, name: str 
     return [parse_entry(e, thrusters, f"{name}[{i}]") for i, e in enumerate(entries)]
 
 
-class FaultInjector:
-    """The active faults: a schedule fired by odometry samples, plus manual changes."""
+@dataclasses.dataclass(frozen=True)
+class FaultInjectorConfig:
+    """What the fault injector injects and when it takes effect (the node's and the core loop's)."""
 
-    def __init__(self, schedule: Sequence[ScheduledFault] = ()):
+    schedule: tuple[str, ...] = param(
+        (), "Scheduled faults, one per string: '<left|right> <proportional|limiting|none> [value] "
+        "<t|x|y|distance><>=|<=><number>', e.g. 'right proportional 0.5 x>=75'")
+    activation_delay: float = param(
+        0.5, "Sim time between deciding a fault and its effect (the FaultStatus stamp), so every "
+        "node applies it from the same control period", unit="s", lo=0.0, hi=60.0)
+
+    def validate(self) -> "FaultInjectorConfig":
+        check_params(self, ConfigError)
+        return self
+
+    def injector(self, thrusters: ThrusterParams) -> "FaultInjector":
+        """A FaultInjector with this schedule (ConfigError naming a bad entry)."""
+        return FaultInjector(parse_schedule(self.schedule, thrusters),
+                             int(round(self.activation_delay * 1e9)))
+
+
+class FaultInjector:
+    """The active faults: a schedule fired by odometry samples, plus manual changes; each change
+    is announced for its decision time + the activation delay (usv_core.faults.FaultTimeline)."""
+
+    def __init__(self, schedule: Sequence[ScheduledFault] = (), activation_delay_ns: int = 0):
         self.schedule = list(schedule)
+        self.activation_delay_ns = int(activation_delay_ns)
         self.fired: list[bool] = [False] * len(self.schedule)
         self.state = FaultState()
         self.distance = 0.0  # m travelled (sum of odometry steps)
         self._last_xy: tuple[float, float] | None = None
 
-    def apply(self, fault: ThrusterFault) -> bool:
+    def announcement(self, decided_ns: int | None) -> tuple[int, FaultState]:
+        """(activation time ns, faults) announcing the current faults decided at sim time
+        decided_ns: decided_ns + the activation delay, or 0 ("from the next period on") when
+        nothing has been decided on odometry yet (decided_ns None)."""
+        return (0 if decided_ns is None else decided_ns + self.activation_delay_ns), self.state
+
+    def set_fault(self, fault: ThrusterFault) -> bool:
         """Set (or with kind NONE clear) one thruster's fault; True if the state changed."""
         new = self.state.with_fault(fault)
         changed = new != self.state
@@ -128,6 +158,6 @@ class FaultInjector:
         for i, entry in enumerate(self.schedule):
             if not self.fired[i] and entry.trigger.holds(values):
                 self.fired[i] = True
-                self.apply(entry.fault)
+                self.set_fault(entry.fault)
                 fired.append(entry)
         return fired

@@ -43,6 +43,15 @@ class ThrusterFault:
     effectiveness: float = 1.0   # lambda, for PROPORTIONAL
     max_thrust: float = math.inf  # N, for LIMITING
 
+    def describe(self) -> str:
+        """'left proportional lambda = 0.5', 'right limiting T_max = 50 N' or 'left healthy'."""
+        name = self.thruster.name.lower()
+        if self.kind is FaultKind.PROPORTIONAL:
+            return f"{name} proportional lambda = {self.effectiveness:g}"
+        if self.kind is FaultKind.LIMITING:
+            return f"{name} limiting T_max = {self.max_thrust:g} N"
+        return f"{name} healthy"
+
     @classmethod
     def validated(cls, thruster: int, kind: int, effectiveness: float, max_thrust: float,
                   thrusters: ThrusterParams) -> "ThrusterFault":
@@ -86,6 +95,10 @@ class FaultState:
     def __getitem__(self, thruster: Thruster) -> ThrusterFault | None:
         return self.left if Thruster(thruster) is Thruster.LEFT else self.right
 
+    def describe(self) -> str:
+        """'left proportional lambda = 0.5, right limiting T_max = 50 N', or 'healthy'."""
+        return ", ".join(f.describe() for f in self.faults) or "healthy"
+
     def effectiveness(self) -> np.ndarray:
         """[lambda_l, lambda_r]: 1 for a healthy or limiting-fault thruster (eq. 30)."""
         return np.array([f.effectiveness if f is not None and f.kind is FaultKind.PROPORTIONAL else 1.0
@@ -104,7 +117,7 @@ class FaultState:
                 lo[i] = max(lo[i], -f.max_thrust)
         return lo, hi
 
-    def apply(self, commanded, thrusters: ThrusterParams) -> np.ndarray:
+    def delivered(self, commanded, thrusters: ThrusterParams) -> np.ndarray:
         """What the thrusters really deliver for `commanded` [T_l, T_r] (N): healthy saturation,
         then the limiting cap, then the proportional loss."""
         lo, hi = self.bounds(thrusters)

@@ -5,7 +5,7 @@ period and integrates the REAL-plant 3-DOF model with classical RK4 at `integrat
 more (the period is split into n = ceil(period * rate) equal sub-steps):
 
 1. thruster model: healthy saturation [min_thrust, max_thrust], then the active faults
-   (FaultState.apply: limiting cap, proportional loss) give the delivered thrust;
+   (FaultState.delivered: limiting cap, proportional loss) give the delivered thrust;
 2. disturbance: the paper's tau_w(t) (SPEC §4) evaluated at the RK4 stage times, or zero;
 3. collision check: the hull circle (radius `hull.radius`) against the occupancy map at the start
    and at every sub-step; a collision *event* is a transition from free to overlapping.
@@ -23,10 +23,35 @@ from usv_core.dynamics import STATE_NAMES, paper_disturbance, rk4_step_disturbed
 from usv_core.errors import ConfigError, UsvError
 from usv_core.faults import FaultState
 from usv_core.maps.occupancy import OccupancyMap
+from usv_core.params import check_params, param
 from usv_core.vessel import VesselConfig
 
-#: The internal integration rate may not be lower than this (issue 2 §4).
+#: The internal integration rate may not be lower than this.
 MIN_INTEGRATION_RATE_HZ = 100.0
+
+
+@dataclasses.dataclass(frozen=True)
+class PlantConfig:
+    """The simulated vessel's run settings (the plant_simulator node's and the core loop's)."""
+
+    initial_state: tuple[float, ...] = param(
+        (0.0,) * 6, "Initial [x, y, psi, u, v, r]", unit="m, m, rad, m/s, m/s, rad/s", length=6)
+    disturbance_enabled: bool = param(True, "Apply the paper's disturbance tau_w(t) (SPEC §4)")
+    control_period: float = param(0.1, "One control period (the lock-step period)", unit="s",
+                                  lo=1e-3, hi=10.0)
+    integration_rate: float = param(MIN_INTEGRATION_RATE_HZ, "Minimum internal RK4 rate",
+                                    unit="Hz", lo=MIN_INTEGRATION_RATE_HZ, hi=1e5)
+
+    def validate(self) -> "PlantConfig":
+        check_params(self, ConfigError)
+        return self
+
+    def simulator(self, vessel: "VesselConfig", *, start_time: float = 0.0,
+                  occupancy: OccupancyMap | None = None) -> "PlantSimulator":
+        """A PlantSimulator with these settings."""
+        return PlantSimulator(vessel, self.initial_state, integration_rate=self.integration_rate,
+                              disturbance_enabled=self.disturbance_enabled, start_time=start_time,
+                              occupancy=occupancy)
 
 
 class CommandError(UsvError, ValueError):
@@ -152,10 +177,6 @@ class PlantSimulator:
         if occupancy is not None:
             self._in_collision = bool(self._hull_clearance(self._state[None, :2])[0] < 0.0)
 
-    def delivered_thrust(self, command) -> np.ndarray:
-        """[T_l, T_r] (N) the thrusters deliver for `command`: saturation, then the faults."""
-        return self._faults.apply(self.validated_command(command), self._vessel.thrusters)
-
     @staticmethod
     def validated_command(command) -> np.ndarray:
         """`command` as two finite thrusts [T_l, T_r] (N); CommandError otherwise."""
@@ -186,7 +207,7 @@ class PlantSimulator:
         """
         commanded = self.validated_command(command)
         period = validate_period(control_period)
-        delivered = self._faults.apply(commanded, self._vessel.thrusters)
+        delivered = self._faults.delivered(commanded, self._vessel.thrusters)
         tau = thrust_to_tau(delivered, self._vessel.thrusters)
         n = self.substeps_for(period)
         h = period / n

@@ -7,10 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from usv_core.control.closed_loop import FaultEvent, at_x, run_closed_loop
+from usv_core.control.closed_loop import run_closed_loop
+from usv_core.fault_schedule import FaultInjectorConfig
 from usv_core.control.controller import (ControllerConfig, ControllerError, Fallback,
                                          TrackingController)
-from usv_core.control.mpc import MPCSolution
+from usv_core.control.mpc import MPCConfig, MPCSolution
+from usv_core.control.rbf import RBFConfig
 from usv_core.control.reference import PolylinePath, ReferenceConfig, StraightLine
 from usv_core.faults import FaultKind, FaultState, Thruster, ThrusterFault
 from usv_core.metrics import path_errors, tracking_metrics
@@ -22,6 +24,11 @@ LINE = StraightLine([0.0, 0.0], 0.0)
 ON_LINE = np.array([0.0, 0.0, 0.0, 0.8, 0.0, 0.0])
 HALF_RIGHT = ThrusterFault(Thruster.RIGHT, FaultKind.PROPORTIONAL, effectiveness=0.5)
 LIMIT_RIGHT = ThrusterFault(Thruster.RIGHT, FaultKind.LIMITING, max_thrust=50.0)
+
+
+def injector(entry: str):
+    """The fault injector of one schedule entry (the node's default activation delay)."""
+    return FaultInjectorConfig(schedule=(entry,)).injector(VESSEL.thrusters)
 
 
 def controller(mode: str, speed: float = 0.8) -> TrackingController:
@@ -64,7 +71,7 @@ def test_limiting_fault_strategy_never_commands_above_the_limit():
     for mode in ("traditional", "rbf_ftc"):
         plant = PlantSimulator(VESSEL, [0, 0.5, 0, 1.0, 0, 0])
         logs[mode] = run_closed_loop(controller(mode, speed=1.0), plant, 40.0,
-                                     fault_event=FaultEvent(LIMIT_RIGHT, at_x(10.0)))
+                                     injector=injector("right limiting 50 x>=10"))
     for mode, log in logs.items():
         assert log.fault_time is not None
     after = logs["rbf_ftc"].t >= logs["rbf_ftc"].fault_time
@@ -80,7 +87,7 @@ def test_closed_loop_converges_to_the_line_and_holds_it_through_the_fault():
     for mode in ("traditional", "rbf_ftc"):
         plant = PlantSimulator(VESSEL, [0, 5, 0, 0.5, 0, 0])  # with the paper's disturbance
         log = run_closed_loop(controller(mode), plant, 100.0,
-                              fault_event=FaultEvent(HALF_RIGHT, at_x(40.0)))
+                              injector=injector("right proportional 0.5 x>=40"))
         results[mode] = tracking_metrics(log.t, log.state[:, :2], log.state[:, 2], LINE,
                                          log.fault_time, before_start=25.0)
         assert all(o.ok for o in log.outputs)
@@ -167,7 +174,8 @@ def test_solver_failure_uses_the_shifted_plan_then_zero_thrust():
 @pytest.mark.parametrize("change, match", [
     ({"mode": "pid"}, "mode"),
     ({"max_fallback_steps": 25}, "max_fallback_steps"),
-    ({"max_transition_dt": 0.0}, "max_transition_dt"),
+    ({"rbf": RBFConfig(max_transition_dt=0.0)}, "rbf.max_transition_dt"),
+    ({"mpc": MPCConfig(horizon=0)}, "mpc.horizon"),
 ])
 def test_invalid_configuration_is_refused(change, match):
     with pytest.raises(ControllerError, match=match):

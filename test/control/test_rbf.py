@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from usv_core.control.model import NominalModel
-from usv_core.control.rbf import RBFConfig, RBFError, RBFNetwork, config_from_values
+from usv_core.control.rbf import RBFConfig, RBFError, RBFNetwork
+from usv_core.params import load_config
 from usv_core.faults import FaultKind, FaultState, Thruster, ThrusterFault
 from usv_core.plant import PlantSimulator
 from usv_core.vessel import load_vessel_config
@@ -146,4 +147,4 @@ def test_explicit_centres_are_used():
 ])
 def test_invalid_configuration_is_refused_naming_the_field(values, field):
     with pytest.raises(RBFError, match=field):
-        config_from_values(values)
+        load_config(RBFConfig, values, RBFError)

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from usv_core.control.reference import (PolylinePath, ReferenceConfig, ReferenceError,
+from usv_core.control.reference import (PolylinePath, ReferenceConfig, ReferencePathError,
                                         ReferenceGenerator, StraightLine, wrap_angle)
 
 
@@ -83,8 +83,9 @@ def test_wrap_angle_range():
     (lambda: PolylinePath([[0, 0], [1, math.nan]]), "finite"),
     (lambda: PolylinePath([0, 1, 2]), r"\(n, 2\)"),
     (lambda: ReferenceGenerator(StraightLine([0, 0], 0), ReferenceConfig(cruise_speed=0.0)), "cruise_speed"),
-    (lambda: ReferenceGenerator(StraightLine([0, 0], 0), ReferenceConfig(look_ahead=-1.0)), "look_ahead"),
+    (lambda: ReferenceGenerator(StraightLine([0, 0], 0), ReferenceConfig(stop_decel=0.0)), "stop_decel"),
+    (lambda: ReferenceGenerator(StraightLine([0, 0], 0), ReferenceConfig(source="spline")), "source"),
 ])
 def test_invalid_references_are_refused(make, match):
-    with pytest.raises(ReferenceError, match=match):
+    with pytest.raises(ReferencePathError, match=match):
         make()

@@ -83,10 +83,10 @@ def test_time_distance_and_decreasing_triggers():
 def test_manual_changes_and_clearing():
     inj = FaultInjector()
     f = ThrusterFault(Thruster.LEFT, FaultKind.PROPORTIONAL, effectiveness=0.7)
-    assert inj.apply(f) and not inj.apply(f)  # no change the second time
-    assert inj.apply(ThrusterFault(Thruster.LEFT, FaultKind.NONE))
+    assert inj.set_fault(f) and not inj.set_fault(f)  # no change the second time
+    assert inj.set_fault(ThrusterFault(Thruster.LEFT, FaultKind.NONE))
     assert inj.state.faults == []
-    inj.apply(f)
+    inj.set_fault(f)
     assert inj.clear_all() and not inj.clear_all()
 
 

@@ -195,7 +195,7 @@ def test_fault_messages_set_the_strategy_and_invalid_ones_are_rejected(harness):
                                 effectiveness=0.5)]
     msg.header.stamp.nanosec = 200_000_000  # announced for the step at t = 0.2 s
     h.fault_pub.publish(msg)
-    assert h.spin_until(lambda: h.ctrl.fault_timeline.pending)
+    assert h.spin_until(lambda: h.ctrl.fault_input.timeline.pending)
     h.odom(100_000_000)
     assert h.answered(1)
     assert h.ctrl.core.faults.right is None      # not yet due
@@ -211,8 +211,8 @@ def test_fault_messages_set_the_strategy_and_invalid_ones_are_rejected(harness):
     assert h.answered(3)
     assert h.ctrl.core.faults.right is not None and h.ctrl.core.faults.left is None  # kept
     h.fault_pub.publish(FaultStatus())  # healthy again, from now on
-    assert h.spin_until(lambda: len(h.ctrl.fault_timeline.pending) == 1
-                        and h.ctrl.fault_timeline.pending[0][0] == 0)
+    assert h.spin_until(lambda: len(h.ctrl.fault_input.timeline.pending) == 1
+                        and h.ctrl.fault_input.timeline.pending[0][0] == 0)
     h.odom(400_000_000)
     assert h.answered(4)
     assert h.ctrl.core.faults.right is None

@@ -147,7 +147,7 @@ def test_faults_on_usv_fault_shape_the_delivered_thrust(harness):
     status.faults = [ThrusterFault(thruster=ThrusterFault.RIGHT, kind=ThrusterFault.PROPORTIONAL, effectiveness=0.5),
                      ThrusterFault(thruster=ThrusterFault.LEFT, kind=ThrusterFault.LIMITING, max_thrust=40.0)]
     fault_pub.publish(status)  # stamp 0: from the next period on
-    assert h.spin_until(lambda: h.plant.fault_timeline.pending and len(h.odom) >= 1)
+    assert h.spin_until(lambda: h.plant.fault_input.timeline.pending and len(h.odom) >= 1)
     h.command(0, 90.0, 90.0)
     assert h.spin_until(lambda: len(h.actual) == 1)
     assert (h.actual[0].left, h.actual[0].right) == (40.0, 45.0)
@@ -157,12 +157,12 @@ def test_faults_on_usv_fault_shape_the_delivered_thrust(harness):
     bad.faults = [ThrusterFault(thruster=ThrusterFault.RIGHT, kind=ThrusterFault.PROPORTIONAL, effectiveness=1.5)]
     fault_pub.publish(bad)
     h.spin_until(lambda: False, timeout=0.3)
-    assert len(h.plant.fault_timeline.state_at(h.plant.plant.time_ns).faults) == 2
+    assert len(h.plant.fault_input.timeline.state_at(h.plant.plant.time_ns).faults) == 2
     # announced for a later period: healthy from t = 0.3 s, not before
     healthy = FaultStatus()
     healthy.header.stamp.nanosec = 3 * PERIOD_NS
     fault_pub.publish(healthy)
-    assert h.spin_until(lambda: h.plant.fault_timeline.pending[-1][0] == 3 * PERIOD_NS)
+    assert h.spin_until(lambda: h.plant.fault_input.timeline.pending[-1][0] == 3 * PERIOD_NS)
     for k in (1, 2, 3):
         h.command(k * PERIOD_NS, 90.0, 90.0)
         assert h.spin_until(lambda: len(h.actual) == k + 1)
@@ -189,7 +189,7 @@ def test_collisions_against_the_map_are_reported(harness):
     assert h.collision[-1].collision_count == 1
 
 
-@pytest.mark.parametrize("harness", [dict(mode="realtime", rate_factor=10.0, command_timeout=5.0)], indirect=True)
+@pytest.mark.parametrize("harness", [dict(timing="realtime", rate_factor=10.0, command_timeout=5.0)], indirect=True)
 def test_realtime_mode_advances_on_its_own_with_the_latest_command(harness):
     h = harness
     assert h.spin_until(lambda: len(h.odom) >= 1)
@@ -207,7 +207,7 @@ def test_realtime_mode_advances_on_its_own_with_the_latest_command(harness):
     (dict(integration_rate=10.0), "integration_rate"),
     (dict(initial_state=[0.0, 0.0, math.nan, 0.0, 0.0, 0.0]), "initial_state"),
     (dict(initial_state=[0.0, 0.0]), "initial_state"),
-    (dict(mode="fast"), "mode"),
+    (dict(timing="fast"), "timing"),
     (dict(command_timeout=0.0), "command_timeout"),
 ])
 def test_invalid_parameters_are_refused_at_start_naming_the_parameter(ros_context, params, name):

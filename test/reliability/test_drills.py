@@ -149,7 +149,7 @@ def graph(ros_context, ros_env, tmp_path):
 
 def start_tracking_graph(g: Graph, bag: Path, max_sim_time: float, realtime: bool = False):
     """recorder, plant, controller as run_scenario.sh starts them for S3 (lock-step by default)."""
-    plant_mode = ["-p", "mode:=realtime"] if realtime else []
+    plant_mode = ["-p", "timing:=realtime"] if realtime else []
     ctrl_mode = ["-p", "timing:=realtime"] if realtime else []
     g.start("recorder", *s3_args("usv_sim_pkg", "recorder", "-p", f"output:={bag}", "-p", "discovery_period:=0.1"))
     g.start("plant", *s3_args("usv_sim_pkg", "plant_simulator", "-p", f"max_sim_time:={max_sim_time}",

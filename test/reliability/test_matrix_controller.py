@@ -187,7 +187,7 @@ class TestFault:
 
     @pytest.mark.parametrize("case, faults, text", FAULT_CASES, ids=ids(FAULT_CASES))
     def test_message_fault_refused_keeps_the_previous_faults(self, line, case, faults, text):
-        core = lambda: line.ctrl.fault_timeline.state_at(2 ** 62)  # noqa: E731 - what the next step uses
+        core = lambda: line.ctrl.fault_input.timeline.state_at(2 ** 62)  # noqa: E731 - what the next step uses
         apply_good_faults(line, core)
         before = core()
         since = line.mark()
@@ -200,7 +200,7 @@ class TestFault:
 
     def test_message_fault_unused_field_is_ignored(self, line):
         """A limiting fault's effectiveness (and a proportional one's max_thrust) is not read."""
-        core = lambda: line.ctrl.fault_timeline.state_at(2 ** 62)  # noqa: E731 - what the next step uses
+        core = lambda: line.ctrl.fault_input.timeline.state_at(2 ** 62)  # noqa: E731 - what the next step uses
         publish_faults(line, [fault(kind=ThrusterFault.LIMITING, max_thrust=40.0, effectiveness=math.nan),
                               fault(ThrusterFault.LEFT, effectiveness=0.7, max_thrust=math.inf)])
         assert line.spin_until(lambda: core().right is not None and core().right.max_thrust == 40.0

@@ -112,7 +112,7 @@ def test_message_thrust_cmd_huge_negative_is_saturated(plant):
 # --- /usv/fault -------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("case, faults, text", FAULT_CASES, ids=ids(FAULT_CASES))
 def test_message_fault_refused_keeps_the_previous_faults(plant, case, faults, text):
-    current = lambda: plant.plant.fault_timeline.state_at(plant.plant.plant.time_ns)  # noqa: E731 - the next period's
+    current = lambda: plant.plant.fault_input.timeline.state_at(plant.plant.plant.time_ns)  # noqa: E731 - the next period's
     publish_faults(plant, GOOD_FAULT)
     assert plant.spin_until(lambda: current().left is not None and current().left.max_thrust == 60.0)
     before = current()
@@ -128,7 +128,7 @@ def test_message_fault_refused_keeps_the_previous_faults(plant, case, faults, te
 
 
 def test_message_fault_unused_field_is_ignored(plant):
-    current = lambda: plant.plant.fault_timeline.state_at(plant.plant.plant.time_ns)  # noqa: E731 - the next period's
+    current = lambda: plant.plant.fault_input.timeline.state_at(plant.plant.plant.time_ns)  # noqa: E731 - the next period's
     publish_faults(plant, [fault(kind=ThrusterFault.LIMITING, max_thrust=40.0, effectiveness=math.nan),
                            fault(ThrusterFault.LEFT, effectiveness=0.5, max_thrust=math.inf)])
     assert plant.spin_until(lambda: current().right is not None and current().left is not None)

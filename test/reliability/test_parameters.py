@@ -1,4 +1,4 @@
-"""Parameters of every node, out of range at start and changed at run time (issue 7 §1).
+"""Parameters of every node, out of range at start and changed at run time.
 
 At start: each declared parameter below / above its range, NaN, of the wrong type, not one of
 its choices, of the wrong length, or naming something that does not exist, is refused while the
@@ -8,11 +8,13 @@ At run time (through the node's set_parameters service, as `ros2 param set` does
 parameter of the stack is read-only, so a change is refused with rclpy's "read-only" reason and
 the value stays; use_sim_time (declared by rclpy, so not read-only) is applied where the node
 does not depend on a continuous clock and refused by the recorder and the controller.
-The table below lists every parameter; `test_the_table_lists_every_declared_parameter` fails
-when a node gains a parameter the table does not cover or the table's kind is wrong.
+The table comes from the nodes' own declarations (their config classes' fields, usv_core.params);
+`test_the_table_lists_every_declared_parameter` fails when a node declares a parameter past them
+or a descriptor disagrees with its field.
 """
 from __future__ import annotations
 
+import importlib
 import math
 
 import pytest
@@ -26,74 +28,63 @@ from rclpy.parameter import Parameter
 
 from reliability_harness import module_context, spin_until  # noqa: F401
 from usv_core.errors import UsvError
+from usv_core.params import param_fields
 from usv_core.recording.metadata import qos_dict
 from usv_core.recording.writer import BagWriter
 
-#: node -> parameter -> kind: <type>[-range][-choice] or doubles:<length> (0 = any length).
-PARAMETERS = {
-    "map_loader": {
-        "map_url": "str", "enc_resolution": "double-range", "enc_safety_depth": "double-range",
-        "enc_point_obstacle_radius": "double-range", "enc_line_obstacle_width": "double-range",
-        "enc_window": "doubles:4", "vessel_config": "str", "publish_inflated": "bool",
-        "hull_radius": "double-range", "safety_margin": "double-range",
-    },
-    "planner": {
-        "default_planner": "str-choice", "default_max_iterations": "int-range",
-        "max_iterations_cap": "int-range", "default_time_limit": "double-range",
-        "max_time_limit": "double-range", "default_goal_radius": "double-range", "default_seed": "int-range",
-        "cruise_speed": "double-range", "check_step": "double-range", "max_step": "double-range",
-        "goal_bias": "double-range", "near_radius_scale": "double-range", "stop_at_first_solution": "bool",
-        "omega1": "double-range", "omega2": "double-range", "omega3": "double-range", "stop_at_goal": "bool",
-        "bias_ratio": "int-range", "beacon_radius": "double-range", "bias_constant": "double-range",
-        "beacon_samples": "int-range", "feasible_point_attempts": "int-range", "tree_growth": "str-choice",
-        "path_sample_period": "double-range", "tree_marker_max_edges": "int-range", "vessel_config": "str",
-    },
-    "controller": {
-        "mode": "str-choice", "mpc.weights.cross_track": "double-range",
-        "mpc.weights.along_track": "double-range", "mpc.weights.heading": "double-range",
-        "mpc.weights.surge": "double-range", "mpc.weights.sway": "double-range",
-        "mpc.weights.yaw_rate": "double-range", "mpc.weights.thrust": "double-range",
-        "mpc.weights.thrust_rate": "double-range", "mpc.weights.terminal_factor": "double-range",
-        "mpc.horizon": "int-range", "mpc.dt": "double-range", "reference.look_ahead": "double-range",
-        "mpc.solver": "str-choice", "mpc.qpsol": "str-choice", "mpc.max_iter": "int-range",
-        "mpc.tol": "double-range", "mpc.abs_eps": "double-range", "rbf.num_centres": "int-range",
-        "rbf.width": "double-range", "rbf.feature_low": "doubles:5", "rbf.feature_high": "doubles:5",
-        "rbf.centres": "doubles:120", "rbf.seed": "int-range", "rbf.rule": "str-choice",
-        "rbf.learning_rate": "double-range", "rbf.forgetting": "double-range",
-        "rbf.initial_covariance": "double-range", "rbf.max_covariance_trace": "double-range",
-        "rbf.buffer_size": "int-range", "reference.cruise_speed": "double-range",
-        "reference.stop_decel": "double-range", "reference.goal_radius": "double-range",
-        "max_fallback_steps": "int-range", "rbf.max_transition_dt": "double-range", "rbf.train": "bool",
-        "vessel_config": "str", "timing": "str-choice", "control_rate": "double-range",
-        "odom_timeout": "double-range", "min_subscribers": "int-range", "wait_for_reference": "bool",
-        "reference.source": "str-choice", "reference.line_origin": "doubles:2",
-        "reference.line_heading": "double-range",
-    },
-    "plant_simulator": {
-        "mode": "str-choice", "vessel_config": "str", "disturbance_enabled": "bool",
-        "initial_state": "doubles:6", "control_period": "double-range", "integration_rate": "double-range",
-        "command_timeout": "double-range", "first_command_timeout": "double-range",
-        "odom_republish_period": "double-range", "rate_factor": "double-range", "max_sim_time": "double-range",
-    },
-    "fault_injector": {"vessel_config": "str", "schedule": "strs", "activation_delay": "double-range"},
-    "recorder": {
-        "output": "str", "topics": "strs", "discovery_period": "double-range", "flush_period": "double-range",
-        "compression": "str-choice", "queue_depth": "int-range",
-    },
-    "bag_player": {
-        "bag": "str", "rate": "double-range", "topics": "strs", "loop": "bool", "publish_clock": "bool",
-        "start_delay": "double-range", "tick_period": "double-range",
-    },
+#: The node modules; each declares its parameters from its PARAMETERS ((config class, prefix), ...).
+NODE_MODULES = {
+    "map_loader": "usv_planner_pkg.map_loader_node", "planner": "usv_planner_pkg.planner_node",
+    "controller": "usv_control_pkg.controller_node", "plant_simulator": "usv_sim_pkg.plant_simulator_node",
+    "fault_injector": "usv_sim_pkg.fault_injector_node", "recorder": "usv_sim_pkg.recorder_node",
+    "bag_player": "usv_sim_pkg.bag_player_node",
 }
+#: The planner's parameters, until its node declares them from its config classes.
+PLANNER = {
+    "default_planner": "str-choice", "default_max_iterations": "int-range",
+    "max_iterations_cap": "int-range", "default_time_limit": "double-range",
+    "max_time_limit": "double-range", "default_goal_radius": "double-range", "default_seed": "int-range",
+    "cruise_speed": "double-range", "check_step": "double-range", "max_step": "double-range",
+    "goal_bias": "double-range", "near_radius_scale": "double-range", "stop_at_first_solution": "bool",
+    "omega1": "double-range", "omega2": "double-range", "omega3": "double-range", "stop_at_goal": "bool",
+    "bias_ratio": "int-range", "beacon_radius": "double-range", "bias_constant": "double-range",
+    "beacon_samples": "int-range", "feasible_point_attempts": "int-range", "tree_growth": "str-choice",
+    "path_sample_period": "double-range", "tree_marker_max_edges": "int-range", "vessel_config": "str",
+}
+
+
+def kind_of(p) -> str:
+    """The test kind of a declared field: <type>[-range][-choice] or doubles:<length> (0 = any)."""
+    s = p.spec
+    if p.kind in ("float", "int"):
+        return ("double" if p.kind == "float" else "int") + ("-range" if s.lo is not None or s.hi is not None else "")
+    if p.kind == "str":
+        return "str-choice" if s.choices else "str"
+    if p.kind == "floats":
+        return f"doubles:{s.length or 0}"
+    return p.kind
+
+
+def node_parameters(node: str) -> dict[str, str]:
+    module = importlib.import_module(NODE_MODULES[node])
+    if not hasattr(module, "PARAMETERS"):
+        return PLANNER
+    return {p.name: kind_of(p) for cls, prefix in module.PARAMETERS for p in param_fields(cls, prefix)}
+
+
+#: node -> parameter -> kind, from the nodes' own declarations (usv_core.params fields).
+PARAMETERS = {node: node_parameters(node) for node in NODE_MODULES}
 #: Start-time values that are well-typed but name something wrong: (node, parameter) -> (value, text).
 SEMANTIC = {
     ("map_loader", "map_url"): ("/nonexistent/chart.yaml", "does not exist"),
     ("map_loader", "vessel_config"): ("/nonexistent/vessel.yaml", "vessel"),
+    ("map_loader", "enc_window"): ([50.0, -150.0, 60.0], "enc_window"),
     ("planner", "vessel_config"): ("/nonexistent/vessel.yaml", "vessel"),
     ("planner", "cruise_speed"): (5.0, "cruise_speed"),
     ("controller", "vessel_config"): ("/nonexistent/vessel.yaml", "vessel"),
     ("controller", "max_fallback_steps"): (25, "max_fallback_steps"),
     ("controller", "rbf.feature_high"): ([-1.0, 0.4, 0.4, 100.0, 100.0], "feature_high"),
+    ("controller", "rbf.centres"): ([0.5] * 7, "centres"),
     ("plant_simulator", "vessel_config"): ("/nonexistent/vessel.yaml", "vessel"),
     ("fault_injector", "vessel_config"): ("/nonexistent/vessel.yaml", "vessel"),
     ("fault_injector", "schedule"): (["left explode 1 t>=1"], "schedule[0]"),
@@ -111,7 +102,7 @@ def _kinds(kind: str) -> list[str]:
     base = kind.split(":")[0]
     return {"double-range": ["below", "above", "nan", "type"], "int-range": ["below", "above", "type"],
             "bool": ["type"], "str": ["type"], "str-choice": ["choice", "type"], "strs": ["type"],
-            "doubles": ["type", "nan", "length"]}[base]
+            "doubles": ["type", "nan"] + (["length"] if kind != "doubles:0" else [])}[base]
 
 
 START_CASES = [(node, name, k) for node, params in PARAMETERS.items() for name, kind in params.items()
@@ -185,7 +176,7 @@ def bad_value(kind_name: str, case: str, desc, default):
         return "bogus"
     if case == "nan":
         if base == "doubles":
-            return [math.nan] + [0.0] * (int(length) - 1)
+            return [math.nan] + [0.0] * (max(int(length), 1) - 1)
         return math.nan
     if case == "length":
         return [0.5] * (int(length) + 1)

@@ -20,6 +20,7 @@ parameters, nothing else.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -31,17 +32,15 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 
 from usv_common.callbacks import guarded
-from usv_common.fault_msgs import faults_of_message
+from usv_common.fault_msgs import FaultInput
 from usv_common.geometry import MessageError, time_to_ns, unit_quaternion_yaw, yaw_to_quaternion
 from usv_common.node_main import run_node
-from usv_common.params import ParamDeclarer, refuse_run_time_changes
+from usv_common.params import declare_config, refuse_run_time_changes, vessel_config_param
 from usv_common.qos import LATCHED, RELIABLE
-from usv_core.control.controller import MODES, ControllerConfig, ControlOutput, TrackingController
-from usv_core.control.mpc import QP_SOLVERS, SOLVERS, MPCConfig, MPCWeights
-from usv_core.control.rbf import RBFConfig
-from usv_core.control.reference import PolylinePath, ReferenceConfig, StraightLine
+from usv_core.control.controller import ControllerConfig, ControlOutput, TrackingController
+from usv_core.control.reference import PolylinePath
 from usv_core.errors import UsvError
-from usv_core.faults import FaultError, FaultTimeline
+from usv_core.params import param
 from usv_core.vessel import load_vessel_config
 from usv_interfaces.msg import ControllerStatus, FaultStatus, ThrusterCommand
 
@@ -66,106 +65,27 @@ def odometry_state(msg: Odometry) -> np.ndarray:
                      msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.angular.z])
 
 
-def declare_config(node: Node) -> tuple[ControllerConfig, dict]:
-    """Declare every controller parameter; return the core configuration and the node's own settings."""
-    p = ParamDeclarer(node)
-    ro = {"read_only": True}
-    d_mpc, d_w, d_rbf, d_ref = MPCConfig(), MPCWeights(), RBFConfig(), ReferenceConfig()
-    mode = p.str("mode", "rbf_ftc", "Controller: traditional MPC, RBF-MPC, RBF-MPC + fault-tolerant "
-                 "strategy", choices=MODES, **ro)
-    weights = MPCWeights(**{
-        name: p.float(f"mpc.weights.{name}", getattr(d_w, name), desc, lo=0.0, hi=1e6, **ro)
-        for name, desc in (
-            ("cross_track", "Cross-track error weight (1/m^2)"),
-            ("along_track", "Along-track error weight (1/m^2)"),
-            ("heading", "Heading error to the LOS direction weight (1/rad^2)"),
-            ("surge", "Surge speed error weight (s^2/m^2)"),
-            ("sway", "Sway speed weight (s^2/m^2)"),
-            ("yaw_rate", "Yaw rate weight (s^2/rad^2)"),
-            ("thrust", "Thrust magnitude weight (1/N^2)"),
-            ("thrust_rate", "Thrust change per step weight (1/N^2)"),
-            ("terminal_factor", "Multiplier of the last stage's state terms (-)"))})
-    mpc = MPCConfig(
-        horizon=p.int("mpc.horizon", d_mpc.horizon, "Prediction horizon N (steps)", lo=1, hi=200, **ro),
-        dt=p.float("mpc.dt", d_mpc.dt, "Prediction step (s)", lo=1e-3, hi=5.0, **ro),
-        look_ahead=p.float("reference.look_ahead", d_ref.look_ahead,
-                           "LOS look-ahead distance of the heading term (m)", lo=0.1, hi=1e3, **ro),
-        solver=p.str("mpc.solver", d_mpc.solver, "NLP solver (gn_rti: one Gauss-Newton QP per step)",
-                     choices=SOLVERS, **ro),
-        qpsol=p.str("mpc.qpsol", d_mpc.qpsol, "QP solver of the Gauss-Newton solvers",
-                    choices=QP_SOLVERS, **ro),
-        max_iter=p.int("mpc.max_iter", d_mpc.max_iter, "Iterations of the converging solvers",
-                       lo=1, hi=1000, **ro),
-        tol=p.float("mpc.tol", d_mpc.tol, "Convergence tolerance of the converging solvers",
-                    lo=1e-12, hi=1.0, **ro),
-        abs_eps=p.float("mpc.abs_eps", d_mpc.abs_eps, "Smoothing of |.| in the drag terms (m/s, rad/s)",
-                        lo=1e-9, hi=1.0, **ro),
-        weights=weights)
-    rbf = RBFConfig(
-        num_centres=p.int("rbf.num_centres", d_rbf.num_centres, "Hidden Gaussian units m", lo=1,
-                          hi=1000, **ro),
-        width=p.float("rbf.width", d_rbf.width, "Gaussian width sigma (normalised feature units)",
-                      lo=1e-3, hi=1e3, **ro),
-        feature_low=tuple(p.floats("rbf.feature_low", list(d_rbf.feature_low),
-                                   "Operating box low corner [u, v, r, T_l, T_r] (m/s, m/s, rad/s, N, N)",
-                                   length=5, **ro)),
-        feature_high=tuple(p.floats("rbf.feature_high", list(d_rbf.feature_high),
-                                    "Operating box high corner [u, v, r, T_l, T_r]", length=5, **ro)),
-        centres=tuple(p.floats("rbf.centres", [], "Explicit centres, m x 5 normalised values "
-                               "flattened row by row (empty = seeded Halton design)", **ro)),
-        seed=p.int("rbf.seed", d_rbf.seed, "Seed of the Halton centre design", lo=0, hi=2 ** 31 - 1, **ro),
-        rule=p.str("rbf.rule", d_rbf.rule, "Training rule", choices=("rls", "gradient"), **ro),
-        learning_rate=p.float("rbf.learning_rate", d_rbf.learning_rate,
-                              "RLS step scale / gradient step (-)", lo=1e-6, hi=10.0, **ro),
-        forgetting=p.float("rbf.forgetting", d_rbf.forgetting, "RLS forgetting factor (-)",
-                           lo=0.5, hi=1.0, **ro),
-        initial_covariance=p.float("rbf.initial_covariance", d_rbf.initial_covariance,
-                                   "RLS initial covariance P0 = p0 I", lo=1e-6, hi=1e9, **ro),
-        max_covariance_trace=p.float("rbf.max_covariance_trace", d_rbf.max_covariance_trace,
-                                     "RLS covariance trace cap (anti wind-up)", lo=1e-6, hi=1e12, **ro),
-        buffer_size=p.int("rbf.buffer_size", d_rbf.buffer_size, "Recent transitions kept",
-                          lo=1, hi=100000, **ro))
-    reference = ReferenceConfig(
-        cruise_speed=p.float("reference.cruise_speed", d_ref.cruise_speed, "Reference speed (m/s)",
-                             lo=0.01, hi=10.0, **ro),
-        look_ahead=mpc.look_ahead,
-        stop_decel=p.float("reference.stop_decel", d_ref.stop_decel,
-                           "Deceleration of the speed profile before a path end (m/s^2)",
-                           lo=1e-3, hi=10.0, **ro),
-        goal_radius=p.float("reference.goal_radius", d_ref.goal_radius,
-                            "Goal reached within this distance of the path end (m)", lo=0.01,
-                            hi=1e3, **ro))
-    config = ControllerConfig(
-        mode=mode, mpc=mpc, rbf=rbf, reference=reference,
-        max_fallback_steps=p.int("max_fallback_steps", 5, "Steps of the shifted previous plan after "
-                                 "a solver failure before zero thrust", lo=0, hi=199, **ro),
-        max_transition_dt=p.float("rbf.max_transition_dt", 1.0, "Longest gap between two control "
-                                  "steps used as a training transition (s)", lo=1e-3, hi=100.0, **ro),
-        train=p.bool("rbf.train", True, "Train the network online", **ro))
-    node_settings = {
-        "vessel_config": p.str("vessel_config", "", "Vessel YAML path (empty = packaged default)", **ro),
-        "timing": p.str("timing", "lockstep", "lockstep: answer each odometry; realtime: timer",
-                        choices=("lockstep", "realtime"), **ro),
-        "control_rate": p.float("control_rate", 10.0, "Real-time mode: control rate (Hz, node clock)",
-                                lo=0.1, hi=1000.0, **ro),
-        "odom_timeout": p.float("odom_timeout", 1.0, "Odometry older than this is stale (s; sim "
-                                "time in realtime mode, wall time in lock-step)", lo=1e-3, hi=3600.0, **ro),
-        "min_subscribers": p.int("min_subscribers", 0, "Answer odometry only once /usv/thrust_cmd, "
-                                 "/controller/status and /controller/prediction each have this many "
-                                 "subscribers (e.g. 1: wait for the recorder; lock-step only)",
-                                 lo=0, hi=100, **ro),
-        "wait_for_reference": p.bool("wait_for_reference", False, "Lock-step: answer odometry only "
-                                     "once a reference is set (the plant republishes its first "
-                                     "odometry meanwhile), so a run starts on the path, not with "
-                                     "zero-thrust steps", **ro),
-        "source": p.str("reference.source", "path", "Reference: /usv/reference_path or a straight line",
-                        choices=("path", "line"), **ro),
-        "line_origin": p.floats("reference.line_origin", [0.0, 0.0], "Straight line: a point [x, y] "
-                                "(m, map)", length=2, **ro),
-        "line_heading": p.float("reference.line_heading", 0.0, "Straight line: direction (rad, map, "
-                                "counter-clockwise from x)", lo=-math.pi * 4, hi=math.pi * 4, **ro),
-    }
-    return config.validate(), node_settings
+@dataclasses.dataclass(frozen=True)
+class ControllerNodeSettings:
+    """The node's own parameters (the controller's are ControllerConfig's)."""
+
+    vessel_config: str = vessel_config_param()
+    timing: str = param("lockstep", "lockstep: answer each odometry; realtime: a timer",
+                        choices=("lockstep", "realtime"))
+    control_rate: float = param(10.0, "Real-time timing: control rate (node clock)", unit="Hz",
+                                lo=0.1, hi=1000.0)
+    odom_timeout: float = param(1.0, "Odometry older than this is stale (sim time in realtime "
+                                "timing, wall time in lock-step)", unit="s", lo=1e-3, hi=3600.0)
+    min_subscribers: int = param(0, "Answer odometry only once /usv/thrust_cmd, /controller/status "
+                                 "and /controller/prediction each have this many subscribers (e.g. "
+                                 "1: wait for the recorder; lock-step only)", lo=0, hi=100)
+    wait_for_reference: bool = param(False, "Lock-step: answer odometry only once a reference is "
+                                     "set (the plant republishes its first odometry meanwhile), so "
+                                     "a run starts on the path, not with zero-thrust steps")
+
+
+#: Everything the node declares: (config class, parameter-name prefix).
+PARAMETERS = ((ControllerConfig, ""), (ControllerNodeSettings, ""))
 
 
 class ControllerNode(Node):
@@ -173,19 +93,21 @@ class ControllerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NAME, **kwargs)
-        config, s = declare_config(self)
+        config = declare_config(self, ControllerConfig).validate()
+        s = declare_config(self, ControllerNodeSettings)
         refuse_run_time_changes(self, ["use_sim_time"], "the control timer and the odometry ages "
                                 "would switch clocks mid-run")
         self.settings = s
-        vessel = load_vessel_config(s["vessel_config"] or None)
+        vessel = load_vessel_config(s.vessel_config or None)
         self.core = TrackingController(vessel, config)
-        self.fault_timeline = FaultTimeline()  # /usv/fault announcements, applied when due
+        self.fault_input = FaultInput(
+            self.get_logger(), vessel.thrusters, self.core.set_faults,
+            " (used by the strategy)" if config.uses_strategy else " (ignored in this mode)")
         self.mode = config.mode
-        self._thrusters = vessel.thrusters
         self._latest_odom = None        # (stamp ns, state, wall ns received, why refused or '')
         self._answered = None           # (stamp ns, ControlOutput) of the last answered odometry
         self.steps = 0
-        self._outputs_ready = s["min_subscribers"] == 0
+        self._outputs_ready = s.min_subscribers == 0
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
 
         self._cmd_pub = self.create_publisher(ThrusterCommand, "/usv/thrust_cmd", RELIABLE)
@@ -193,22 +115,23 @@ class ControllerNode(Node):
         self._pred_pub = self.create_publisher(Path, "/controller/prediction", RELIABLE)
         self.create_subscription(Odometry, "/usv/odom", self._guarded(self._on_odom), RELIABLE)
         self.create_subscription(FaultStatus, "/usv/fault", self._guarded(self._on_fault), LATCHED)
-        if s["source"] == "path":
+        if config.reference.source == "path":
             self.create_subscription(Path, "/usv/reference_path", self._guarded(self._on_path), LATCHED)
         else:
-            self.core.set_path(StraightLine(s["line_origin"], s["line_heading"]))
+            self.core.set_path(config.reference.line())
         # Sim time going back (a bag replayed in a loop, a restarted simulator) starts a new run.
         self._jump_handle = self.get_clock().create_jump_callback(
             JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1), on_clock_change=False),
             post_callback=self._guarded(self._on_time_jump))
-        if s["timing"] == "realtime":
-            self.create_timer(1.0 / s["control_rate"], self._guarded(self._on_control_tick))
+        if s.timing == "realtime":
+            self.create_timer(1.0 / s.control_rate, self._guarded(self._on_control_tick))
         else:
-            self.create_timer(s["odom_timeout"], self._guarded(self._on_watchdog), clock=self._wall)
-        ref = (f"line through {s['line_origin']} heading {s['line_heading']} rad"
-               if s["source"] == "line" else "/usv/reference_path")
+            self.create_timer(s.odom_timeout, self._guarded(self._on_watchdog), clock=self._wall)
+        r = config.reference
+        ref = (f"line through {list(r.line_origin)} heading {r.line_heading} rad"
+               if r.source == "line" else "/usv/reference_path")
         self.get_logger().info(
-            f"{self.mode} controller ({s['timing']}): N = {config.mpc.horizon}, dt = {config.mpc.dt} s, "
+            f"{self.mode} controller ({s.timing}): N = {config.mpc.horizon}, dt = {config.mpc.dt} s, "
             f"solver {config.mpc.solver}/{config.mpc.qpsol}, reference {ref}, cruise "
             f"{config.reference.cruise_speed} m/s"
             + (f", RBF {config.rbf.num_centres} units ({config.rbf.rule})" if config.uses_network else ""))
@@ -225,11 +148,11 @@ class ControllerNode(Node):
         except MessageError as exc:
             state, refused = np.full(6, math.nan), f"odometry refused: {exc}"
         self._latest_odom = (stamp, state, self._wall.now().nanoseconds, refused)
-        if self.settings["timing"] != "lockstep":
+        if self.settings.timing != "lockstep":
             return
         if not self._outputs_subscribed():
             return  # the plant republishes this odometry until it gets an answer
-        if self.settings["wait_for_reference"] and not self.core.has_path:
+        if self.settings.wait_for_reference and not self.core.has_path:
             self.get_logger().info("waiting for a reference path before answering odometry",
                                    throttle_duration_sec=5.0)
             return  # likewise: answered once /usv/reference_path arrives
@@ -260,7 +183,7 @@ class ControllerNode(Node):
         """True once every output has `min_subscribers` subscribers (checked until it holds)."""
         if self._outputs_ready:
             return True
-        need = self.settings["min_subscribers"]
+        need = self.settings.min_subscribers
         counts = [pub.get_subscription_count() for pub in (self._cmd_pub, self._status_pub, self._pred_pub)]
         self._outputs_ready = min(counts) >= need
         if not self._outputs_ready:
@@ -271,24 +194,8 @@ class ControllerNode(Node):
         return self._outputs_ready
 
     def _on_fault(self, msg: FaultStatus) -> None:
-        try:
-            faults = faults_of_message(msg, self._thrusters)
-        except FaultError as exc:
-            self.get_logger().error(f"/usv/fault rejected ({exc.field}): {exc}; keeping the previous faults")
-            return
-        self.fault_timeline.announce(time_to_ns(msg.header.stamp), faults)
-
-    def _apply_due_faults(self, stamp_ns: int) -> None:
-        """The faults announced for the step at `stamp_ns` (usv_core.faults.FaultTimeline): the
-        same control period in which the plant applies them."""
-        faults = self.fault_timeline.state_at(stamp_ns)
-        if faults != self.core.faults:
-            used = "used by the strategy" if self.core.config.uses_strategy else "ignored in this mode"
-            self.get_logger().info(
-                "faults: " + (", ".join(f"{f.thruster.name} {f.kind.name} lambda={f.effectiveness} "
-                                        f"T_max={f.max_thrust}" for f in faults.faults) or "healthy")
-                + f" ({used}) from the step at t = {stamp_ns * 1e-9:.3f} s")
-            self.core.set_faults(faults)
+        last = self._answered[0] if self._answered is not None else 0
+        self.fault_input.on_message(msg, last)
 
     def _on_path(self, msg: Path) -> None:
         if not msg.poses:
@@ -320,9 +227,9 @@ class ControllerNode(Node):
             age = (now_ns - stamp) * 1e-9
             if refused:
                 out = self.core.zero_output(refused)
-            elif age > self.settings["odom_timeout"]:
+            elif age > self.settings.odom_timeout:
                 out = self.core.zero_output(f"stale odometry: {age:.2f} s old (odom_timeout "
-                                            f"{self.settings['odom_timeout']} s)")
+                                            f"{self.settings.odom_timeout} s)")
             else:
                 out = self._control_step(stamp, state)
         self._publish(now_ns, out)
@@ -336,14 +243,14 @@ class ControllerNode(Node):
         if self._latest_odom is None:
             return
         age = (self._wall.now().nanoseconds - self._latest_odom[2]) * 1e-9
-        if age > self.settings["odom_timeout"]:
+        if age > self.settings.odom_timeout:
             out = self.core.zero_output(f"no odometry for {age:.1f} s (odom_timeout "
-                                        f"{self.settings['odom_timeout']} s)")
+                                        f"{self.settings.odom_timeout} s)")
             self._publish(self.get_clock().now().nanoseconds, out, remember=False, command=False)
 
     # --- the control step: typed errors -> status, in one place ------------------------------
     def _control_step(self, stamp_ns: int, state: np.ndarray) -> ControlOutput:
-        self._apply_due_faults(stamp_ns)
+        self.fault_input.apply_due(stamp_ns)
         try:
             return self.core.compute(stamp_ns * 1e-9, state)
         except UsvError as exc:

@@ -2,11 +2,13 @@
 serves /get_map (nav_msgs/srv/GetMap) and /load_map (usv_interfaces/srv/LoadMap).
 
 /map carries the RAW chart (the planner inflates it itself, the plant checks the hull circle on
-it). With `publish_inflated`, the same map inflated by hull_radius + safety_margin goes on
+it). With `publish_inflated`, the same map inflated by the vessel's hull radius + safety margin goes on
 /map_inflated (latched, for display). A failed /load_map keeps the current map and answers with
 the error code and message; a failed `map_url` at start refuses to start (exit 1).
 """
 from __future__ import annotations
+
+import dataclasses
 
 from nav_msgs.msg import OccupancyGrid
 from nav_msgs.srv import GetMap
@@ -14,13 +16,14 @@ from rclpy.node import Node
 
 from usv_common.map_msgs import map_to_grid
 from usv_common.node_main import run_node
-from usv_common.params import ParamDeclarer
+from usv_common.params import declare_config, vessel_config_param
 from usv_common.qos import LATCHED
 from usv_core.maps.enc import ChartWindow, EncOptions
 from usv_core.maps.errors import (MapDataError, MapError, MapMetadataError, MapNotFoundError,
                                   MapTooLargeError, MapUrlError, MapWindowError)
 from usv_core.maps.inflation import inflate
 from usv_core.maps.url import DEFAULT_MAP_URL, LoadedMap, load_map_url
+from usv_core.params import param
 from usv_core.vessel import load_vessel_config
 from usv_interfaces.srv import LoadMap
 
@@ -37,43 +40,49 @@ _ERROR_CODES = (
 )
 
 
+@dataclasses.dataclass(frozen=True)
+class MapLoaderSettings:
+    map_url: str = param(DEFAULT_MAP_URL, "Map to load at start: benchmark:<seed> | "
+                         "scenario:<name|path>[?options] | <cell>.000[?options] | <map>.yaml (empty = "
+                         "none until /load_map)")
+    enc_resolution: float = param(2.0, "ENC cells (.000 URLs): grid resolution", unit="m/cell",
+                                  lo=0.01, hi=1000.0)
+    enc_safety_depth: float = param(1.0, "ENC cells: depth areas whose shallowest depth DRVAL1 is "
+                                    "below this are obstacles", unit="m", lo=-20.0, hi=1000.0)
+    enc_point_obstacle_radius: float = param(5.0, "ENC cells: radius of the disc around a point "
+                                             "rock / wreck / obstruction", unit="m", lo=0.0,
+                                             hi=1000.0)
+    enc_line_obstacle_width: float = param(2.0, "ENC cells: width of a line structure (pier, "
+                                           "breakwater)", unit="m", lo=0.0, hi=1000.0)
+    enc_window: tuple[float, ...] = param((), "ENC cells: window [south, west, north, east] (empty = "
+                                          "the cell's whole coverage)", unit="deg")
+    vessel_config: str = vessel_config_param("its hull radius + safety margin inflate /map_inflated")
+    publish_inflated: bool = param(True, "Also publish the map inflated by the vessel's hull radius "
+                                   "+ safety margin on /map_inflated (display; the planner keeps "
+                                   "the same clearance)")
+
+
+#: Everything the node declares: (config class, parameter-name prefix).
+PARAMETERS = ((MapLoaderSettings, ""),)
+
+
 class MapLoaderNode(Node):
     """Holds the current map and its messages; every load goes through `_try_load`."""
 
     def __init__(self, **kwargs):
         super().__init__(NAME, **kwargs)
-        p = ParamDeclarer(self)
-        url = p.str("map_url", DEFAULT_MAP_URL, "Map to load at start: benchmark:<seed> | "
-                    "scenario:<name|path>[?options] | <cell>.000[?options] | <map>.yaml "
-                    "(empty = none until /load_map)", read_only=True)
-        resolution = p.float("enc_resolution", 2.0, "ENC cells (.000 URLs): grid resolution "
-                             "(m per cell)", lo=0.01, hi=1000.0, read_only=True)
-        safety_depth = p.float("enc_safety_depth", 1.0, "ENC cells: depth areas shallower than "
-                               "this (m, DRVAL1) are obstacles", lo=-20.0, hi=1000.0, read_only=True)
-        point_radius = p.float("enc_point_obstacle_radius", 5.0, "ENC cells: radius (m) of the "
-                               "disc around a point rock / wreck / obstruction", lo=0.0, hi=1000.0,
-                               read_only=True)
-        line_width = p.float("enc_line_obstacle_width", 2.0, "ENC cells: width (m) of a line "
-                             "structure (pier, breakwater)", lo=0.0, hi=1000.0, read_only=True)
-        window = p.floats("enc_window", [], "ENC cells: window [south, west, north, east] (deg); "
-                          "empty = the cell's whole coverage", read_only=True)
-        vessel_path = p.str("vessel_config", "", "Vessel YAML path (empty = packaged default); "
-                            "gives the default hull radius and safety margin", read_only=True)
-        hull = load_vessel_config(vessel_path or None).hull
-        self.publish_inflated = p.bool("publish_inflated", True, "Also publish the map inflated by "
-                                       "hull_radius + safety_margin on /map_inflated (display)",
-                                       read_only=True)
-        self.hull_radius = p.float("hull_radius", hull.radius, "Hull circle radius (m) for "
-                                   "/map_inflated", lo=0.0, hi=1000.0, read_only=True)
-        self.safety_margin = p.float("safety_margin", hull.safety_margin, "Extra clearance (m) "
-                                     "for /map_inflated", lo=0.0, hi=1000.0, read_only=True)
-        if window and len(window) != 4:
+        s = declare_config(self, MapLoaderSettings)
+        self.hull = load_vessel_config(s.vessel_config or None).hull
+        self.publish_inflated = s.publish_inflated
+        if s.enc_window and len(s.enc_window) != 4:
             raise MapWindowError(f"parameter enc_window must be [] or [south, west, north, east], "
-                                 f"got {window}")
+                                 f"got {list(s.enc_window)}")
         self.enc_defaults = EncOptions(
-            resolution=resolution, safety_depth=safety_depth, point_obstacle_radius=point_radius,
-            line_obstacle_width=line_width,
-            window=ChartWindow.from_bounds(*window) if window else None)
+            resolution=s.enc_resolution, safety_depth=s.enc_safety_depth,
+            point_obstacle_radius=s.enc_point_obstacle_radius,
+            line_obstacle_width=s.enc_line_obstacle_width,
+            window=ChartWindow.from_bounds(*s.enc_window) if s.enc_window else None)
+        url = s.map_url
 
         self.current: LoadedMap | None = None
         self._grid: OccupancyGrid | None = None
@@ -132,7 +141,7 @@ class MapLoaderNode(Node):
         grid.info.map_load_time = stamp
         inflated = None
         if self._inflated_pub is not None:
-            inflated = map_to_grid(inflate(loaded.map, self.hull_radius, self.safety_margin), stamp)
+            inflated = map_to_grid(inflate(loaded.map, self.hull.radius, self.hull.safety_margin), stamp)
             inflated.info.map_load_time = stamp
         self.current, self._grid = loaded, grid
         where = ""

@@ -10,6 +10,7 @@ bag is played up to the damage, then the player logs the error and stops (it doe
 """
 from __future__ import annotations
 
+import dataclasses
 
 import rclpy
 from builtin_interfaces.msg import Time
@@ -20,9 +21,10 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from usv_common.callbacks import guarded
 from usv_common.node_main import run_node
-from usv_common.params import ParamDeclarer
+from usv_common.params import declare_config
 from usv_common.qos import CLOCK
 from usv_core.errors import ConfigError
+from usv_core.params import param
 from usv_core.recording.errors import RecordingError
 from usv_core.recording.reader import BagReader
 from usv_sim_pkg.recorder_node import message_class
@@ -42,21 +44,31 @@ def qos_from_dict(profiles: list[dict]) -> QoSProfile:
                       reliability=reliability, durability=durability)
 
 
+@dataclasses.dataclass(frozen=True)
+class BagPlayerSettings:
+    bag: str = param("", "Bag directory to replay (required)")
+    rate: float = param(1.0, "Playback speed (bag seconds per wall second)", lo=1e-3, hi=1000.0)
+    topics: tuple[str, ...] = param((), "Topics to replay (empty = all)")
+    loop: bool = param(False, "Restart at the end of the bag")
+    publish_clock: bool = param(True, "Publish /clock from the bag (its recorded /clock, else its "
+                                "log times)")
+    start_delay: float = param(0.5, "Wall time to wait before playing (lets subscribers match)",
+                               unit="s", lo=0.0, hi=3600.0)
+    tick_period: float = param(0.002, "Wall time between publishing rounds (timing resolution)",
+                               unit="s", lo=1e-4, hi=1.0)
+
+
+#: Everything the node declares: (config class, parameter-name prefix).
+PARAMETERS = ((BagPlayerSettings, ""),)
+
+
 class BagPlayerNode(Node):
     def __init__(self, *, on_finished=None, **kwargs):
         super().__init__(NAME, **kwargs)
-        p = ParamDeclarer(self)
-        bag = p.str("bag", "", "Bag directory to replay (required)", read_only=True)
-        self.rate = p.float("rate", 1.0, "Playback speed factor (bag seconds per wall second)", lo=1e-3,
-                            hi=1000.0, read_only=True)
-        wanted = p.strs("topics", [], "Topics to replay (empty = all)", read_only=True)
-        self.loop = p.bool("loop", False, "Restart at the end of the bag", read_only=True)
-        self.publish_clock = p.bool("publish_clock", True, "Publish /clock from the bag (its recorded "
-                                    "/clock, else its log times)", read_only=True)
-        start_delay = p.float("start_delay", 0.5, "Wall s to wait before playing (lets subscribers match)",
-                              lo=0.0, hi=3600.0, read_only=True)
-        tick = p.float("tick_period", 0.002, "Wall s between publishing rounds", lo=1e-4, hi=1.0,
-                       read_only=True)
+        s = declare_config(self, BagPlayerSettings)
+        bag, wanted = s.bag, s.topics
+        self.rate, self.loop, self.publish_clock = s.rate, s.loop, s.publish_clock
+        start_delay, tick = s.start_delay, s.tick_period
         if not bag:
             raise ConfigError("parameter 'bag' is required: the bag directory to replay")
         self._reader = BagReader(bag).__enter__()

@@ -14,6 +14,7 @@ status (healthy) and a manual injection before any odometry are stamped 0: "from
 """
 from __future__ import annotations
 
+import dataclasses
 
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -22,10 +23,10 @@ from usv_common.callbacks import guarded
 from usv_common.fault_msgs import fault_status_message
 from usv_common.geometry import MessageError, time_to_ns, time_to_seconds
 from usv_common.node_main import run_node
-from usv_common.params import ParamDeclarer
+from usv_common.params import declare_config, vessel_config_param
 from usv_common.qos import LATCHED, RELIABLE
-from usv_core.fault_schedule import FaultInjector, parse_schedule
-from usv_core.faults import FaultError, FaultKind, ThrusterFault as CoreFault
+from usv_core.fault_schedule import FaultInjectorConfig
+from usv_core.faults import FaultError, ThrusterFault as CoreFault
 from usv_core.vessel import load_vessel_config
 from usv_interfaces.msg import FaultStatus
 from usv_interfaces.srv import InjectFault
@@ -42,35 +43,29 @@ ERROR_CODES = {
 }
 
 
-def _describe(fault: CoreFault) -> str:
-    if fault.kind is FaultKind.PROPORTIONAL:
-        return f"{fault.thruster.name.lower()} proportional lambda={fault.effectiveness:g}"
-    if fault.kind is FaultKind.LIMITING:
-        return f"{fault.thruster.name.lower()} limiting T_fault_max={fault.max_thrust:g} N"
-    return f"{fault.thruster.name.lower()} healthy"
+@dataclasses.dataclass(frozen=True)
+class FaultInjectorNodeSettings:
+    vessel_config: str = vessel_config_param("its healthy thrust maximum bounds T_fault_max")
+
+
+#: Everything the node declares: (config class, parameter-name prefix).
+PARAMETERS = ((FaultInjectorConfig, ""), (FaultInjectorNodeSettings, ""))
 
 
 class FaultInjectorNode(Node):
     def __init__(self, **kwargs):
         super().__init__(NAME, **kwargs)
-        p = ParamDeclarer(self)
-        vessel_path = p.str("vessel_config", "", "Vessel YAML path (empty = packaged default): the healthy "
-                            "thrust maximum bounds T_fault_max", read_only=True)
-        entries = p.strs("schedule", [], "Scheduled faults, one per string: '<left|right> "
-                         "<proportional|limiting|none> [value] <t|x|y|distance><>=|<=><number>', "
-                         "e.g. 'right proportional 0.5 x>=75'", read_only=True)
-        self.activation_delay_ns = int(round(1e9 * p.float(
-            "activation_delay", 0.5, "Sim seconds between deciding a fault and its effect (the "
-            "FaultStatus stamp), so every node applies it from the same control period", lo=0.0, hi=60.0,
-            read_only=True)))
-        self.thrusters = load_vessel_config(vessel_path or None).thrusters
+        config = declare_config(self, FaultInjectorConfig).validate()
+        settings = declare_config(self, FaultInjectorNodeSettings)
+        self.thrusters = load_vessel_config(settings.vessel_config or None).thrusters
         self._last_odom_ns: int | None = None  # sim time of the latest odometry
-        self.injector = FaultInjector(parse_schedule(entries, self.thrusters))
+        self.injector = config.injector(self.thrusters)
         self.published: list[FaultStatus] = []  # every status sent (for tests and the log)
         self._pub = self.create_publisher(FaultStatus, "/usv/fault", LATCHED)
         self.create_subscription(Odometry, "/usv/odom", self._guarded(self._on_odom), RELIABLE)
         self.create_service(InjectFault, "/inject_fault", self._on_inject)
         self._publish(None)
+        entries = list(config.schedule)
         self.get_logger().info(f"{len(entries)} scheduled fault(s): {entries or 'none'}; /usv/fault: healthy")
 
     def _guarded(self, callback):
@@ -87,7 +82,7 @@ class FaultInjectorNode(Node):
         for entry in fired:
             self.get_logger().warning(f"scheduled fault '{entry.text}' fired at t = "
                                       f"{time_to_seconds(msg.header.stamp):.2f} s, x = {p.x:.2f} m, y = {p.y:.2f} m, "
-                                      f"travelled {self.injector.distance:.1f} m: {_describe(entry.fault)}")
+                                      f"travelled {self.injector.distance:.1f} m: {entry.fault.describe()}")
         if self.injector.state != before:
             self._publish(self._last_odom_ns)
 
@@ -101,8 +96,8 @@ class FaultInjectorNode(Node):
             else:
                 f = request.fault
                 fault = CoreFault.validated(f.thruster, f.kind, f.effectiveness, f.max_thrust, self.thrusters)
-                changed = self.injector.apply(fault)
-                what = _describe(fault)
+                changed = self.injector.set_fault(fault)
+                what = fault.describe()
             if changed:
                 self._publish(self._last_odom_ns)
             self.get_logger().info(f"/inject_fault: {what}{'' if changed else ' (no change)'}")
@@ -120,14 +115,13 @@ class FaultInjectorNode(Node):
     # --- output ------------------------------------------------------------------------------------------
     def _publish(self, decided_ns: int | None) -> None:
         """Announce the injector's faults for decided_ns + activation_delay (None: stamp 0, now)."""
-        status = fault_status_message(
-            self.injector.state, None if decided_ns is None else decided_ns + self.activation_delay_ns)
+        status = fault_status_message(*self.injector.announcement(decided_ns))
         self._pub.publish(status)
         self.published.append(status)
         if status.faults:
             when = (f"from t = {time_to_seconds(status.header.stamp):.2f} s" if decided_ns is not None
                     else "from now on")
-            self.get_logger().info(f"/usv/fault: {[_describe(f) for f in self.injector.state.faults]} {when}")
+            self.get_logger().info(f"/usv/fault: {self.injector.state.describe()} {when}")
 
 
 def main(args=None):

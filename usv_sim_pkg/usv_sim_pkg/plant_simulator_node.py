@@ -11,6 +11,7 @@ The plant is the clock source: its timers run on the steady (wall) clock, never 
 """
 from __future__ import annotations
 
+import dataclasses
 
 import rclpy
 from builtin_interfaces.msg import Time
@@ -21,15 +22,15 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from usv_common.callbacks import guarded
-from usv_common.fault_msgs import faults_of_message
+from usv_common.fault_msgs import FaultInput
 from usv_common.geometry import MessageError, time_to_ns, yaw_to_quaternion
 from usv_common.map_msgs import grid_to_map
 from usv_common.node_main import run_node
-from usv_common.params import ParamDeclarer
+from usv_common.params import declare_config, vessel_config_param
 from usv_common.qos import CLOCK, LATCHED, RELIABLE
-from usv_core.faults import FaultError, FaultTimeline
 from usv_core.maps.occupancy import MapError
-from usv_core.plant import MIN_INTEGRATION_RATE_HZ, CommandError, PlantSimulator, StepResult
+from usv_core.params import param
+from usv_core.plant import CommandError, PlantConfig, StepResult
 from usv_core.vessel import load_vessel_config
 from usv_interfaces.msg import CollisionStatus, FaultStatus, ThrusterCommand
 
@@ -41,41 +42,44 @@ def _ns_to_time(ns: int) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
+@dataclasses.dataclass(frozen=True)
+class PlantNodeSettings:
+    """The node's own parameters (the simulated vessel's are PlantConfig's)."""
+
+    timing: str = param("lockstep", "lockstep: one control period per command; realtime: a wall "
+                        "timer", choices=("lockstep", "realtime"))
+    vessel_config: str = vessel_config_param()
+    command_timeout: float = param(2.0, "Wall time to wait for the command of t_k before applying "
+                                   "zero thrust", unit="s", lo=1e-3, hi=3600.0)
+    first_command_timeout: float = param(0.0, "Wall time to wait for the very first command before "
+                                         "advancing with zero thrust (0 = wait indefinitely)",
+                                         unit="s", lo=0.0, hi=1e6)
+    odom_republish_period: float = param(0.5, "Wall time between republications of the initial "
+                                         "odometry until the first command (lock-step)", unit="s",
+                                         lo=0.01, hi=60.0)
+    rate_factor: float = param(1.0, "Real-time timing: sim seconds per wall second", lo=1e-3,
+                               hi=1000.0)
+    max_sim_time: float = param(0.0, "Sim time at which the plant stops and exits 0 (0 = never)",
+                                unit="s", lo=0.0, hi=1e9)
+
+
+#: Everything the node declares: (config class, parameter-name prefix).
+PARAMETERS = ((PlantConfig, ""), (PlantNodeSettings, ""))
+
+
 class PlantSimulatorNode(Node):
     """Thin ROS wrapper of PlantSimulator; see the module docstring for the protocol."""
 
     def __init__(self, *, on_finished=None, **kwargs):
         super().__init__(NAME, **kwargs)
-        p = ParamDeclarer(self)
-        self.mode = p.str("mode", "lockstep", "lockstep: one control period per command; realtime: "
-                          "wall-clock timer", choices=("lockstep", "realtime"), read_only=True)
-        vessel_path = p.str("vessel_config", "", "Vessel YAML path (empty = packaged default)",
-                            read_only=True)
-        disturbance = p.bool("disturbance_enabled", True, "Apply the paper's disturbance tau_w(t)",
-                             read_only=True)
-        initial = p.floats("initial_state", [0.0] * 6, "Initial [x (m), y (m), psi (rad), u (m/s), "
-                           "v (m/s), r (rad/s)]", length=6, read_only=True)
-        self.control_period = p.float("control_period", 0.1, "Control period (s of sim time)",
-                                      lo=1e-3, hi=10.0, read_only=True)
-        rate = p.float("integration_rate", MIN_INTEGRATION_RATE_HZ, "Internal RK4 rate (Hz, >= 100)",
-                       lo=MIN_INTEGRATION_RATE_HZ, hi=1e5, read_only=True)
-        self.command_timeout = p.float("command_timeout", 2.0, "Wall s to wait for a command before "
-                                       "applying zero thrust", lo=1e-3, hi=3600.0, read_only=True)
-        self.first_command_timeout = p.float(
-            "first_command_timeout", 0.0, "Wall s to wait for the very first command before "
-            "advancing with zero thrust (0 = wait indefinitely)", lo=0.0, hi=1e6, read_only=True)
-        republish = p.float("odom_republish_period", 0.5, "Wall s between republications of the "
-                            "initial odometry until the first command (lock-step)", lo=0.01, hi=60.0,
-                            read_only=True)
-        self.rate_factor = p.float("rate_factor", 1.0, "Real-time mode: sim seconds per wall second",
-                                   lo=1e-3, hi=1000.0, read_only=True)
-        self.max_sim_time = p.float("max_sim_time", 0.0, "Sim time (s) at which the plant stops and "
-                                    "exits 0 (0 = unlimited)", lo=0.0, hi=1e9, read_only=True)
-
-        vessel = load_vessel_config(vessel_path or None)
-        self.plant = PlantSimulator(vessel, initial, integration_rate=rate,
-                                    disturbance_enabled=disturbance)
-        self.fault_timeline = FaultTimeline()  # /usv/fault announcements, applied when due
+        self.config = declare_config(self, PlantConfig).validate()
+        s = self.settings = declare_config(self, PlantNodeSettings)
+        self.timing = s.timing
+        self.control_period = self.config.control_period
+        self.command_timeout, self.first_command_timeout = s.command_timeout, s.first_command_timeout
+        self.rate_factor, self.max_sim_time = s.rate_factor, s.max_sim_time
+        self.plant = self.config.simulator(load_vessel_config(s.vessel_config or None))
+        self.fault_input = FaultInput(self.get_logger(), self.plant.vessel.thrusters, self.plant.set_faults)
         self._period_ns = int(round(self.control_period * 1e9))
         self._on_finished = on_finished or self._shutdown
         self.finished = False
@@ -92,15 +96,17 @@ class PlantSimulatorNode(Node):
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK)
         self.create_subscription(ThrusterCommand, "/usv/thrust_cmd",
                                  self._guarded(self._on_command), RELIABLE)
-        self.create_subscription(FaultStatus, "/usv/fault", self._guarded(self._on_fault), LATCHED)
+        self.create_subscription(FaultStatus, "/usv/fault", self._guarded(
+            lambda msg: self.fault_input.on_message(msg, self.plant.time_ns)), LATCHED)
         self.create_subscription(OccupancyGrid, "/map", self._guarded(self._on_map), LATCHED)
 
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._timeout_timer = None
         self._republish_timer = None
         self._first_timer = None
-        if self.mode == "lockstep":
-            self._republish_timer = self.create_timer(republish, self._guarded(self._on_republish),
+        if self.timing == "lockstep":
+            self._republish_timer = self.create_timer(s.odom_republish_period,
+                                                      self._guarded(self._on_republish),
                                                       clock=self._wall)
             self._timeout_timer = self.create_timer(self.command_timeout,
                                                     self._guarded(self._on_command_timeout),
@@ -114,9 +120,10 @@ class PlantSimulatorNode(Node):
                               self._guarded(self._on_realtime_tick), clock=self._wall)
         self._publish_state()
         self.get_logger().info(
-            f"{self.mode} plant: control_period {self.control_period} s, RK4 at "
+            f"{self.timing} plant: control_period {self.control_period} s, RK4 at "
             f"{self.plant.substeps_for(self.control_period) / self.control_period:g} Hz, disturbance "
-            f"{'on' if disturbance else 'off'}, initial state {initial}"
+            f"{'on' if self.config.disturbance_enabled else 'off'}, initial state "
+            f"{list(self.config.initial_state)}"
             + (f", stops at t = {self.max_sim_time} s" if self.max_sim_time > 0 else ""))
 
     # --- the one place where errors become log lines ------------------------------------------------
@@ -127,7 +134,7 @@ class PlantSimulatorNode(Node):
     def _on_command(self, msg: ThrusterCommand) -> None:
         if self.finished:
             return
-        if self.mode == "realtime":
+        if self.timing == "realtime":
             self._latest = ((msg.left, msg.right), self._wall.now().nanoseconds)
             return
         stamp = time_to_ns(msg.header.stamp)
@@ -140,26 +147,6 @@ class PlantSimulatorNode(Node):
                 if timer is not None:
                     timer.cancel()
         self._advance((msg.left, msg.right))
-
-    def _on_fault(self, msg: FaultStatus) -> None:
-        try:
-            faults = faults_of_message(msg, self.plant.vessel.thrusters)
-        except FaultError as exc:
-            self.get_logger().error(f"/usv/fault rejected ({exc.field}): {exc}; keeping the previous faults")
-            return
-        activation_ns = time_to_ns(msg.header.stamp)
-        if 0 < activation_ns < self.plant.time_ns:
-            self.get_logger().warning(f"/usv/fault due at t = {activation_ns * 1e-9:.2f} s arrived at t = "
-                                      f"{self.plant.time:.2f} s: applied from now (onset not reproducible)")
-        self.fault_timeline.announce(activation_ns, faults)
-
-    def _apply_due_faults(self) -> None:
-        """Before a period: the faults announced for it (usv_core.faults.FaultTimeline)."""
-        faults = self.fault_timeline.state_at(self.plant.time_ns)
-        if faults != self.plant.faults:
-            self.get_logger().info(f"faults at t = {self.plant.time:.2f} s: "
-                                   f"{[(f.thruster.name, f.kind.name, f.effectiveness, f.max_thrust) for f in faults.faults] or 'healthy'}")
-            self.plant.set_faults(faults)
 
     def _on_map(self, msg: OccupancyGrid) -> None:
         """The map to check the hull against (in `map`, where the odometry is); a refused one
@@ -213,7 +200,7 @@ class PlantSimulatorNode(Node):
     # --- the step -------------------------------------------------------------------------------------
     def _advance(self, command) -> None:
         """Apply `command` for one control period (zero thrust if it is rejected) and publish."""
-        self._apply_due_faults()
+        self.fault_input.apply_due(self.plant.time_ns)
         try:
             result = self.plant.step(command, self.control_period)
         except CommandError as exc:

@@ -10,6 +10,7 @@ Log times are the node clock's (wall time by default; sim time with use_sim_time
 """
 from __future__ import annotations
 
+import dataclasses
 import datetime
 import functools
 import importlib
@@ -24,8 +25,9 @@ from rclpy.validate_full_topic_name import validate_full_topic_name
 
 from usv_common.callbacks import guarded
 from usv_common.node_main import run_node
-from usv_common.params import ParamDeclarer, refuse_run_time_changes
+from usv_common.params import declare_config, refuse_run_time_changes
 from usv_core.errors import ConfigError, UsvError
+from usv_core.params import param
 from usv_core.recording.metadata import qos_dict
 from usv_core.recording.writer import COMPRESSION, MAX_FLUSH_PERIOD, BagWriter
 
@@ -64,36 +66,46 @@ def default_output() -> Path:
     return path
 
 
+@dataclasses.dataclass(frozen=True)
+class RecorderSettings:
+    output: str = param("", "Bag directory (must not exist or be empty; empty = runs/<timestamp>/ "
+                        "under $USV_ROOT or the current directory)")
+    topics: tuple[str, ...] = param((), "Topics to record, exact names (empty = every topic)")
+    discovery_period: float = param(0.5, "Wall time between graph polls for new topics", unit="s",
+                                    lo=0.05, hi=60.0)
+    flush_period: float = param(0.1, "Longest wall time a message stays in memory (crash safety)",
+                                unit="s", lo=0.01, hi=MAX_FLUSH_PERIOD)
+    compression: str = param("zstd", "MCAP chunk compression", choices=tuple(COMPRESSION))
+    queue_depth: int = param(1000, "Subscription queue depth per topic", unit="messages", lo=1,
+                             hi=100000)
+
+
+#: Everything the node declares: (config class, parameter-name prefix).
+PARAMETERS = ((RecorderSettings, ""),)
+
+
 class RecorderNode(Node):
     def __init__(self, **kwargs):
         super().__init__(NAME, **kwargs)
-        p = ParamDeclarer(self)
-        output = p.str("output", "", "Bag directory (must not exist or be empty; empty = "
-                       "runs/<timestamp>/ under $USV_ROOT or the current directory)", read_only=True)
-        self.selected = set(p.strs("topics", [], "Topics to record (empty = every topic)", read_only=True))
+        s = declare_config(self, RecorderSettings)
+        self.selected = set(s.topics)
         for topic in sorted(self.selected):  # a name that can never match would record nothing
             try:
                 validate_full_topic_name(topic)
             except NameValidationException as exc:
                 raise ConfigError(f"parameter 'topics': {topic!r} is not a topic name: "
                                   f"{str(exc).splitlines()[0]}") from None
-        discovery = p.float("discovery_period", 0.5, "Wall s between graph polls for new topics",
-                            lo=0.05, hi=60.0, read_only=True)
-        flush = p.float("flush_period", 0.1, "Wall s between bag flushes (crash safety)", lo=0.01,
-                        hi=MAX_FLUSH_PERIOD, read_only=True)
-        compression = p.str("compression", "zstd", "MCAP chunk compression", choices=tuple(COMPRESSION),
-                            read_only=True)
-        self.depth = p.int("queue_depth", 1000, "Subscription queue depth (messages) per topic",
-                           lo=1, hi=100000, read_only=True)
+        self.depth = s.queue_depth
         refuse_run_time_changes(self, ["use_sim_time"], "the bag's log times would switch clocks "
                                 "mid-recording")
         self.subscribed: dict[str, str] = {}  # topic -> type
         self._skipped: set[str] = set()       # topics we cannot record (logged once)
-        self.writer = BagWriter(output or default_output(), flush_period=flush, compression=compression)
+        self.writer = BagWriter(s.output or default_output(), flush_period=s.flush_period,
+                                compression=s.compression)
         try:
             wall = Clock(clock_type=ClockType.STEADY_TIME)
-            self.create_timer(discovery, self._guarded(self._on_discover), clock=wall)
-            self.create_timer(flush, self._guarded(self._on_flush), clock=wall)
+            self.create_timer(s.discovery_period, self._guarded(self._on_discover), clock=wall)
+            self.create_timer(s.flush_period, self._guarded(self._on_flush), clock=wall)
             self.get_logger().info(f"recording {'all topics' if not self.selected else sorted(self.selected)} "
                                    f"to {self.writer.path}")
         except BaseException:

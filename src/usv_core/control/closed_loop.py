@@ -1,8 +1,12 @@
-"""Core-level closed loop: TrackingController + PlantSimulator, no ROS (for tests and benchmarks).
+"""Core-level closed loop: TrackingController + PlantSimulator + FaultInjector, no ROS (tests,
+benchmarks, campaigns).
 
-The loop is the lock-step protocol without the messages: at t_k the controller sees the plant
-state, its command is held for one control period, and a fault event switches the plant's (and,
-as /usv/fault would, the controller's) FaultState when its trigger first holds.
+The loop is the lock-step protocol without the messages, with the graph's fault path: at t_k the
+plant and the controller apply the faults the FaultTimeline has due for the period starting at
+t_k (as the plant_simulator and controller nodes do on /usv/fault), the controller answers the
+state x_k, the plant holds the command for one control period, and the injector, which the graph
+runs on the odometry of t_k, decides on x_k and announces a change for t_k + activation delay.
+So a core run and a graph run of the same spec put a fault at the same control period.
 """
 from __future__ import annotations
 
@@ -12,21 +16,9 @@ from typing import Callable
 import numpy as np
 
 from usv_core.control.controller import ControlOutput, TrackingController
-from usv_core.faults import FaultState, ThrusterFault
+from usv_core.fault_schedule import FaultInjector
+from usv_core.faults import FaultTimeline
 from usv_core.plant import PlantSimulator
-
-
-@dataclasses.dataclass(frozen=True)
-class FaultEvent:
-    """`fault` begins at the first step where `trigger(t, state)` is true."""
-
-    fault: ThrusterFault
-    trigger: Callable[[float, np.ndarray], bool]
-
-
-def at_x(x_threshold: float) -> Callable[[float, np.ndarray], bool]:
-    """Trigger when the vessel's x (m) reaches x_threshold (SPEC §7: S3 at 75 m, S4 at 100 m)."""
-    return lambda t, state: state[0] >= x_threshold
 
 
 @dataclasses.dataclass
@@ -36,25 +28,32 @@ class ClosedLoopLog:
     command: np.ndarray            # (K, 2) N, commanded at t
     delivered: np.ndarray          # (K, 2) N, delivered over [t, t + period]
     outputs: list[ControlOutput]
-    fault_time: float | None       # s, when the fault event fired (None: never)
+    fault_time: float | None       # s, start of the first period with a fault (None: never)
 
 
 def run_closed_loop(controller: TrackingController, plant: PlantSimulator, duration: float,
-                    control_period: float = 0.1, fault_event: FaultEvent | None = None,
+                    control_period: float = 0.1, injector: FaultInjector | None = None,
                     stop: Callable[[float, np.ndarray], bool] | None = None) -> ClosedLoopLog:
-    """Run `duration` s of sim time; `stop(t, state)` may end it early."""
+    """Run `duration` s of sim time with the faults of `injector`; `stop(t, state)` may end it early."""
     steps = int(round(duration / control_period))
+    timeline = FaultTimeline()
     ts, xs, us, ds, outs = [], [], [], [], []
     fault_time = None
     for _ in range(steps):
-        t, x = plant.time, plant.state
-        if fault_event is not None and fault_time is None and fault_event.trigger(t, x):
-            faults = FaultState().with_fault(fault_event.fault)
+        t_ns, t, x = plant.time_ns, plant.time, plant.state
+        faults = timeline.state_at(t_ns)
+        if faults != plant.faults:
             plant.set_faults(faults)
             controller.set_faults(faults)
+        if fault_time is None and faults.faults:
             fault_time = t
         out = controller.compute(t, x)
         res = plant.step(out.thrust, control_period)
+        if injector is not None:
+            before = injector.state
+            injector.on_odometry(t, x[0], x[1])
+            if injector.state != before:
+                timeline.announce(*injector.announcement(t_ns))
         ts.append(t)
         xs.append(x)
         us.append(out.thrust)

@@ -34,6 +34,7 @@ from usv_core.dynamics import STATE_NAMES
 from usv_core.errors import UsvError
 from usv_core.faults import FaultState
 from usv_core.limits import MAX_COORDINATE
+from usv_core.params import check_params, param, section
 from usv_core.vessel import VesselConfig
 
 MODES = ("traditional", "rbf", "rbf_ftc")
@@ -59,22 +60,19 @@ class Fallback(enum.IntEnum):
 
 @dataclasses.dataclass(frozen=True)
 class ControllerConfig:
-    mode: str = "rbf_ftc"
-    mpc: MPCConfig = MPCConfig()
-    rbf: RBFConfig = RBFConfig()
-    reference: ReferenceConfig = ReferenceConfig()
-    max_fallback_steps: int = 5        # steps of the shifted previous plan before zero thrust
-    max_transition_dt: float = 1.0     # s, longer gaps between steps are not used for training
-    train: bool = True                 # train the network online (modes rbf, rbf_ftc)
+    mode: str = param("rbf_ftc", "Controller: traditional MPC, RBF-MPC, RBF-MPC + fault-tolerant "
+                      "strategy", choices=MODES)
+    max_fallback_steps: int = param(5, "Steps of the shifted previous plan after a solver failure "
+                                    "before zero thrust (at most N - 1)", lo=0, hi=199)
+    mpc: MPCConfig = section(MPCConfig)
+    rbf: RBFConfig = section(RBFConfig)
+    reference: ReferenceConfig = section(ReferenceConfig)
 
     def validate(self) -> "ControllerConfig":
-        if self.mode not in MODES:
-            raise ControllerError(f"controller mode must be one of {MODES}, got {self.mode!r}")
-        if not 0 <= self.max_fallback_steps <= self.mpc.horizon - 1:
+        check_params(self, ControllerError)
+        if not self.max_fallback_steps <= self.mpc.horizon - 1:
             raise ControllerError(f"max_fallback_steps must be in [0, N-1 = {self.mpc.horizon - 1}], "
                                   f"got {self.max_fallback_steps}")
-        if not (math.isfinite(self.max_transition_dt) and self.max_transition_dt > 0):
-            raise ControllerError(f"max_transition_dt must be > 0 s, got {self.max_transition_dt}")
         self.mpc.validate()
         self.rbf.validate()
         self.reference.validate()
@@ -226,11 +224,11 @@ class TrackingController:
     def _train_on_transition(self, t: float, state: np.ndarray) -> None:
         """Feed (previous state, thrust delivered then = lam .* command, with the lam in force then)
         -> state to the network: y = (nu - F_nom(x_prev, lam .* command)_nu) / dt."""
-        if self.network is None or not self.config.train or self._last is None:
+        if self.network is None or not self.config.rbf.train or self._last is None:
             return
         t_prev, x_prev, command, lam = self._last
         dt = t - t_prev
-        if not 0.0 < dt <= self.config.max_transition_dt:
+        if not 0.0 < dt <= self.config.rbf.max_transition_dt:
             return
         predicted = np.asarray(self.model.step(x_prev, command, lam, dt)).reshape(-1)
         target = (state[3:] - predicted[3:]) / dt

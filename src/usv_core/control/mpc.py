@@ -39,6 +39,7 @@ from usv_core.control.gn_rti import GaussNewtonRTI
 from usv_core.control.model import NU, NX, NominalModel
 from usv_core.control.rbf import N_OUTPUTS, RBFNetwork
 from usv_core.errors import UsvError
+from usv_core.params import check_params, param, section
 
 SOLVERS = ("gn_rti", "gn_sqp", "sqp_rti", "sqp", "ipopt")
 QP_SOLVERS = ("qrqp", "osqp", "qpoases", "daqp")
@@ -52,50 +53,42 @@ class MPCError(UsvError, ValueError):
 class MPCWeights:
     """Stage weights (same for every controller mode)."""
 
-    cross_track: float = 2.0      # 1/m^2
-    along_track: float = 0.5      # 1/m^2
-    heading: float = 20.0         # 1/rad^2, to the LOS direction
-    surge: float = 20.0           # s^2/m^2, (u - u_ref)^2
-    sway: float = 0.0             # s^2/m^2, v^2
-    yaw_rate: float = 2.0         # s^2/rad^2, r^2
-    thrust: float = 1e-5          # 1/N^2, ||T||^2
-    thrust_rate: float = 1e-3     # 1/N^2, ||T_i - T_{i-1}||^2
-    terminal_factor: float = 5.0  # multiplies the stage-N state terms
+    cross_track: float = param(2.0, "Cross-track error weight", unit="1/m^2", lo=0.0, hi=1e6)
+    along_track: float = param(0.5, "Along-track error weight", unit="1/m^2", lo=0.0, hi=1e6)
+    heading: float = param(20.0, "Heading error to the LOS direction weight", unit="1/rad^2",
+                           lo=0.0, hi=1e6)
+    surge: float = param(20.0, "Surge speed error weight, (u - u_ref)^2", unit="s^2/m^2", lo=0.0,
+                         hi=1e6)
+    sway: float = param(0.0, "Sway speed weight, v^2", unit="s^2/m^2", lo=0.0, hi=1e6)
+    yaw_rate: float = param(2.0, "Yaw rate weight, r^2", unit="s^2/rad^2", lo=0.0, hi=1e6)
+    thrust: float = param(1e-5, "Thrust magnitude weight, ||T||^2", unit="1/N^2", lo=0.0, hi=1e6)
+    thrust_rate: float = param(1e-3, "Thrust change per step weight, ||T_i - T_{i-1}||^2",
+                               unit="1/N^2", lo=0.0, hi=1e6)
+    terminal_factor: float = param(5.0, "Multiplier of the last stage's state terms", lo=0.0,
+                                   hi=1e6)
 
     def validate(self) -> "MPCWeights":
-        for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            if not (math.isfinite(v) and v >= 0):
-                raise MPCError(f"mpc weight {f.name} must be finite and >= 0, got {v}")
+        check_params(self, MPCError)
         return self
 
 
 @dataclasses.dataclass(frozen=True)
 class MPCConfig:
-    horizon: int = 20           # N, steps
-    dt: float = 0.1             # s, prediction step
-    look_ahead: float = 5.0     # m, LOS look-ahead of the heading term
-    solver: str = "gn_rti"
-    qpsol: str = "qrqp"         # QP solver of the Gauss-Newton solvers
-    max_iter: int = 20          # SQP iterations for "gn_sqp" / "sqp", x5 for "ipopt"
-    tol: float = 1e-6
-    abs_eps: float = 1e-3       # smooth |.| of the drag terms
-    weights: MPCWeights = MPCWeights()
+    horizon: int = param(20, "Prediction horizon N", unit="steps", lo=1, hi=200)
+    dt: float = param(0.1, "Prediction step", unit="s", lo=1e-3, hi=5.0)
+    look_ahead: float = param(5.0, "LOS look-ahead distance of the heading term", unit="m",
+                              lo=0.1, hi=1e3)
+    solver: str = param("gn_rti", "NLP solver (gn_rti: one Gauss-Newton QP per step)",
+                        choices=SOLVERS)
+    qpsol: str = param("qrqp", "QP solver of the Gauss-Newton solvers", choices=QP_SOLVERS)
+    max_iter: int = param(20, "SQP iterations of gn_sqp / sqp (x5 for ipopt)", lo=1, hi=1000)
+    tol: float = param(1e-6, "Convergence tolerance of the converging solvers", lo=1e-12, hi=1.0)
+    abs_eps: float = param(1e-3, "Smoothing of |.| in the drag terms", unit="m/s, rad/s",
+                           lo=1e-9, hi=1.0)
+    weights: MPCWeights = section(MPCWeights)
 
     def validate(self) -> "MPCConfig":
-        if not 1 <= self.horizon <= 200:
-            raise MPCError(f"mpc horizon N must be in [1, 200], got {self.horizon}")
-        if not (math.isfinite(self.dt) and 1e-3 <= self.dt <= 5.0):
-            raise MPCError(f"mpc dt must be in [0.001, 5] s, got {self.dt}")
-        if not (math.isfinite(self.look_ahead) and self.look_ahead > 0):
-            raise MPCError(f"mpc look_ahead must be > 0 m, got {self.look_ahead}")
-        if self.solver not in SOLVERS:
-            raise MPCError(f"mpc solver must be one of {SOLVERS}, got {self.solver!r}")
-        if self.qpsol not in QP_SOLVERS:
-            raise MPCError(f"mpc qpsol must be one of {QP_SOLVERS}, got {self.qpsol!r}")
-        if not 1 <= self.max_iter <= 1000:
-            raise MPCError(f"mpc max_iter must be in [1, 1000], got {self.max_iter}")
-        self.weights.validate()
+        check_params(self, MPCError)
         return self
 
 

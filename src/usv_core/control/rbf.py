@@ -44,6 +44,7 @@ import casadi as ca
 import numpy as np
 
 from usv_core.errors import UsvError
+from usv_core.params import check_params, param
 
 N_FEATURES = 5
 N_OUTPUTS = 3
@@ -57,46 +58,44 @@ class RBFError(UsvError, ValueError):
 
 @dataclasses.dataclass(frozen=True)
 class RBFConfig:
-    num_centres: int = 24
-    width: float = 3.0                 # sigma in normalised feature units (box half-width = 1)
-    feature_low: tuple = (-0.2, -0.4, -0.4, -50.0, -50.0)   # m/s, m/s, rad/s, N, N
-    feature_high: tuple = (1.2, 0.4, 0.4, 100.0, 100.0)
-    centres: tuple = ()                # explicit centres (m x 5, normalised units), flattened; () = Halton
-    seed: int = 1                      # seed of the Halton scrambling
-    rule: str = "rls"
-    learning_rate: float = 1.0         # RLS step scale / gradient step eta
-    forgetting: float = 0.995          # RLS forgetting factor (0, 1]
-    initial_covariance: float = 1e3    # RLS P_0 = p0 I
-    max_covariance_trace: float = 1e5
-    buffer_size: int = 200             # transitions kept (residual; gradient rule's batch)
+    num_centres: int = param(24, "Hidden Gaussian units m", lo=1, hi=1000)
+    width: float = param(3.0, "Gaussian width sigma (normalised feature units; box half-width = 1)",
+                         lo=1e-3, hi=1e3)
+    feature_low: tuple[float, ...] = param(
+        (-0.2, -0.4, -0.4, -50.0, -50.0), "Operating box low corner [u, v, r, T_l, T_r]",
+        unit="m/s, m/s, rad/s, N, N", length=N_FEATURES)
+    feature_high: tuple[float, ...] = param(
+        (1.2, 0.4, 0.4, 100.0, 100.0), "Operating box high corner [u, v, r, T_l, T_r]",
+        unit="m/s, m/s, rad/s, N, N", length=N_FEATURES)
+    centres: tuple[float, ...] = param(
+        (), "Explicit centres, m x 5 normalised values flattened row by row (empty = seeded "
+        "Halton design)")
+    seed: int = param(1, "Seed of the Halton centre design", lo=0, hi=2 ** 31 - 1)
+    rule: str = param("rls", "Training rule", choices=RULES)
+    learning_rate: float = param(1.0, "RLS step scale / gradient step eta", lo=1e-6, hi=10.0)
+    forgetting: float = param(0.995, "RLS forgetting factor", lo=0.5, hi=1.0)
+    initial_covariance: float = param(1e3, "RLS initial covariance P0 = p0 I", lo=1e-6, hi=1e9)
+    max_covariance_trace: float = param(1e5, "RLS covariance trace cap (anti wind-up)", lo=1e-6,
+                                        hi=1e12)
+    buffer_size: int = param(200, "Recent transitions kept (residual; the gradient rule's batch)",
+                             lo=1, hi=100000)
+    train: bool = param(True, "Train the network online")
+    max_transition_dt: float = param(1.0, "Longest gap between two control steps used as a "
+                                     "training transition", unit="s", lo=1e-3, hi=100.0)
 
     def validate(self) -> "RBFConfig":
-        if not 1 <= self.num_centres <= 1000:
-            raise RBFError(f"rbf.num_centres must be in [1, 1000], got {self.num_centres}")
-        if not (math.isfinite(self.width) and self.width > 0):
-            raise RBFError(f"rbf.width must be > 0, got {self.width}")
-        lo, hi = np.asarray(self.feature_low, float), np.asarray(self.feature_high, float)
-        if lo.shape != (N_FEATURES,) or hi.shape != (N_FEATURES,):
-            raise RBFError(f"rbf.feature_low/high need {N_FEATURES} values {FEATURE_NAMES}")
-        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)):
+        check_params(self, RBFError)
+        if not all(h > lo for lo, h in zip(self.feature_low, self.feature_high)):
             raise RBFError(f"rbf.feature_high must exceed rbf.feature_low in every feature, "
-                           f"got low {lo.tolist()} high {hi.tolist()}")
+                           f"got low {list(self.feature_low)} high {list(self.feature_high)}")
         if self.centres and len(self.centres) != N_FEATURES * self.num_centres:
             raise RBFError(f"rbf.centres must hold num_centres x {N_FEATURES} = "
                            f"{N_FEATURES * self.num_centres} numbers, got {len(self.centres)}")
-        if self.rule not in RULES:
-            raise RBFError(f"rbf.rule must be one of {RULES}, got {self.rule!r}")
-        if not (math.isfinite(self.learning_rate) and 0 < self.learning_rate <= 10):
-            raise RBFError(f"rbf.learning_rate must be in (0, 10], got {self.learning_rate}")
         if self.rule == "gradient" and not self.learning_rate < 2.0:
             raise RBFError(f"rbf.learning_rate must be < 2 for the normalised gradient rule "
                            f"(stability), got {self.learning_rate}")
-        if not 0.5 <= self.forgetting <= 1.0:
-            raise RBFError(f"rbf.forgetting must be in [0.5, 1], got {self.forgetting}")
-        if not self.initial_covariance > 0 or not self.max_covariance_trace >= self.initial_covariance:
-            raise RBFError("rbf.initial_covariance must be > 0 and <= rbf.max_covariance_trace")
-        if not 1 <= self.buffer_size <= 100000:
-            raise RBFError(f"rbf.buffer_size must be in [1, 100000], got {self.buffer_size}")
+        if not self.max_covariance_trace >= self.initial_covariance:
+            raise RBFError("rbf.initial_covariance must be <= rbf.max_covariance_trace")
         return self
 
 
@@ -206,15 +205,3 @@ class RBFNetwork:
         """W flattened column-major (CasADi's layout) for the MPC parameter vector."""
         return self.W.flatten(order="F")
 
-
-def config_from_values(values: dict) -> RBFConfig:
-    """RBFConfig from a flat mapping (e.g. node parameters); unknown keys are refused."""
-    fields = {f.name for f in dataclasses.fields(RBFConfig)}
-    unknown = set(values) - fields
-    if unknown:
-        raise RBFError(f"unknown RBF settings {sorted(unknown)}")
-    conv = dict(values)
-    for key in ("feature_low", "feature_high", "centres"):
-        if key in conv:
-            conv[key] = tuple(float(v) for v in conv[key])
-    return RBFConfig(**conv).validate()

@@ -13,9 +13,9 @@ step `ReferenceGenerator.horizon(state, N, dt)`:
 
 Speed profile: the cruise speed (default 0.8 m/s, SPEC §7), reduced near the end of a finite path
 so the vessel stops there: v_ref(s) = min(v_cruise, sqrt(2 a_stop (L - s))).
-Look-ahead: the MPC steers the heading towards the line-of-sight (LOS) direction
-psi_t + atan(-e_ct / look_ahead) (Fossen's LOS guidance), so a vessel far off the path turns
-towards it at a bounded angle instead of only feeling the short horizon's position error.
+Look-ahead: the MPC (mpc.py, `mpc.look_ahead`) steers the heading towards the line-of-sight (LOS)
+direction psi_t + atan(-e_ct / look_ahead) (Fossen's LOS guidance), so a vessel far off the path
+turns towards it at a bounded angle instead of only feeling the short horizon's position error.
 """
 from __future__ import annotations
 
@@ -26,9 +26,10 @@ import numpy as np
 
 from usv_core.errors import UsvError
 from usv_core.limits import MAX_COORDINATE
+from usv_core.params import check_params, param
 
 
-class ReferenceError(UsvError, ValueError):
+class ReferencePathError(UsvError, ValueError):
     """An invalid path or reference parameter; the message names it."""
 
 
@@ -52,9 +53,9 @@ class StraightLine:
     def __init__(self, origin, heading: float):
         origin = np.asarray(origin, dtype=float).reshape(-1)
         if origin.shape != (2,) or not np.all(np.isfinite(origin)):
-            raise ReferenceError(f"line origin must be two finite numbers [x, y], got {origin.tolist()}")
+            raise ReferencePathError(f"line origin must be two finite numbers [x, y], got {origin.tolist()}")
         if not math.isfinite(heading):
-            raise ReferenceError(f"line heading must be finite, got {heading}")
+            raise ReferencePathError(f"line heading must be finite, got {heading}")
         self.origin = origin
         self.heading = float(heading)
         self._dir = np.array([math.cos(heading), math.sin(heading)])
@@ -64,7 +65,7 @@ class StraightLine:
         start, end = np.asarray(start, float), np.asarray(end, float)
         d = end - start
         if not np.all(np.isfinite(d)) or np.hypot(*d) < 1e-9:
-            raise ReferenceError(f"line end {end.tolist()} must differ from its start {start.tolist()}")
+            raise ReferencePathError(f"line end {end.tolist()} must differ from its start {start.tolist()}")
         return cls(start, math.atan2(d[1], d[0]))
 
     def project(self, xy, s_hint: float | None = None) -> Projection:
@@ -86,18 +87,18 @@ class PolylinePath:
     def __init__(self, points):
         pts = np.asarray(points, dtype=float)
         if pts.ndim != 2 or pts.shape[1] != 2:
-            raise ReferenceError(f"path points must be an (n, 2) array, got shape {pts.shape}")
+            raise ReferencePathError(f"path points must be an (n, 2) array, got shape {pts.shape}")
         if not np.all(np.isfinite(pts)):
-            raise ReferenceError("path points must be finite")
+            raise ReferencePathError("path points must be finite")
         if np.any(np.abs(pts) > MAX_COORDINATE):
-            raise ReferenceError(f"implausible path: a coordinate of {np.abs(pts).max():.6g} m exceeds "
+            raise ReferencePathError(f"implausible path: a coordinate of {np.abs(pts).max():.6g} m exceeds "
                                  f"{MAX_COORDINATE:g} m")
         # Drop repeated points (zero-length segments have no direction).
         keep = np.ones(len(pts), bool)
         keep[1:] = np.hypot(*np.diff(pts, axis=0).T) > 1e-9
         pts = pts[keep]
         if len(pts) < 2:
-            raise ReferenceError("a path needs at least two distinct points")
+            raise ReferencePathError("a path needs at least two distinct points")
         self.points = pts
         seg = np.diff(pts, axis=0)
         self._seg_len = np.hypot(seg[:, 0], seg[:, 1])
@@ -141,20 +142,31 @@ class PolylinePath:
         return pts, self._seg_heading[i]
 
 
+SOURCES = ("path", "line")
+
+
 @dataclasses.dataclass(frozen=True)
 class ReferenceConfig:
-    cruise_speed: float = 0.8   # m/s, speed profile on the path (SPEC §7 default)
-    look_ahead: float = 5.0     # m, LOS look-ahead distance for the heading reference
-    stop_decel: float = 0.05    # m/s^2, deceleration of the speed profile before a path end
-    goal_radius: float = 2.0    # m, goal reached within this distance of a path end
+    source: str = param("path", "Reference: a path (/usv/reference_path) or a straight line",
+                        choices=SOURCES)
+    line_origin: tuple[float, ...] = param((0.0, 0.0), "Straight line: a point [x, y] (map)",
+                                           unit="m", length=2)
+    line_heading: float = param(0.0, "Straight line: direction (map, counter-clockwise from x)",
+                                unit="rad", lo=-4 * math.pi, hi=4 * math.pi)
+    cruise_speed: float = param(0.8, "Reference speed on the path (SPEC §7 default)", unit="m/s",
+                                lo=0.01, hi=10.0)
+    stop_decel: float = param(0.05, "Deceleration of the speed profile before a path end",
+                              unit="m/s^2", lo=1e-3, hi=10.0)
+    goal_radius: float = param(2.0, "Goal reached within this distance of the path end", unit="m",
+                               lo=0.01, hi=1e3)
 
     def validate(self) -> "ReferenceConfig":
-        for name, lo in (("cruise_speed", 0.0), ("look_ahead", 0.0), ("stop_decel", 0.0),
-                         ("goal_radius", 0.0)):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > lo):
-                raise ReferenceError(f"reference.{name} must be finite and > {lo}, got {value}")
+        check_params(self, ReferencePathError)
         return self
+
+    def line(self) -> "StraightLine":
+        """The straight line of source = line."""
+        return StraightLine(self.line_origin, self.line_heading)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -18,6 +18,7 @@ import numpy as np
 import yaml
 
 from usv_core.control.reference import PolylinePath, StraightLine
+from usv_core.faults import FaultKind, FaultState, Thruster, ThrusterFault
 from usv_core.maps.occupancy import OccupancyMap
 from usv_core.metrics import path_errors
 from usv_core.recording.errors import RecordingError
@@ -45,6 +46,15 @@ def _stamp_ns(stamp) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
+def _recorded_faults(entries) -> FaultState:
+    """The FaultState a recorded FaultStatus announced (as recorded: not validated again)."""
+    state = FaultState()
+    for f in entries:
+        state = state.with_fault(ThrusterFault(Thruster(int(f.thruster)), FaultKind(int(f.kind)),
+                                               float(f.effectiveness), float(f.max_thrust)))
+    return state
+
+
 def quaternion_yaw(q) -> float:
     """Yaw (rad) of a quaternion with fields x, y, z, w (scale-invariant: the same formula as the
     nodes' usv_common.geometry.quaternion_to_yaw, so a report sees the yaw the controller saw)."""
@@ -53,18 +63,13 @@ def quaternion_yaw(q) -> float:
 
 @dataclasses.dataclass(frozen=True)
 class FaultEvent:
-    time: float            # s, sim time of the FaultStatus stamp
-    faults: tuple          # ((thruster, kind, effectiveness, max_thrust), ...) — empty = healthy
+    """One recorded /usv/fault announcement."""
+
+    time: float            # s, sim time of the FaultStatus stamp (when the faults take effect)
+    state: FaultState      # the faults announced (no fault = healthy)
 
     def describe(self) -> str:
-        names = {0: "left", 1: "right"}
-        parts = []
-        for thruster, kind, lam, tmax in self.faults:
-            if kind == 1:
-                parts.append(f"{names.get(thruster, thruster)} proportional lambda = {lam:g}")
-            elif kind == 2:
-                parts.append(f"{names.get(thruster, thruster)} limiting T_max = {tmax:g} N")
-        return ", ".join(parts) or "healthy"
+        return self.state.describe()
 
 
 @dataclasses.dataclass
@@ -106,7 +111,7 @@ class RunData:
     @property
     def fault_onset(self) -> FaultEvent | None:
         """The first FaultStatus with an active fault (None: healthy run)."""
-        return next((f for f in self.faults if f.faults), None)
+        return next((f for f in self.faults if f.state.faults), None)
 
     def reference_path(self):
         """The tracked reference: the controller's straight line, else the recorded path."""
@@ -185,9 +190,7 @@ def load_run(run_dir: str | Path) -> RunData:
                     rows[topic].append((_stamp_ns(msg.header.stamp), msg.solve_time, float(msg.fallback),
                                         float(msg.ok), float(msg.goal_reached), msg.nn_residual))
                 elif topic == "/usv/fault":
-                    faults.append(FaultEvent(stamp_s(msg.header.stamp), tuple(
-                        (int(f.thruster), int(f.kind), float(f.effectiveness), float(f.max_thrust))
-                        for f in msg.faults)))
+                    faults.append(FaultEvent(stamp_s(msg.header.stamp), _recorded_faults(msg.faults)))
                 elif topic == "/usv/reference_path" and msg.poses:
                     path_xy = np.array([(ps.pose.position.x, ps.pose.position.y) for ps in msg.poses])
                     path_t = np.array([stamp_s(ps.header.stamp) for ps in msg.poses])
