@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark: time and peak memory to load and rasterise the Homer harbour window (issue 3 §5).
+"""Benchmark: time and peak memory to load and rasterise the Homer harbour window.
 
     source scripts/env.sh && python scripts/benchmark_maps.py [--repeats 5] [--resolutions 2 1]
 

@@ -10,7 +10,7 @@ Plus `core`: the PlantSimulator library alone (no ROS), for the integration cost
 
     source scripts/env.sh && python scripts/benchmark_plant.py [--sim-time 300] [--mode all]
 
-Prints one line per set-up; the target (issue 2 §8) is >= 50x real time.
+Prints one line per set-up; the target is >= 50x real time.
 """
 from __future__ import annotations
 

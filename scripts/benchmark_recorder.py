@@ -10,7 +10,7 @@
 
     source scripts/env.sh && python scripts/benchmark_recorder.py [--rates 2000 5000 10000 12000] [--duration 5]
 
-Target (issue 2 §8): no loss at 2,000 msg/s aggregate.
+Target: no loss at 2,000 msg/s aggregate.
 """
 from __future__ import annotations
 

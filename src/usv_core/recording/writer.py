@@ -27,7 +27,7 @@ from usv_core.recording.typedefs import MessageDefinitions
 LOG = logging.getLogger(__name__)
 LIBRARY = "usv_core.recording"
 COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
-MAX_FLUSH_PERIOD = 0.2  # s, issue 2 §5
+MAX_FLUSH_PERIOD = 0.2  # s, the longest a message may wait in memory (crash safety)
 
 
 def mcap_file_name(bag_dir: Path) -> str:

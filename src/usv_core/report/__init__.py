@@ -1,4 +1,4 @@
-"""The report of recorded runs (issue 6 §4): bags -> arrays -> metrics, figures, summaries.
+"""The report of recorded runs: bags -> arrays -> metrics, figures, summaries.
 
 * rundata.py  — `load_run(RUN_DIR)`: a run directory of scripts/run_scenario.sh (run.yaml,
   params.yaml, plan.yaml, bag/) read into numpy arrays per topic (rosbags, no rclpy);

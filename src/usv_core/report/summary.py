@@ -168,7 +168,7 @@ def markdown(scenario_rows: dict[str, list[dict]], figures: dict[str, list[Path]
             parts += ["", table, ""]
         verdict = acceptance(rows)
         if verdict:
-            parts += ["### Acceptance (issue 6)", "", verdict, ""]
+            parts += ["### Acceptance", "", verdict, ""]
         for note in notes.get(scenario, []):
             parts.append(f"- {note}")
         if figures.get(scenario):
