@@ -50,6 +50,11 @@ def seconds_to_time(t: float) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
+def ns_to_time(ns: int) -> Time:
+    """builtin_interfaces/Time of `ns` nanoseconds (exact)."""
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
 def time_to_seconds(stamp: Time) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 

@@ -24,7 +24,6 @@ import dataclasses
 import math
 
 import numpy as np
-from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock, ClockType, JumpThreshold
@@ -33,7 +32,8 @@ from rclpy.node import Node
 
 from usv_common.callbacks import guarded
 from usv_common.fault_msgs import FaultInput
-from usv_common.geometry import MessageError, time_to_ns, unit_quaternion_yaw, yaw_to_quaternion
+from usv_common.geometry import (MessageError, ns_to_time, time_to_ns, unit_quaternion_yaw,
+                                 yaw_to_quaternion)
 from usv_common.node_main import run_node
 from usv_common.params import declare_config, refuse_run_time_changes, vessel_config_param
 from usv_common.qos import LATCHED, RELIABLE
@@ -47,9 +47,6 @@ from usv_interfaces.msg import ControllerStatus, FaultStatus, ThrusterCommand
 NAME = "controller"
 MAP_FRAME, BASE_FRAME = "map", "base_link"
 
-
-def _ns_to_time(ns: int) -> Time:
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 def odometry_state(msg: Odometry) -> np.ndarray:
@@ -264,7 +261,7 @@ class ControllerNode(Node):
     # --- outputs -----------------------------------------------------------------------------
     def _publish(self, stamp_ns: int, out: ControlOutput, *, prediction: bool = True,
                  remember: bool = True, command: bool = True) -> None:
-        stamp = _ns_to_time(stamp_ns)
+        stamp = ns_to_time(stamp_ns)
         cmd = ThrusterCommand()
         cmd.header.stamp = stamp
         cmd.left, cmd.right = float(out.thrust[0]), float(out.thrust[1])
@@ -297,13 +294,13 @@ class ControllerNode(Node):
 
     def _prediction_msg(self, stamp_ns: int, states: np.ndarray) -> Path:
         path = Path()
-        path.header.stamp = _ns_to_time(stamp_ns)
+        path.header.stamp = ns_to_time(stamp_ns)
         path.header.frame_id = MAP_FRAME
         dt_ns = int(round(self.core.config.mpc.dt * 1e9))
         for i, x in enumerate(states):
             ps = PoseStamped()
             ps.header.frame_id = MAP_FRAME
-            ps.header.stamp = _ns_to_time(stamp_ns + i * dt_ns)
+            ps.header.stamp = ns_to_time(stamp_ns + i * dt_ns)
             ps.pose.position.x, ps.pose.position.y = float(x[0]), float(x[1])
             ps.pose.orientation = yaw_to_quaternion(float(x[2]))
             path.poses.append(ps)
@@ -314,7 +311,7 @@ class ControllerNode(Node):
         try:
             stamp = self._answered[0] if self._answered is not None else 0
             cmd = ThrusterCommand()
-            cmd.header.stamp = _ns_to_time(stamp)
+            cmd.header.stamp = ns_to_time(stamp)
             self._cmd_pub.publish(cmd)
         except Exception:  # noqa: BLE001 - the context may already be shut down
             pass

@@ -16,13 +16,12 @@ import rclpy
 from builtin_interfaces.msg import Time
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from usv_common.callbacks import guarded
 from usv_common.node_main import run_node
 from usv_common.params import declare_config
-from usv_common.qos import CLOCK
+from usv_common.qos import CLOCK, recorded_qos
 from usv_core.errors import ConfigError
 from usv_core.params import param
 from usv_core.recording.errors import RecordingError
@@ -31,17 +30,6 @@ from usv_sim_pkg.recorder_node import message_class
 
 NAME = "bag_player"
 CLOCK_TOPIC = "/clock"
-
-
-def qos_from_dict(profiles: list[dict]) -> QoSProfile:
-    """A publisher QoS reproducing the first recorded profile (reliable, volatile, 10 if none)."""
-    q = profiles[0] if profiles else {}
-    reliability = ReliabilityPolicy.BEST_EFFORT if q.get("reliability") == "best_effort" else ReliabilityPolicy.RELIABLE
-    durability = DurabilityPolicy.TRANSIENT_LOCAL if q.get("durability") == "transient_local" \
-        else DurabilityPolicy.VOLATILE
-    depth = int(q.get("depth") or 10)
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(1, min(depth, 10000)),
-                      reliability=reliability, durability=durability)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,7 +75,7 @@ class BagPlayerNode(Node):
                 cls = message_class(info.type)
             except (ImportError, AttributeError, ValueError) as exc:
                 raise ConfigError(f"cannot replay {name}: type {info.type} is not installed ({exc})") from None
-            self._topic_pubs[name] = self.create_publisher(cls, name, qos_from_dict(info.qos_profiles))
+            self._topic_pubs[name] = self.create_publisher(cls, name, recorded_qos(info.qos_profiles))
         self._clock_pub = self.create_publisher(ClockMsg, CLOCK_TOPIC, CLOCK) if self.publish_clock else None
         self._play_topics = selected + ([CLOCK_TOPIC] if self._clock_from_bag else [])
         self._on_finished = on_finished or (lambda: rclpy.try_shutdown(context=self.context))

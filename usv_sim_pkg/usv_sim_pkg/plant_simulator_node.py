@@ -14,7 +14,6 @@ from __future__ import annotations
 import dataclasses
 
 import rclpy
-from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.clock import Clock, ClockType
@@ -23,7 +22,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from usv_common.callbacks import guarded
 from usv_common.fault_msgs import FaultInput
-from usv_common.geometry import MessageError, time_to_ns, yaw_to_quaternion
+from usv_common.geometry import MessageError, ns_to_time, time_to_ns, yaw_to_quaternion
 from usv_common.map_msgs import grid_to_map
 from usv_common.node_main import run_node
 from usv_common.params import declare_config, vessel_config_param
@@ -37,9 +36,6 @@ from usv_interfaces.msg import CollisionStatus, FaultStatus, ThrusterCommand
 NAME = "plant_simulator"
 MAP_FRAME, BASE_FRAME = "map", "base_link"
 
-
-def _ns_to_time(ns: int) -> Time:
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -234,7 +230,7 @@ class PlantSimulatorNode(Node):
 
     # --- publishing ---------------------------------------------------------------------------------
     def _publish_step(self, r: StepResult) -> None:
-        stamp = _ns_to_time(r.t_start_ns)
+        stamp = ns_to_time(r.t_start_ns)
         actual = ThrusterCommand()
         actual.header.stamp = stamp
         actual.left, actual.right = float(r.delivered[0]), float(r.delivered[1])
@@ -257,7 +253,7 @@ class PlantSimulatorNode(Node):
 
     def _publish_state(self) -> None:
         """/clock = now, then /usv/odom at now; (re)arms the lock-step command timeout."""
-        stamp = _ns_to_time(self.plant.time_ns)
+        stamp = ns_to_time(self.plant.time_ns)
         self._clock_pub.publish(ClockMsg(clock=stamp))
         x, y, psi, u, v, r = (float(s) for s in self.plant.state)
         odom = Odometry()

@@ -26,9 +26,9 @@ from rclpy.validate_full_topic_name import validate_full_topic_name
 from usv_common.callbacks import guarded
 from usv_common.node_main import run_node
 from usv_common.params import declare_config, refuse_run_time_changes
+from usv_common.qos import bag_qos
 from usv_core.errors import ConfigError, UsvError
 from usv_core.params import param
-from usv_core.recording.metadata import qos_dict
 from usv_core.recording.writer import COMPRESSION, MAX_FLUSH_PERIOD, BagWriter
 
 NAME = "recorder"
@@ -38,13 +38,6 @@ def message_class(type_name: str):
     """The Python class of 'pkg/msg/Type' (ImportError / AttributeError if not installed)."""
     pkg, sub, name = type_name.split("/")
     return getattr(importlib.import_module(f"{pkg}.{sub}"), name)
-
-
-def qos_to_dict(q: QoSProfile) -> dict:
-    """rclpy QoSProfile -> the rosbag2 v9 dictionary."""
-    return qos_dict(q.history.name.lower(), q.depth, q.reliability.name.lower(), q.durability.name.lower(),
-                    q.liveliness.name.lower(), q.deadline.nanoseconds, q.lifespan.nanoseconds,
-                    q.liveliness_lease_duration.nanoseconds, q.avoid_ros_namespace_conventions)
 
 
 def subscription_qos(offered: list[QoSProfile], depth: int) -> QoSProfile:
@@ -149,7 +142,7 @@ class RecorderNode(Node):
             self._skip(topic, f"type {type_name} is not importable ({exc})")
             return
         try:
-            self.writer.add_topic(topic, type_name, [qos_to_dict(q) for q in offered])
+            self.writer.add_topic(topic, type_name, [bag_qos(q) for q in offered])
         except UsvError as exc:
             self._skip(topic, str(exc))
             return

@@ -88,7 +88,3 @@ class NominalModel:
         x_next = rk4(lambda xx, tt: continuous_dynamics(xx, tt, params, thrusters, abs_eps),
                      x, lam * t, dt)
         self.step = ca.Function("F_nom", [x, t, lam, dt], [x_next], ["x", "T", "lam", "dt"], ["x_next"])
-
-    def symbolic_step(self, state, thrust, lam, dt):
-        """x_{k+1} = F_nom(x_k, lam .* T_k) for symbolic (MX/SX) arguments."""
-        return self.step(state, thrust, lam, dt)
