@@ -194,3 +194,31 @@ def test_replaying_the_odometry_into_a_fresh_controller_reproduces_the_commands(
     worst = max((max(abs(a - b) for a, b in zip(r, g)) for _, r, g in differ), default=0.0)
     assert not differ, (f"{len(differ)} of {len(odom_stamps)} commands differ (largest by {worst:.3g} N); "
                         f"first (t, recorded, replayed): {differ[0]}")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", ["traditional", "rbf_ftc"])
+def test_the_core_loop_runs_the_graph_s3_to_the_same_step_and_commands(s3_runs, controller, tmp_path):
+    """One fault path: the same S3 spec (the run's parameter file) in the core loop
+    (scripts/run_core.py, its own process) puts the fault at the same control period as the
+    graph did, and every command equals the recorded one to 1e-9 N."""
+    run = s3_runs[controller]
+    out = tmp_path / "core.npz"
+    proc = subprocess.run([sys.executable, str(REPO / "scripts" / "run_core.py"), str(run / "params.yaml"),
+                           controller, "--duration", str(S3_DURATION), "--out", str(out)],
+                          capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stderr
+    core = np.load(out)
+    with BagReader(run / "bag") as bag:
+        commands = _first_per_stamp((time_to_ns(m.header.stamp), m.left, m.right)
+                                    for _, _, m in bag.decoded(["/usv/thrust_cmd"]))
+        delivered = _first_per_stamp((time_to_ns(m.header.stamp), m.left, m.right)
+                                     for _, _, m in bag.decoded(["/usv/thrust_actual"]))
+        onset = [time_to_ns(m.header.stamp) for _, _, m in bag.decoded(["/usv/fault"]) if m.faults]
+    stamps = [int(round(t * 1e9)) for t in core["t"]]
+    assert len(stamps) == int(S3_DURATION / 0.1) and all(s in commands for s in stamps)
+    graph_cmd = np.array([commands[s] for s in stamps])
+    graph_delivered = np.array([delivered[s] for s in stamps])
+    assert np.max(np.abs(graph_cmd - core["command"])) <= 1e-9
+    assert np.max(np.abs(graph_delivered - core["delivered"])) <= 1e-9
+    assert len(onset) == 1 and int(round(float(core["fault_time"]) * 1e9)) == onset[0]
