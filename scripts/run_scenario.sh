@@ -3,7 +3,8 @@
 #
 #   scripts/run_scenario.sh <scenario> <controller> [--duration S] [--out DIR] [--no-metrics]
 #
-#   <scenario>    a parameter file config/<scenario>.yaml (s2, s3, s4, s5, ...): one section per
+#   <scenario>    a parameter file config/<scenario>.yaml (s2, s3, s4, s5, ...), or the path of one
+#                 (<dir>/<name>.yaml: the scenario is called <name>): one section per
 #                 node, plus a `scenario` section (duration, settle_time) this script and the
 #                 metrics read, and for S2/S5 a `plan_request` section (scripts/plan_request.py)
 #   <controller>  traditional | rbf | rbf_ftc  (the controller's `mode`); for a planning-only
@@ -40,7 +41,12 @@ while [ $# -gt 0 ]; do
     *) echo "run_scenario.sh: unknown argument '$1'" >&2; usage 2;;
   esac
 done
-CONFIG=$ROOT/config/$SCENARIO.yaml
+if [[ $SCENARIO == *.yaml ]]; then  # a scenario file anywhere (e.g. a campaign run's)
+  CONFIG=$(cd "$(dirname "$SCENARIO")" 2>/dev/null && pwd)/$(basename "$SCENARIO")
+  SCENARIO=$(basename "$SCENARIO" .yaml)
+else
+  CONFIG=$ROOT/config/$SCENARIO.yaml
+fi
 [ -f "$CONFIG" ] || { echo "run_scenario.sh: no scenario file $CONFIG ($(ls "$ROOT/config" | sed -n 's/\.yaml$//p' | tr '\n' ' '))" >&2; exit 2; }
 "$ROOT/scripts/setup.sh" >/dev/null
 set +u; source "$ROOT/scripts/env.sh"; set -u

@@ -6,7 +6,9 @@ more (the period is split into n = ceil(period * rate) equal sub-steps):
 
 1. thruster model: healthy saturation [min_thrust, max_thrust], then the active faults
    (FaultState.delivered: limiting cap, proportional loss) give the delivered thrust;
-2. disturbance: the paper's tau_w(t) (SPEC §4) evaluated at the RK4 stage times, or zero;
+2. disturbance: the paper's tau_w(t) (SPEC §4), optionally scaled and shifted in time
+   (scale * tau_w(t + phase): the campaigns' amplitude and phase factors), evaluated at the RK4
+   stage times, or zero;
 3. collision check: the hull circle (radius `hull.radius`) against the occupancy map at the start
    and at every sub-step; a collision *event* is a transition from free to overlapping.
 
@@ -37,6 +39,10 @@ class PlantConfig:
     initial_state: tuple[float, ...] = param(
         (0.0,) * 6, "Initial [x, y, psi, u, v, r]", unit="m, m, rad, m/s, m/s, rad/s", length=6)
     disturbance_enabled: bool = param(True, "Apply the paper's disturbance tau_w(t) (SPEC §4)")
+    disturbance_scale: float = param(1.0, "Amplitude factor of the disturbance: scale * tau_w(t + "
+                                     "phase)", lo=0.0, hi=100.0)
+    disturbance_phase: float = param(0.0, "Time shift of the disturbance: scale * tau_w(t + phase)",
+                                     unit="s", lo=-1e6, hi=1e6)
     control_period: float = param(0.1, "One control period (the lock-step period)", unit="s",
                                   lo=1e-3, hi=10.0)
     integration_rate: float = param(MIN_INTEGRATION_RATE_HZ, "Minimum internal RK4 rate",
@@ -50,7 +56,9 @@ class PlantConfig:
                   occupancy: OccupancyMap | None = None) -> "PlantSimulator":
         """A PlantSimulator with these settings."""
         return PlantSimulator(vessel, self.initial_state, integration_rate=self.integration_rate,
-                              disturbance_enabled=self.disturbance_enabled, start_time=start_time,
+                              disturbance_enabled=self.disturbance_enabled,
+                              disturbance_scale=self.disturbance_scale,
+                              disturbance_phase=self.disturbance_phase, start_time=start_time,
                               occupancy=occupancy)
 
 
@@ -111,6 +119,7 @@ class PlantSimulator:
 
     def __init__(self, vessel: VesselConfig, initial_state=(0.0,) * 6, *,
                  integration_rate: float = MIN_INTEGRATION_RATE_HZ, disturbance_enabled: bool = True,
+                 disturbance_scale: float = 1.0, disturbance_phase: float = 0.0,
                  start_time: float = 0.0, occupancy: OccupancyMap | None = None):
         if not isinstance(vessel, VesselConfig):
             raise ConfigError(f"vessel must be a VesselConfig, got {type(vessel).__name__}")
@@ -125,6 +134,7 @@ class PlantSimulator:
             raise ConfigError(f"start_time must be a finite time >= 0 s, got {start_time!r}")
         self._time_ns = _seconds_to_ns(start_time)
         self.disturbance_enabled = bool(disturbance_enabled)
+        self.disturbance_scale, self.disturbance_phase = float(disturbance_scale), float(disturbance_phase)
         self._faults = FaultState()
         self._map: OccupancyMap | None = None
         self._collision_count = 0
@@ -191,8 +201,11 @@ class PlantSimulator:
         return c
 
     def disturbance(self, t: float) -> np.ndarray:
-        """tau_w (N, N, N m) at time t (s): the paper's disturbance, or zero when disabled."""
-        return paper_disturbance(t) if self.disturbance_enabled else np.zeros(3)
+        """tau_w (N, N, N m) at time t (s): the paper's disturbance (scaled and shifted), or zero
+        when disabled."""
+        if not self.disturbance_enabled:
+            return np.zeros(3)
+        return self.disturbance_scale * paper_disturbance(t + self.disturbance_phase)
 
     # --- the step --------------------------------------------------------------------------------------
     def substeps_for(self, control_period: float) -> int:

@@ -11,6 +11,7 @@ has no use for. The controller's mode is the caller's (as `scripts/run_scenario.
 """
 from __future__ import annotations
 
+import copy
 import dataclasses
 from pathlib import Path
 from typing import Any
@@ -41,7 +42,7 @@ def flatten(values: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 class ScenarioFile:
     name: str
     path: Path
-    sections: dict[str, dict[str, Any]]   # node -> flattened parameters
+    raw: dict[str, Any]                   # the file as parsed (node -> {ros__parameters: {...}})
 
     @classmethod
     def load(cls, path: str | Path) -> "ScenarioFile":
@@ -52,16 +53,34 @@ class ScenarioFile:
             raise ConfigError(f"scenario file {path}: cannot read it: {exc}") from None
         if not isinstance(raw, dict):
             raise ConfigError(f"scenario file {path}: the top level must be a mapping of node sections")
-        sections = {}
         for node, body in raw.items():
             params = (body or {}).get("ros__parameters") if isinstance(body, dict) else None
             if not isinstance(params, dict):
                 raise ConfigError(f"scenario file {path}: section '{node}' has no ros__parameters mapping")
-            sections[node] = flatten(params)
-        return cls(path.stem, path, sections)
+        return cls(path.stem, path, raw)
 
     def section(self, node: str) -> dict[str, Any]:
-        return dict(self.sections.get(node, {}))
+        """The flattened parameters of `node` ({} when the file has no such section)."""
+        return flatten(((self.raw.get(node) or {}).get("ros__parameters")) or {})
+
+    def with_values(self, values: dict[str, Any]) -> "ScenarioFile":
+        """A copy with `values` {'<section>.<dotted parameter>': value} set (sections made as needed)."""
+        raw = copy.deepcopy(self.raw)
+        for name, value in values.items():
+            node, _, param_name = name.partition(".")
+            if not param_name:
+                raise ConfigError(f"'{name}' is not <section>.<parameter>")
+            target = raw.setdefault(node, {}).setdefault("ros__parameters", {})
+            *parents, leaf = param_name.split(".")
+            for key in parents:
+                target = target.setdefault(key, {})
+            target[leaf] = list(value) if isinstance(value, tuple) else value
+        return dataclasses.replace(self, raw=raw)
+
+    def write(self, path: Path) -> Path:
+        """Write as a ROS 2 parameter file (what `--params-file` and run_scenario.sh take)."""
+        path.write_text(yaml.safe_dump(self.raw, sort_keys=False))
+        return path
 
     def config(self, cls, node: str, **overrides):
         """The config `cls` from the names of `node`'s section it declares, plus `overrides`
@@ -82,15 +101,15 @@ class ScenarioFile:
         return float(self.section("scenario").get("duration", 0.0))
 
 
-def run_core(spec: ScenarioFile, mode: str, duration: float | None = None, *,
-             vessel: VesselConfig | None = None, path=None, controller_overrides: dict | None = None,
-             plant_overrides: dict | None = None, fault_overrides: dict | None = None) -> ClosedLoopLog:
-    """Run `spec` with the controller `mode` in the core loop for `duration` s (default: the
-    scenario's). `path`: the reference of a path-following scenario (a PolylinePath)."""
+def run_core(spec: ScenarioFile, mode: str | None = None, duration: float | None = None, *,
+             vessel: VesselConfig | None = None, path=None, occupancy=None) -> ClosedLoopLog:
+    """Run `spec` in the core loop with the controller `mode` (default: the file's) for `duration`
+    s (default: the scenario's). `path`: the reference of a path-following scenario (a
+    PolylinePath); `occupancy`: the chart the plant checks the hull against."""
     vessel = vessel or load_vessel_config()
-    config = spec.config(ControllerConfig, "controller", mode=mode, **(controller_overrides or {}))
-    plant_config = spec.config(PlantConfig, "plant_simulator", **(plant_overrides or {}))
-    faults = spec.config(FaultInjectorConfig, "fault_injector", **(fault_overrides or {}))
+    config = spec.config(ControllerConfig, "controller", **({"mode": mode} if mode else {}))
+    plant_config = spec.config(PlantConfig, "plant_simulator")
+    faults = spec.config(FaultInjectorConfig, "fault_injector")
     duration = spec.duration if duration is None else float(duration)
     if not duration > 0:
         raise ConfigError(f"scenario {spec.name}: the core loop needs a duration > 0 s, got {duration}")
@@ -101,6 +120,6 @@ def run_core(spec: ScenarioFile, mode: str, duration: float | None = None, *,
         raise ConfigError(f"scenario {spec.name}: the controller follows a path; give the core loop one")
     else:
         controller.set_path(path)
-    plant = plant_config.simulator(vessel)
+    plant = plant_config.simulator(vessel, occupancy=occupancy)
     return run_closed_loop(controller, plant, duration, plant_config.control_period,
                            faults.injector(vessel.thrusters))

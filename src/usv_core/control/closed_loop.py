@@ -17,8 +17,8 @@ import numpy as np
 
 from usv_core.control.controller import ControlOutput, TrackingController
 from usv_core.fault_schedule import FaultInjector
-from usv_core.faults import FaultTimeline
-from usv_core.plant import PlantSimulator
+from usv_core.faults import FaultState, FaultTimeline
+from usv_core.plant import CollisionReport, PlantSimulator
 
 
 @dataclasses.dataclass
@@ -29,6 +29,10 @@ class ClosedLoopLog:
     delivered: np.ndarray          # (K, 2) N, delivered over [t, t + period]
     outputs: list[ControlOutput]
     fault_time: float | None       # s, start of the first period with a fault (None: never)
+    collisions: list[CollisionReport | None]   # per period (None: no map)
+    announcements: list[tuple[int, FaultState]]  # (activation ns, faults) as /usv/fault would carry
+    t_end: float                   # s, after the last period
+    final_state: np.ndarray        # (6,) at t_end
 
 
 def run_closed_loop(controller: TrackingController, plant: PlantSimulator, duration: float,
@@ -37,7 +41,8 @@ def run_closed_loop(controller: TrackingController, plant: PlantSimulator, durat
     """Run `duration` s of sim time with the faults of `injector`; `stop(t, state)` may end it early."""
     steps = int(round(duration / control_period))
     timeline = FaultTimeline()
-    ts, xs, us, ds, outs = [], [], [], [], []
+    announcements = [(0, FaultState())]   # the injector's start-up status: healthy
+    ts, xs, us, ds, outs, cols = [], [], [], [], [], []
     fault_time = None
     for _ in range(steps):
         t_ns, t, x = plant.time_ns, plant.time, plant.state
@@ -53,12 +58,15 @@ def run_closed_loop(controller: TrackingController, plant: PlantSimulator, durat
             before = injector.state
             injector.on_odometry(t, x[0], x[1])
             if injector.state != before:
-                timeline.announce(*injector.announcement(t_ns))
+                announcements.append(injector.announcement(t_ns))
+                timeline.announce(*announcements[-1])
         ts.append(t)
         xs.append(x)
         us.append(out.thrust)
         ds.append(res.delivered)
         outs.append(out)
+        cols.append(res.collision)
         if stop is not None and stop(t, x):
             break
-    return ClosedLoopLog(np.array(ts), np.array(xs), np.array(us), np.array(ds), outs, fault_time)
+    return ClosedLoopLog(np.array(ts), np.array(xs), np.array(us), np.array(ds), outs, fault_time,
+                         cols, announcements, plant.time, plant.state)

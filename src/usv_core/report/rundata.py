@@ -209,3 +209,35 @@ def load_run(run_dir: str | Path) -> RunData:
         collision=_first_per_stamp(rows["/usv/collision"], 4),
         status=_first_per_stamp(rows["/controller/status"], 6),
         faults=faults, path_xy=path_xy, path_t=path_t, chart=chart)
+
+
+def core_run_data(log, spec, mode: str, *, plan: dict | None = None, path_xy=None, path_t=None,
+                  chart: OccupancyMap | None = None, run_dir: str | Path = "") -> RunData:
+    """The RunData of a core-loop run (usv_core.control.closed_loop.ClosedLoopLog of the scenario
+    file `spec`, a ScenarioFile) with the arrays a bag of the same run through the graph gives:
+    odometry at every step and after the last, the yaw as the odometry's quaternion carries it,
+    one command / delivered thrust / collision report / status per period, the /usv/fault
+    announcements - so evaluate_run computes the same metrics from either."""
+    # times as a bag's stamps give them (integer ns / 1e9), not the plant's ns * 1e-9
+    t = np.round(np.append(log.t, log.t_end) * 1e9).astype(np.int64) / 1e9
+    steps = t[:-1]
+    states = np.vstack([log.state, log.final_state])
+    yaw = np.array([_odometry_yaw(psi) for psi in states[:, 2]])
+    odom = np.column_stack([t, states[:, 0], states[:, 1], yaw, states[:, 3:6]])
+    cmd = np.column_stack([steps, log.command]) if len(steps) else np.zeros((0, 3))
+    actual = np.column_stack([steps, log.delivered]) if len(steps) else np.zeros((0, 3))
+    collision = np.array([(tk, float(c.in_collision), c.clearance, float(c.collision_count))
+                          for tk, c in zip(steps, log.collisions) if c is not None]).reshape(-1, 4)
+    status = np.array([(tk, o.solve_time, float(o.fallback), float(o.ok), float(o.goal_reached),
+                        o.nn_residual) for tk, o in zip(steps, log.outputs)]).reshape(-1, 6)
+    faults = [FaultEvent(ns / 1e9, state) for ns, state in log.announcements]
+    return RunData(run_dir=Path(run_dir), manifest={"scenario": spec.name, "controller": mode},
+                   params=spec.raw, plan=plan, odom=odom, cmd=cmd, actual=actual, collision=collision,
+                   status=status, faults=faults, path_xy=path_xy, path_t=path_t, chart=chart)
+
+
+def _odometry_yaw(psi: float) -> float:
+    """psi as the plant's odometry carries it: through its quaternion (usv_common.geometry's
+    yaw_to_quaternion), read back by quaternion_yaw."""
+    z, w = math.sin(0.5 * psi), math.cos(0.5 * psi)
+    return math.atan2(2.0 * (w * z + 0.0 * 0.0), w * w + 0.0 * 0.0 - 0.0 * 0.0 - z * z)
