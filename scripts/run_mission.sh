@@ -33,8 +33,8 @@ if [ -n "$DURATION" ]; then
     2>/dev/null || { echo "run_mission.sh: --duration must be a positive number of seconds" >&2; exit 2; }
 fi
 for c in $CONTROLLERS; do
-  case $c in traditional|rbf|rbf_ftc) ;; *)
-    echo "run_mission.sh: --controllers takes traditional, rbf, rbf_ftc; got '$c'" >&2; exit 2;; esac
+  case $c in traditional|ftc|rbf|rbf_ftc) ;; *)
+    echo "run_mission.sh: --controllers takes traditional, ftc, rbf, rbf_ftc; got '$c'" >&2; exit 2;; esac
 done
 STAMP=$(date +%Y%m%d-%H%M%S)
 if [ -n "$OUT" ]; then

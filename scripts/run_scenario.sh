@@ -7,7 +7,7 @@
 #                 (<dir>/<name>.yaml: the scenario is called <name>): one section per
 #                 node, plus a `scenario` section (duration, settle_time) this script and the
 #                 metrics read, and for S2/S5 a `plan_request` section (scripts/plan_request.py)
-#   <controller>  traditional | rbf | rbf_ftc  (the controller's `mode`); for a planning-only
+#   <controller>  traditional | ftc | rbf | rbf_ftc  (the controller's `mode`); for a planning-only
 #                 scenario (no plant_simulator section, e.g. s2) the planner instead:
 #                 kino_rrt_star_smart | kino_rrt_star | rrt_star_smart | rrt_star
 #   --duration S  sim seconds (default: the scenario's `duration`; 0 there = from the plan: path
@@ -63,8 +63,8 @@ has_node() { case ",$NODES," in *",$1,"*) return 0;; *) return 1;; esac; }
 TRACKING=0; has_node plant_simulator && TRACKING=1
 PLANNING=0; has_node plan_request && PLANNING=1
 if [ "$TRACKING" = 1 ]; then
-  case $CONTROLLER in traditional|rbf|rbf_ftc) ;; *)
-    echo "run_scenario.sh: controller must be traditional, rbf or rbf_ftc, got '$CONTROLLER'" >&2; exit 2;; esac
+  case $CONTROLLER in traditional|ftc|rbf|rbf_ftc) ;; *)
+    echo "run_scenario.sh: controller must be traditional, ftc, rbf or rbf_ftc, got '$CONTROLLER'" >&2; exit 2;; esac
 elif [ "$PLANNING" = 1 ]; then
   case $CONTROLLER in kino_rrt_star_smart|kino_rrt_star|rrt_star_smart|rrt_star) ;; *)
     echo "run_scenario.sh: $SCENARIO plans only; the second argument is the planner (kino_rrt_star_smart," \

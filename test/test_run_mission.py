@@ -67,7 +67,7 @@ def test_refuses_an_existing_mission_directory(ros_env, tmp_path):
 
 def test_mission_refuses_bad_arguments(ros_env, tmp_path):
     for args, message in ((["--duration", "-3"], "--duration must be a positive number"),
-                          (["--controllers", "pid"], "--controllers takes traditional, rbf, rbf_ftc")):
+                          (["--controllers", "pid"], "--controllers takes traditional, ftc, rbf, rbf_ftc")):
         out = subprocess.run([str(REPO / "scripts" / "run_mission.sh"), *args, "--out", str(tmp_path / "m")],
                              env=ros_env, capture_output=True, text=True, timeout=60)
         assert out.returncode == 2 and message in out.stderr, out.stderr

@@ -1,9 +1,10 @@
 """The path-tracking controller: reference + (RBF-)MPC + fault-tolerant strategy + safe fallbacks.
 
-Modes (SPEC §5-6):
+Modes (SPEC §5-6), the 2 x 2 of {no network, RBF network} x {no strategy, fault-tolerant strategy}:
 * "traditional": the MPC on the nominal model only (no network, no strategy);
+* "ftc": the nominal model with the fault-tolerant strategy (lam in the model, reduced bounds);
 * "rbf": the MPC on the nominal model + the online-trained RBF network;
-* "rbf_ftc": "rbf" plus the fault-tolerant strategy (lam in the model, reduced bounds).
+* "rbf_ftc": "rbf" plus the fault-tolerant strategy.
 The MPC weights are the same in every mode.
 
 Each control step `compute(t, state)`:
@@ -37,7 +38,7 @@ from usv_core.limits import MAX_COORDINATE
 from usv_core.params import check_params, param, section
 from usv_core.vessel import VesselConfig
 
-MODES = ("traditional", "rbf", "rbf_ftc")
+MODES = ("traditional", "ftc", "rbf", "rbf_ftc")
 #: Plausibility envelope of a measured state [X, Y, psi, u, v, r]: larger magnitudes are refused
 #: as a broken sensor or a unit error instead of being fed to the MPC (whose QP is meaningless
 #: there): |X|, |Y| <= 1e7 m (no chart is that large), |u|, |v| <= 20 m/s (~15 times the
@@ -60,8 +61,8 @@ class Fallback(enum.IntEnum):
 
 @dataclasses.dataclass(frozen=True)
 class ControllerConfig:
-    mode: str = param("rbf_ftc", "Controller: traditional MPC, RBF-MPC, RBF-MPC + fault-tolerant "
-                      "strategy", choices=MODES)
+    mode: str = param("rbf_ftc", "Controller: traditional MPC, MPC + fault-tolerant strategy, "
+                      "RBF-MPC, RBF-MPC + fault-tolerant strategy", choices=MODES)
     max_fallback_steps: int = param(5, "Steps of the shifted previous plan after a solver failure "
                                     "before zero thrust (at most N - 1)", lo=0, hi=199)
     mpc: MPCConfig = section(MPCConfig)
@@ -84,7 +85,7 @@ class ControllerConfig:
 
     @property
     def uses_strategy(self) -> bool:
-        return self.mode == "rbf_ftc"
+        return self.mode in ("ftc", "rbf_ftc")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -140,7 +141,7 @@ class TrackingController:
         return float(self._reference.path.length) if self._reference is not None else 0.0
 
     def set_faults(self, faults: FaultState) -> None:
-        """The active faults as announced on /usv/fault (used by mode rbf_ftc only)."""
+        """The active faults as announced on /usv/fault (used by the modes ftc and rbf_ftc only)."""
         self.faults = faults
 
     def strategy(self):

@@ -33,7 +33,7 @@ from matplotlib.figure import Figure
 from usv_core.control.reference import StraightLine
 from usv_core.report.rundata import RunData, display_name
 
-COLOURS = {"traditional": "tab:red", "rbf": "tab:orange", "rbf_ftc": "tab:blue"}
+COLOURS = {"traditional": "tab:red", "ftc": "tab:green", "rbf": "tab:orange", "rbf_ftc": "tab:blue"}
 OTHER_COLOURS = ("tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan")
 DPI = 110
 

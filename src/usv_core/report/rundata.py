@@ -28,8 +28,8 @@ from usv_core.report.errors import ReportError
 TOPICS = ("/usv/odom", "/usv/thrust_cmd", "/usv/thrust_actual", "/usv/fault",
           "/usv/collision", "/controller/status", "/usv/reference_path", "/map")
 #: Controller labels as the figures and the summary name them.
-CONTROLLER_NAMES = {"traditional": "traditional MPC", "rbf": "RBF-MPC",
-                    "rbf_ftc": "RBF-MPC + fault-tolerant strategy"}
+CONTROLLER_NAMES = {"traditional": "traditional MPC", "ftc": "MPC + fault-tolerant strategy",
+                    "rbf": "RBF-MPC", "rbf_ftc": "RBF-MPC + fault-tolerant strategy"}
 
 
 def display_name(label: str) -> str:

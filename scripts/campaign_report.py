@@ -1,0 +1,176 @@
+#!/usr/bin/env python3
+"""Statistics and figures of a campaign's results store.
+
+    python scripts/campaign_report.py runs/campaigns/<name> [--reference traditional] [--out DIR]
+
+Writes DIR/report.md (default: the campaign directory) and DIR/<metric>.png: per cell and level of
+the paired factor, n, mean / median / p95 of every metric of the spec; the paired ratio of each
+level to the reference level (mean ratio with its paired-bootstrap 95 % interval, and the median
+of the per-replicate ratios), per cell and pooled over every cell; P(collision) and P(leaving the
+corridor) with Wilson 95 % intervals where the runs checked them; box plots per metric.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import yaml
+
+from usv_core.campaign.spec import CampaignError, spec_from_dict
+from usv_core.campaign.stats import by_cell, metric_of, paired_ratio, proportion, summary
+from usv_core.campaign.store import ResultStore
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def fmt(v, digits=3) -> str:
+    return "–" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.{digits}g}"
+
+
+def interval(iv) -> str:
+    if not math.isfinite(iv.estimate):
+        return "–"
+    if not (math.isfinite(iv.low) and math.isfinite(iv.high)):
+        return f"{iv.estimate:.3g}"
+    return f"{iv.estimate:.3g} [{iv.low:.3g}, {iv.high:.3g}]"
+
+
+def cell_label(spec, cell_values: dict) -> str:
+    return ", ".join(f"{k} {cell_values[k]}" for k in cell_values) or "all"
+
+
+def report(directory: Path, reference: str | None, out: Path) -> str:
+    store = ResultStore(directory / "results.sqlite")
+    rows = store.rows()
+    campaign = store._db.execute("SELECT name, spec FROM campaign").fetchone()  # noqa: SLF001
+    store.close()
+    if campaign is None:
+        raise CampaignError(f"{directory}: no campaign recorded in results.sqlite")
+    import json
+    text = json.loads(campaign[1])["text"]
+    spec = spec_from_dict(yaml.safe_load(text)["campaign"], campaign[0], ROOT)
+    levels = list(spec.factor(spec.paired).levels) if spec.factor(spec.paired) else [None]
+    reference = reference or levels[0]
+    cells = spec.cells()
+    grouped = by_cell(rows, spec.paired)
+    failed = [r for r in rows if r["status"] != "ok"]
+    lines = [f"# Campaign {spec.name}", "", spec.description, "",
+             f"{len(rows)} runs stored ({len(rows) - len(failed)} ok, {len(failed)} failed) of "
+             f"{len(spec.expand())}; {len(cells)} cells x {spec.replicates} replicates, paired over "
+             f"{spec.paired} {levels}; master seed {spec.master_seed}; {spec.execution} execution; base "
+             f"{spec.base.name}, {spec.duration or 'the scenario'}'s duration.", ""]
+    commits = sorted({r["git_commit"] for r in rows})
+    lines += [f"Commits: {', '.join(commits)}. Reference level of the ratios: {reference}.", ""]
+    # distributions
+    lines += ["## Metrics per cell and level (mean / median / p95, n)", ""]
+    header = "| cell | " + spec.paired + " | " + " | ".join(spec.metrics) + " |"
+    lines += [header, "|" + "---|" * (2 + len(spec.metrics))]
+    for c, cell in enumerate(cells):
+        for level in levels:
+            reps = grouped.get((c,), {}).get(level, {})
+            cols = []
+            for m in spec.metrics:
+                s = summary(metric_of(v, m) for v in reps.values())
+                cols.append(f"{fmt(s.mean)} / {fmt(s.median)} / {fmt(s.p95)} ({s.n})")
+            lines.append(f"| {cell_label(spec, cell)} | {level} | " + " | ".join(cols) + " |")
+    # paired ratios
+    others = [lv for lv in levels if lv != reference]
+    if others:
+        lines += ["", f"## Paired ratios to {reference}: mean ratio [95 % bootstrap interval] (n); "
+                  "median of per-replicate ratios", ""]
+        lines += ["| cell | metric | " + " | ".join(str(o) for o in others) + " |",
+                  "|" + "---|" * (2 + len(others))]
+        pooled = {(m, o): ([], []) for m in spec.metrics for o in others}
+        for c, cell in enumerate(cells):
+            ref = grouped.get((c,), {}).get(reference, {})
+            for m in spec.metrics:
+                cols = []
+                for o in others:
+                    lv = grouped.get((c,), {}).get(o, {})
+                    common = sorted(set(ref) & set(lv))
+                    a = [metric_of(lv[r], m) for r in common]
+                    b = [metric_of(ref[r], m) for r in common]
+                    pooled[(m, o)][0].extend(a)
+                    pooled[(m, o)][1].extend(b)
+                    iv, med = paired_ratio(a, b, seed=spec.master_seed + c)
+                    cols.append(f"{interval(iv)} ({iv.n}); {fmt(med)}")
+                lines.append(f"| {cell_label(spec, cell)} | {m} | " + " | ".join(cols) + " |")
+        for m in spec.metrics:
+            cols = []
+            for o in others:
+                iv, med = paired_ratio(*pooled[(m, o)], seed=spec.master_seed)
+                cols.append(f"**{interval(iv)}** ({iv.n}); {fmt(med)}")
+            lines.append(f"| **all cells** | {m} | " + " | ".join(cols) + " |")
+    # proportions
+    props = [("collisions", lambda v: (v.get("collisions") or 0) > 0, "P(collision)"),
+             ("left_corridor", lambda v: bool(v.get("left_corridor")), "P(leaving the corridor)"),
+             ("goal_reached", lambda v: bool(v.get("goal_reached")), "P(goal reached)")]
+    present = [(k, f, t) for k, f, t in props if any(r["metrics"].get(k) is not None for r in rows)]
+    if present:
+        lines += ["", "## Proportions [Wilson 95 % interval] (n)", "",
+                  "| cell | " + spec.paired + " | " + " | ".join(t for _, _, t in present) + " |",
+                  "|" + "---|" * (2 + len(present))]
+        for c, cell in enumerate(cells):
+            for level in levels:
+                reps = grouped.get((c,), {}).get(level, {})
+                cols = []
+                for key, test, _ in present:
+                    judged = [v for v in reps.values() if v.get(key) is not None]
+                    cols.append(interval(proportion(sum(1 for v in judged if test(v)), len(judged)))
+                                + f" ({len(judged)})")
+                lines.append(f"| {cell_label(spec, cell)} | {level} | " + " | ".join(cols) + " |")
+    if failed:
+        lines += ["", "## Failed runs", ""] + [f"- {r['run_id']}: {r['error'][:300]}" for r in failed[:50]]
+    lines += ["", "## Figures", ""]
+    for m in spec.metrics:
+        png = boxplot(out, spec, cells, levels, grouped, m)
+        if png is not None:
+            lines.append(f"![{m}]({png.name})")
+    return "\n".join(lines) + "\n"
+
+
+def boxplot(out: Path, spec, cells, levels, grouped, metric: str) -> Path | None:
+    from matplotlib.figure import Figure
+    data, labels = [], []
+    for c, cell in enumerate(cells):
+        for level in levels:
+            values = [metric_of(v, metric) for v in grouped.get((c,), {}).get(level, {}).values()]
+            values = [v for v in values if v is not None and math.isfinite(v)]
+            data.append(values)
+            labels.append(f"{cell_label(spec, cell)}\n{level}")
+    if not any(data):
+        return None
+    fig = Figure(figsize=(max(6.0, 0.55 * len(data)), 4.5))
+    ax = fig.subplots()
+    ax.boxplot([d if d else [math.nan] for d in data], showfliers=True)
+    ax.set_xticks(range(1, len(labels) + 1), labels, rotation=70, fontsize=6)
+    ax.set_ylabel(metric)
+    ax.set_title(f"{spec.name}: {metric} per cell and {spec.paired}")
+    fig.tight_layout()
+    path = out / f"{metric}.png"
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("campaign", type=Path, help="the campaign directory (results.sqlite in it)")
+    ap.add_argument("--reference", default=None, help="reference level of the paired factor (default: its first)")
+    ap.add_argument("--out", type=Path, default=None)
+    args = ap.parse_args(argv)
+    out = args.out or args.campaign
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        md = report(args.campaign, args.reference, out)
+    except CampaignError as exc:
+        print(f"campaign_report: {exc}", file=sys.stderr)
+        return 2
+    (out / "report.md").write_text(md)
+    print(f"campaign_report: {out / 'report.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

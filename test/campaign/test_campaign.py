@@ -1,0 +1,193 @@
+"""Campaigns: the spec refuses what is malformed before any run, naming the field; the expansion
+is deterministic and paired; the store survives a kill -9 and the campaign resumes running only
+what is missing; exports; the core-versus-graph check; the statistics."""
+from __future__ import annotations
+
+import copy
+import math
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import yaml
+
+from conftest import REPO
+from usv_core.campaign.spec import CampaignError, load_spec, spec_from_dict
+from usv_core.campaign.stats import paired_ratio, proportion
+from usv_core.campaign.store import ResultStore
+
+SMOKE = REPO / "config" / "campaigns" / "smoke_s3.yaml"
+
+
+def smoke_dict() -> dict:
+    return yaml.safe_load(SMOKE.read_text())["campaign"]
+
+
+def spec_with(**changes):
+    c = smoke_dict()
+    for key, value in changes.items():
+        if key.startswith("factors."):
+            name = key.split(".", 1)[1]
+            if value is None:
+                c["factors"].pop(name)
+            else:
+                c["factors"][name] = value
+        else:
+            c[key] = value
+    return spec_from_dict(c, "t", REPO)
+
+
+@pytest.mark.parametrize("changes, field", [
+    ({"factors.speed_of_light": [1, 2]}, "factors.speed_of_light: unknown factor"),
+    ({"factors.controller": []}, "factors.controller: the level list is empty"),
+    ({"replicates": -3}, "replicates"),
+    ({"replicates": 0}, "replicates"),
+    ({"factors.fault": ["proportional 1.5"]}, "factors.fault[0]"),
+    ({"factors.fault": ["limiting 150"]}, "factors.fault[0]"),
+    ({"factors.fault": ["exploding 3"]}, "factors.fault[0]"),
+    ({"factors.controller": ["pid"]}, "factors.controller[0]"),
+    ({"factors.side": ["port"]}, "factors.side[0]"),
+    ({"factors.onset": {"variable": "z", "uniform": [1, 2]}}, "factors.onset.variable"),
+    ({"factors.onset": {"variable": "t", "uniform": [5, 1]}}, "factors.onset.uniform"),
+    ({"factors.onset": None}, "factors.onset"),
+    ({"factors.disturbance_phase": {"normal": [0, 1]}}, "factors.disturbance_phase"),
+    ({"execution": "cloud"}, "execution"),
+    ({"master_seed": None}, "master_seed"),
+    ({"duration": -1.0}, "duration"),
+    ({"metrics": []}, "metrics"),
+    ({"base": "s99"}, "base"),
+    ({"wibble": 1}, "campaign: unknown field"),
+])
+def test_a_malformed_spec_is_refused_naming_the_field(changes, field):
+    with pytest.raises(CampaignError) as info:
+        spec_with(**changes)
+    assert field in str(info.value)
+
+
+def test_the_runner_refuses_a_malformed_spec_before_any_run(tmp_path):
+    bad = smoke_dict()
+    bad["factors"]["fault"] = ["proportional 2"]
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump({"campaign": bad}))
+    proc = subprocess.run([sys.executable, str(REPO / "scripts" / "run_campaign.py"), str(path), "--out",
+                           str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and "factors.fault[0]" in proc.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_expansion_is_deterministic_and_paired():
+    spec = load_spec(SMOKE, REPO)
+    runs, again = spec.expand(), load_spec(SMOKE, REPO).expand()
+    assert [r.as_dict() for r in runs] == [r.as_dict() for r in again]
+    assert len(runs) == len(spec.cells()) * spec.replicates * 2 == 16
+    assert len({r.run_id for r in runs}) == len(runs)
+    by_replicate = {}
+    for r in runs:
+        by_replicate.setdefault((r.cell, r.replicate), []).append(r)
+    for pair in by_replicate.values():
+        assert sorted(r.values["controller"] for r in pair) == ["rbf_ftc", "traditional"]
+        shared = [{k: v for k, v in r.values.items() if k != "controller"} for r in pair]
+        assert shared[0] == shared[1] and pair[0].seed == pair[1].seed       # every other factor shared
+    seeds = {(r.cell, r.replicate): r.seed for r in runs}
+    assert len(set(seeds.values())) == len(seeds)                             # one seed per replicate
+    onsets = [r.values["onset"] for r in runs]
+    assert all(15.0 <= o <= 25.0 for o in onsets) and len(set(onsets)) == len(by_replicate)
+    other = copy.deepcopy(smoke_dict())
+    other["master_seed"] = 8
+    assert spec_from_dict(other, "x", REPO).expand()[0].values["onset"] != runs[0].values["onset"]
+
+
+def _rows(db) -> list[str]:
+    with sqlite3.connect(db) as con:
+        return [r[0] for r in con.execute("SELECT run_id FROM runs")]
+
+
+@pytest.mark.slow
+def test_a_campaign_killed_with_kill9_resumes_running_only_what_is_missing(tmp_path):
+    out = tmp_path / "camp"
+    cmd = [sys.executable, str(REPO / "scripts" / "run_campaign.py"), str(SMOKE), "--out", str(out),
+           "--num-cpus", "2"]
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    first = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                             start_new_session=True)
+    db = out / "results.sqlite"
+    try:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and first.poll() is None:
+            if db.exists() and len(_rows(db)) >= 3:
+                break
+            time.sleep(0.2)
+        assert first.poll() is None, "the campaign ended before it could be killed"
+        os.kill(first.pid, signal.SIGKILL)
+        first.wait(timeout=30)
+    finally:
+        try:
+            os.killpg(first.pid, signal.SIGKILL)   # the local Ray instance it started
+        except ProcessLookupError:
+            pass
+    stored = set(_rows(db))
+    assert 3 <= len(stored) < 16
+    second = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600, start_new_session=True)
+    if second.returncode != 0:
+        with ResultStore(db) as store:
+            errors = [(r["run_id"], r["error"]) for r in store.rows() if r["status"] != "ok"]
+        pytest.fail(f"resumed campaign exited {second.returncode}; failed runs {errors}; "
+                    f"{second.stderr[-1500:]}")
+    assert f"({len(stored)} already stored)" in second.stderr
+    assert f"{16 - len(stored)}/{16 - len(stored)} done" in second.stderr
+    final = _rows(db)
+    assert len(final) == len(set(final)) == 16
+    with ResultStore(db) as store:
+        rows = store.rows()
+    assert all(r["status"] == "ok" and r["metrics"]["rms_ct_after_m"] > 0 for r in rows)
+    assert all(r["git_commit"] and r["host"] and r["wall_time_s"] > 0 for r in rows)
+    import pyarrow.parquet as pq
+    assert pq.read_table(out / "results.parquet").num_rows == 16
+    assert len((out / "results.csv").read_text().splitlines()) == 17
+    report = subprocess.run([sys.executable, str(REPO / "scripts" / "campaign_report.py"), str(out)],
+                            capture_output=True, text=True, timeout=300)
+    assert report.returncode == 0, report.stderr
+    md = (out / "report.md").read_text()
+    assert "all cells" in md and "rms_ct_after_m" in md and (out / "rms_ct_after_m.png").stat().st_size > 5000
+
+
+def test_a_failing_run_is_stored_as_failed_with_its_error(tmp_path, monkeypatch):
+    """A run that raises (twice: Ray retries once) is recorded as failed, never dropped."""
+    from usv_core.campaign import runner
+    spec = load_spec(SMOKE, REPO)
+    runs = spec.expand()[:2]
+
+    def boom(spec, run, root, work_dir):
+        raise RuntimeError(f"no such vessel for {run.run_id}")
+    monkeypatch.setattr(runner, "execute", boom)
+    with ResultStore(tmp_path / "r.sqlite", spec.metrics) as store:
+        counts = runner.run_campaign(spec, store, REPO, tmp_path, num_cpus=1, runs=runs)
+        rows = store.rows()
+    assert counts == {"failed": 2}
+    assert all("no such vessel" in r["error"] for r in rows)
+
+
+def test_paired_ratio_and_its_interval():
+    rng = np.random.default_rng(3)
+    b = rng.uniform(1.0, 2.0, 200)
+    a = 0.5 * b * rng.uniform(0.95, 1.05, 200)           # a is about half of b, pair by pair
+    iv, median = paired_ratio(a, b, seed=1)
+    assert iv.n == 200 and iv.estimate == pytest.approx(0.5, abs=0.01) and median == pytest.approx(0.5, abs=0.01)
+    assert iv.low < iv.estimate < iv.high and iv.high - iv.low < 0.02
+    unpaired = rng.permutation(b)
+    iv2, _ = paired_ratio(0.5 * unpaired * rng.uniform(0.95, 1.05, 200), b, seed=1)
+    assert iv2.high - iv2.low > iv.high - iv.low          # pairing is what makes the interval tight
+    none, _ = paired_ratio([None, math.nan], [1.0, 2.0])
+    assert none.n == 0 and math.isnan(none.estimate)
+
+
+def test_wilson_interval():
+    iv = proportion(0, 100)
+    assert iv.estimate == 0 and iv.low == 0 and iv.high == pytest.approx(0.037, abs=0.001)
+    iv = proportion(50, 100)
+    assert iv.low == pytest.approx(0.404, abs=0.001) and iv.high == pytest.approx(0.596, abs=0.001)
