@@ -4,6 +4,7 @@ nodes declare their parameters from (usv_core.params):
 
     python scripts/param_docs.py            # rewrite the tables in place
     python scripts/param_docs.py --check    # exit 1 naming every stale table (the test suite runs this)
+    python scripts/param_docs.py --check --root DIR   # the pages under DIR/docs/nodes instead
 
 Each page holds its table between the lines `<!-- parameters -->` and `<!-- /parameters -->`.
 """
@@ -41,13 +42,13 @@ def table(node: str) -> str:
     return "\n".join(lines)
 
 
-def page(node: str) -> Path:
-    return ROOT / "docs" / "nodes" / f"{node}.md"
+def page(node: str, root: Path = ROOT) -> Path:
+    return root / "docs" / "nodes" / f"{node}.md"
 
 
-def updated(node: str) -> tuple[str, str]:
-    """(current text, text with the generated table) of the node's page."""
-    path = page(node)
+def updated(node: str, root: Path = ROOT) -> tuple[str, str]:
+    """(current text, text with the generated table) of the node's page under `root`."""
+    path = page(node, root)
     if not path.exists():
         raise SystemExit(f"param_docs.py: {path} does not exist")
     text = path.read_text()
@@ -61,14 +62,15 @@ def updated(node: str) -> tuple[str, str]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true", help="only check; exit 1 if a table is stale")
+    ap.add_argument("--root", type=Path, default=ROOT, help="repository root holding docs/nodes (default: this one)")
     args = ap.parse_args(argv)
     stale = []
     for node in NODES:
-        current, new = updated(node)
+        current, new = updated(node, args.root)
         if current != new:
-            stale.append(str(page(node).relative_to(ROOT)))
+            stale.append(str(page(node, args.root).relative_to(args.root)))
             if not args.check:
-                page(node).write_text(new)
+                page(node, args.root).write_text(new)
     if args.check and stale:
         print(f"param_docs.py: stale parameter tables in {', '.join(stale)}; run "
               "python scripts/param_docs.py", file=sys.stderr)
