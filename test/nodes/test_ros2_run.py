@@ -122,6 +122,19 @@ def test_plant_refuses_bad_parameters_at_start(ros_env, tmp_path, args, name):
     assert name in out.stderr and "refusing to start" in out.stderr
 
 
+@pytest.mark.parametrize("pkg, exe, args", [
+    ("usv_sim_pkg", "plant_simulator", ["-p", "mode:=realtime"]),
+    ("usv_control_pkg", "controller", ["-p", "reference.look_ahead:=5.0"]),
+])
+def test_an_undeclared_parameter_is_refused_at_start_naming_it(ros_env, pkg, exe, args):
+    """A renamed or misspelt parameter (here two old names) must not be ignored silently."""
+    out = subprocess.run(["ros2", "run", pkg, exe, "--ros-args", *args], env=ros_env, capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 1, out.stderr
+    name = args[1].split(":=")[0]
+    assert "refusing to start" in out.stderr and f"unknown parameter(s) ['{name}']" in out.stderr
+
+
 def test_recorder_refuses_to_overwrite_a_bag(ros_env, tmp_path):
     BagWriter(tmp_path / "bag").close()
     out = subprocess.run(["ros2", "run", "usv_sim_pkg", "recorder", "--ros-args", "-p",

@@ -9,9 +9,18 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
-from usv_core.errors import UsvError
+from usv_core.errors import ConfigError, UsvError
 
 SPIN_WAKEUP_S = 0.25  # s, longest wait of the executor before it re-checks for shutdown
+
+
+def refuse_undeclared_overrides(node: Node) -> None:
+    """ConfigError naming every parameter given to `node` (-p, --params-file) that it does not declare."""
+    given = set(getattr(node, "_parameter_overrides", {}))  # rclpy keeps them; no public accessor
+    unknown = sorted(given - set(node._parameters))  # noqa: SLF001
+    if unknown:
+        raise ConfigError(f"unknown parameter(s) {unknown}: {node.get_name()} declares no such parameter "
+                          "(a typo, or a renamed one?)")
 
 
 def run_node(make_node: Callable[[], Node], name: str, args: list[str] | None = None, *,
@@ -19,13 +28,15 @@ def run_node(make_node: Callable[[], Node], name: str, args: list[str] | None = 
     """Create the node `name` with `make_node()`, spin it, and return the process exit code.
 
     Exit 0 on Ctrl-C (SIGINT) or SIGTERM; 1 when the node refuses its parameters or
-    configuration at start (the message names the parameter).
+    configuration at start (the message names the parameter), an override of a parameter the node
+    does not declare included (a typo or a renamed parameter would otherwise be ignored silently).
     """
     rclpy.init(args=args)
     node = None
     code = 0
     try:
         node = make_node()
+        refuse_undeclared_overrides(node)
         executor = executor_factory()
         executor.add_node(node)
         # Not executor.spin(): with the wheels' rclpy 7.1, a SIGINT that arrives while the executor
