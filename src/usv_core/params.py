@@ -15,7 +15,8 @@ and range / choices, and everything else reads them from there.
 
 A field's type annotation is the parameter's type: bool, int, float, str, tuple[float, ...] (a
 list of numbers) or tuple[str, ...]. A `section` field holds a nested config whose parameters are
-named `<section>.<field>` (e.g. `mpc.weights.heading`). Ranges are inclusive, as ROS 2's
+named `<section>.<field>` (e.g. `mpc.weights.heading`); a flat section's keep their own names
+(`section(CostWeights, flat=True)`: `omega1`, for a group whose public names have no prefix). Ranges are inclusive, as ROS 2's
 parameter descriptors are; every float must be finite.
 """
 from __future__ import annotations
@@ -28,6 +29,7 @@ from typing import Any, Iterator
 
 _SPEC = "param"
 _SECTION = "section"
+_FLAT = "flat"
 
 #: Parameter kinds, from the field's type annotation.
 KINDS = {bool: "bool", int: "int", float: "float", str: "str",
@@ -99,9 +101,14 @@ def param(default, description: str, *, unit: str = "", lo: float | None = None,
     return dataclasses.field(default=default, metadata={_SPEC: spec})
 
 
-def section(cls):
-    """A config field holding the nested config `cls` (its parameters are `<field>.<name>`)."""
-    return dataclasses.field(default_factory=cls, metadata={_SECTION: cls})
+def section(cls, flat: bool = False):
+    """A config field holding the nested config `cls` (its parameters are `<field>.<name>`, or
+    `<name>` when `flat`)."""
+    return dataclasses.field(default_factory=cls, metadata={_SECTION: cls, _FLAT: flat})
+
+
+def _section_prefix(f: dataclasses.Field, prefix: str) -> str:
+    return prefix if f.metadata[_FLAT] else f"{prefix}{f.name}."
 
 
 @dataclasses.dataclass(frozen=True)
@@ -124,7 +131,7 @@ def param_fields(cls, prefix: str = "") -> Iterator[ParamField]:
     hints = _hints(cls)
     for f in dataclasses.fields(cls):
         if _SECTION in f.metadata:
-            yield from param_fields(f.metadata[_SECTION], f"{prefix}{f.name}.")
+            yield from param_fields(f.metadata[_SECTION], _section_prefix(f, prefix))
         elif _SPEC in f.metadata:
             kind = KINDS.get(hints[f.name])
             if kind is None:
@@ -139,7 +146,7 @@ def config_from_values(cls, values: dict[str, Any], prefix: str = ""):
     for f in dataclasses.fields(cls):
         name = prefix + f.name
         if _SECTION in f.metadata:
-            kwargs[f.name] = config_from_values(f.metadata[_SECTION], values, name + ".")
+            kwargs[f.name] = config_from_values(f.metadata[_SECTION], values, _section_prefix(f, prefix))
         elif _SPEC in f.metadata and name in values:
             kwargs[f.name] = _typed(KINDS.get(_hints(cls)[f.name]), values[name])
     return cls(**kwargs)
@@ -173,7 +180,7 @@ def check_params(config, error: type[Exception], prefix: str = "") -> None:
     for f in dataclasses.fields(config):
         value = getattr(config, f.name)
         if _SECTION in f.metadata:
-            check_params(value, error, f"{prefix}{f.name}.")
+            check_params(value, error, _section_prefix(f, prefix))
         elif _SPEC in f.metadata:
             kind = KINDS[_hints(type(config))[f.name]]
             problem = f.metadata[_SPEC].problem(kind, value)
