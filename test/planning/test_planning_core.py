@@ -110,7 +110,7 @@ def test_eq12_cost_terms():
     total = path_cost([(0, 0, 0.0), (10, 0, 0.0), (10, 10, 0.0)], [10.0, 12.0], w)
     assert total == pytest.approx(0.5 * 20 + 2.0 * math.pi / 2 + 0.1 * 22)
     with pytest.raises(InvalidRequestError, match="omega2"):
-        CostWeights(omega2=-1.0)
+        CostWeights(omega2=-1.0).validate()
 
 
 def test_path_optimization_keeps_only_corner_vertices(ctx):

@@ -39,18 +39,6 @@ NODE_MODULES = {
     "fault_injector": "usv_sim_pkg.fault_injector_node", "recorder": "usv_sim_pkg.recorder_node",
     "bag_player": "usv_sim_pkg.bag_player_node",
 }
-#: The planner's parameters, until its node declares them from its config classes.
-PLANNER = {
-    "default_planner": "str-choice", "default_max_iterations": "int-range",
-    "max_iterations_cap": "int-range", "default_time_limit": "double-range",
-    "max_time_limit": "double-range", "default_goal_radius": "double-range", "default_seed": "int-range",
-    "cruise_speed": "double-range", "check_step": "double-range", "max_step": "double-range",
-    "goal_bias": "double-range", "near_radius_scale": "double-range", "stop_at_first_solution": "bool",
-    "omega1": "double-range", "omega2": "double-range", "omega3": "double-range", "stop_at_goal": "bool",
-    "bias_ratio": "int-range", "beacon_radius": "double-range", "bias_constant": "double-range",
-    "beacon_samples": "int-range", "feasible_point_attempts": "int-range", "tree_growth": "str-choice",
-    "path_sample_period": "double-range", "tree_marker_max_edges": "int-range", "vessel_config": "str",
-}
 
 
 def kind_of(p) -> str:
@@ -67,8 +55,6 @@ def kind_of(p) -> str:
 
 def node_parameters(node: str) -> dict[str, str]:
     module = importlib.import_module(NODE_MODULES[node])
-    if not hasattr(module, "PARAMETERS"):
-        return PLANNER
     return {p.name: kind_of(p) for cls, prefix in module.PARAMETERS for p in param_fields(cls, prefix)}
 
 

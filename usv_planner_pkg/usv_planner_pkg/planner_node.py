@@ -15,6 +15,7 @@ that logs and answers UNKNOWN; no exception leaves a callback.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 
@@ -29,11 +30,12 @@ from visualization_msgs.msg import Marker, MarkerArray
 from usv_common.geometry import MessageError, seconds_to_time, unit_quaternion_yaw, yaw_to_quaternion
 from usv_common.map_msgs import grid_to_map
 from usv_common.node_main import run_node
-from usv_common.params import ParamDeclarer
+from usv_common.params import declare_config, vessel_config_param
 from usv_common.qos import LATCHED
 from usv_core.errors import UsvError
 from usv_core.maps.occupancy import MapError
-from usv_core.planning import (PLANNER_NAMES, CostWeights, PlannerSettings, PlanningContext,
+from usv_core.params import param
+from usv_core.planning import (PLANNER_NAMES, PlannerSettings, PlanningContext,
                                PlanResult, ProblemDefinition, Termination, make_planner)
 from usv_core.planning import errors
 from usv_core.planning.kinodynamic_model import KinodynamicLimits
@@ -58,72 +60,45 @@ _ERROR_CODES = (
 )
 
 
+@dataclasses.dataclass(frozen=True)
+class PlannerNodeSettings:
+    """The node's own parameters (the planners' are PlannerSettings')."""
+
+    default_planner: str = param("kino_rrt_star_smart", "Planner when the request names none",
+                                 choices=PLANNER_NAMES)
+    default_max_iterations: int = param(5000, "Samples K when the request gives 0", lo=1,
+                                        hi=10_000_000)
+    max_iterations_cap: int = param(200_000, "Node-side cap on a request's max_iterations (larger "
+                                    "values are reduced to it)", lo=1, hi=100_000_000)
+    default_time_limit: float = param(10.0, "Planning time limit when the request gives 0", unit="s",
+                                      lo=0.01, hi=3600.0)
+    max_time_limit: float = param(60.0, "Node-side cap on a request's time_limit", unit="s", lo=0.01,
+                                  hi=3600.0)
+    default_goal_radius: float = param(10.0, "Goal region radius when the request gives 0", unit="m",
+                                       lo=0.01, hi=1e4)
+    default_seed: int = param(1, "RNG seed when the request gives 0 (recorded in the response)",
+                              lo=0, hi=2**32 - 1)
+    check_step: float = param(0.0, "Collision-check spacing along motions (0 = half a map cell)",
+                              unit="m", lo=0.0, hi=100.0)
+    path_sample_period: float = param(0.5, "Time between the poses of the returned trajectory",
+                                      unit="s", lo=0.01, hi=60.0)
+    tree_marker_max_edges: int = param(20_000, "Tree edges drawn on /planner/tree at most", lo=0,
+                                       hi=10_000_000)
+    vessel_config: str = vessel_config_param("its planning limits and hull clearance")
+
+
+#: Everything the node declares: (config class, parameter-name prefix).
+PARAMETERS = ((PlannerSettings, ""), (PlannerNodeSettings, ""))
+
+
 class PlannerNode(Node):
     def __init__(self, **kwargs):
         super().__init__(NAME, **kwargs)
-        p = ParamDeclarer(self)
-        ro = {"read_only": True}
-        d = PlannerSettings()
-        self.default_planner = p.str("default_planner", "kino_rrt_star_smart",
-                                     "Planner when the request names none", choices=PLANNER_NAMES, **ro)
-        self.default_iterations = p.int("default_max_iterations", 5000,
-                                        "Samples K when the request gives 0", lo=1, hi=10_000_000, **ro)
-        self.iterations_cap = p.int("max_iterations_cap", 200_000, "Node-side cap on a request's "
-                                    "max_iterations (larger values are reduced to it)", lo=1,
-                                    hi=100_000_000, **ro)
-        self.default_time_limit = p.float("default_time_limit", 10.0, "Planning time limit (s) when "
-                                          "the request gives 0", lo=0.01, hi=3600.0, **ro)
-        self.time_limit_cap = p.float("max_time_limit", 60.0, "Node-side cap on a request's "
-                                      "time_limit (s)", lo=0.01, hi=3600.0, **ro)
-        self.default_goal_radius = p.float("default_goal_radius", 10.0, "Goal region radius (m) when "
-                                           "the request gives 0", lo=0.01, hi=1e4, **ro)
-        self.default_seed = p.int("default_seed", 1, "RNG seed when the request gives 0 (recorded "
-                                  "in the response)", lo=0, hi=2**32 - 1, **ro)
-        cruise = p.float("cruise_speed", 0.0, "Steering speed (m/s); 0 = the vessel's v_max",
-                         lo=0.0, hi=100.0, **ro)
-        check_step = p.float("check_step", 0.0, "Collision-check spacing along motions (m); "
-                             "0 = half a map cell", lo=0.0, hi=100.0, **ro)
-        self.settings = PlannerSettings(
-            max_step=p.float("max_step", d.max_step, "RRT steer range eta (m)", lo=0.1, hi=1e4, **ro),
-            goal_bias=p.float("goal_bias", d.goal_bias, "Probability of sampling the goal position",
-                              lo=0.0, hi=0.99, **ro),
-            near_radius_scale=p.float("near_radius_scale", d.near_radius_scale, "Multiplier of "
-                                      "RRT*'s near radius gamma (-)", lo=0.01, hi=100.0, **ro),
-            stop_at_first_solution=p.bool("stop_at_first_solution", d.stop_at_first_solution,
-                                          "Stop the tree growth when the goal region is first "
-                                          "reached (Alg. 1 'Break') instead of using all K samples", **ro),
-            weights=CostWeights(
-                omega1=p.float("omega1", d.weights.omega1, "Eq. 12 weight of distance (1/m)",
-                               lo=0.0, hi=1e6, **ro),
-                omega2=p.float("omega2", d.weights.omega2, "Eq. 12 weight of heading deviation "
-                               "(1/rad)", lo=0.0, hi=1e6, **ro),
-                omega3=p.float("omega3", d.weights.omega3, "Eq. 12 weight of travel time (1/s)",
-                               lo=0.0, hi=1e6, **ro)),
-            cruise_speed=cruise if cruise > 0.0 else None,
-            stop_at_goal=p.bool("stop_at_goal", d.stop_at_goal, "Kinodynamic planners arrive in "
-                                "the goal region at rest", **ro),
-            bias_ratio=p.int("bias_ratio", d.bias_ratio, "RRT*-smart: every b-th sample after the "
-                             "first path is drawn around a beacon", lo=1, hi=10_000, **ro),
-            beacon_radius=p.float("beacon_radius", d.beacon_radius, "RRT*-smart beacon sampling "
-                                  "radius (m)", lo=0.01, hi=1e4, **ro),
-            bias_constant=p.float("bias_constant", d.bias_constant, "B of eq. 10 (bias radius "
-                                  "sqrt(|X_free| / (pi B n)))", lo=1e-6, hi=1e9, **ro),
-            beacon_samples=p.int("beacon_samples", d.beacon_samples, "k of Alg. 3: intelligent "
-                                 "biased samples per beacon", lo=0, hi=10_000, **ro),
-            feasible_point_attempts=p.int("feasible_point_attempts", d.feasible_point_attempts,
-                                          "FindFeasiblePoint samples per unreachable beacon",
-                                          lo=0, hi=10_000, **ro),
-            tree_growth=p.str("tree_growth", d.tree_growth, "Sampling of the proposed planner's "
-                              "Alg. 1 tree", choices=("rrt_star", "rrt_star_smart"), **ro),
-        ).validate()
-        self.path_period = p.float("path_sample_period", 0.5, "Time between the poses of the "
-                                   "returned trajectory (s)", lo=0.01, hi=60.0, **ro)
-        self.max_marker_edges = p.int("tree_marker_max_edges", 20_000, "Tree edges drawn on "
-                                      "/planner/tree at most", lo=0, hi=10_000_000, **ro)
-        vessel_path = p.str("vessel_config", "", "Vessel YAML path (empty = packaged default)", **ro)
-        self.vessel = load_vessel_config(vessel_path or None)
-        KinodynamicLimits.from_planning(self.vessel.planning, self.settings.cruise_speed)  # refuse cruise > v_max now
-        self.check_step = check_step if check_step > 0.0 else None
+        self.planner_settings = declare_config(self, PlannerSettings).validate()
+        self.settings = s = declare_config(self, PlannerNodeSettings)
+        self.vessel = load_vessel_config(s.vessel_config or None)
+        # refuse a cruise_speed above the vessel's v_max now, not at the first request
+        KinodynamicLimits.from_planning(self.vessel.planning, self.planner_settings.cruise_speed)
 
         self._planning: PlanningContext | None = None  # of the current /map (not rclpy's Node._context)
         self._busy = threading.Lock()
@@ -134,12 +109,12 @@ class PlannerNode(Node):
                                  callback_group=MutuallyExclusiveCallbackGroup())
         self.create_service(PlanPath, "/plan_path", self._on_plan_path,
                             callback_group=ReentrantCallbackGroup())
-        self.get_logger().info(f"waiting for /map; default planner {self.default_planner}")
+        self.get_logger().info(f"waiting for /map; default planner {s.default_planner}")
 
     # --- callbacks ------------------------------------------------------------------------------------
     def _on_map(self, msg: OccupancyGrid) -> None:
         try:
-            context = PlanningContext(grid_to_map(msg), self.vessel, self.check_step)
+            context = PlanningContext(grid_to_map(msg), self.vessel, self.settings.check_step or None)
         except (MapError, UsvError) as exc:
             self.get_logger().error(f"/map refused, keeping the previous map: {exc}")
             return
@@ -207,24 +182,25 @@ class PlannerNode(Node):
             start_yaw = unit_quaternion_yaw(request.start.pose.orientation, "start orientation")
         except MessageError as exc:
             raise errors.InvalidRequestError(str(exc)) from None
-        radius = request.goal_radius if request.goal_radius != 0.0 else self.default_goal_radius
+        s = self.settings
+        radius = request.goal_radius if request.goal_radius != 0.0 else s.default_goal_radius
         problem = ProblemDefinition.create(
             (request.start.pose.position.x, request.start.pose.position.y), start_yaw,
             request.start_speed, (request.goal.pose.position.x, request.goal.pose.position.y), radius,
             context.limits)
         notes = []
-        iterations = request.max_iterations or self.default_iterations
-        if iterations > self.iterations_cap:
-            notes.append(f"max_iterations {iterations} capped to {self.iterations_cap}")
-            iterations = self.iterations_cap
-        time_limit = request.time_limit if request.time_limit != 0.0 else self.default_time_limit
+        iterations = request.max_iterations or s.default_max_iterations
+        if iterations > s.max_iterations_cap:
+            notes.append(f"max_iterations {iterations} capped to {s.max_iterations_cap}")
+            iterations = s.max_iterations_cap
+        time_limit = request.time_limit if request.time_limit != 0.0 else s.default_time_limit
         if not (math.isfinite(time_limit) and time_limit > 0.0):
             raise errors.InvalidRequestError(f"time_limit must be a finite number of seconds > 0, got {time_limit}")
-        if time_limit > self.time_limit_cap:
-            notes.append(f"time_limit {time_limit:g} s capped to {self.time_limit_cap:g} s")
-            time_limit = self.time_limit_cap
-        name = request.planner or self.default_planner
-        planner = make_planner(name, context, problem, self.settings, request.seed or self.default_seed)
+        if time_limit > s.max_time_limit:
+            notes.append(f"time_limit {time_limit:g} s capped to {s.max_time_limit:g} s")
+            time_limit = s.max_time_limit
+        name = request.planner or s.default_planner
+        planner = make_planner(name, context, problem, self.planner_settings, request.seed or s.default_seed)
         if not planner.kinodynamic:
             notes.append(f"{name} is geometric: the trajectory is its polyline at cruise speed, "
                          "not kinodynamically feasible")
@@ -232,7 +208,7 @@ class PlannerNode(Node):
 
     def _fill(self, response: PlanPath.Response, result: PlanResult) -> None:
         traj = result.trajectory
-        times, states = traj.sample(self.path_period)
+        times, states = traj.sample(self.settings.path_sample_period)
         frame = self._planning.map.frame_id
         path = Path()
         path.header.frame_id = frame
@@ -266,7 +242,7 @@ class PlannerNode(Node):
             m.color = ColorRGBA(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
             return m
 
-        edges = result.tree_edges[:self.max_marker_edges]
+        edges = result.tree_edges[:self.settings.tree_marker_max_edges]
         if len(edges):
             tree = marker("tree", Marker.LINE_LIST, 0.3, (0.3, 0.5, 0.9, 0.6))
             for x0, y0, x1, y1 in edges:
@@ -277,7 +253,7 @@ class PlannerNode(Node):
             beacons.points = [Point(x=float(x), y=float(y)) for x, y in result.beacons]
             markers.markers.append(beacons)
         if result.trajectory is not None:
-            _, states = result.trajectory.sample(max(self.path_period, 1.0))
+            _, states = result.trajectory.sample(max(self.settings.path_sample_period, 1.0))
             line = marker("trajectory", Marker.LINE_STRIP, 0.8, (0.9, 0.1, 0.1, 1.0))
             line.points = [Point(x=float(s[0]), y=float(s[1])) for s in states]
             markers.markers.append(line)

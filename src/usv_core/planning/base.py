@@ -11,6 +11,7 @@ import time
 import numpy as np
 
 from usv_core.maps.occupancy import OccupancyMap
+from usv_core.params import check_params, param, section
 from usv_core.planning import errors
 from usv_core.planning.cost import CostWeights, edge_cost
 from usv_core.planning.errors import InvalidRequestError
@@ -41,50 +42,43 @@ class PlannerStatus(enum.Enum):
         return self is PlannerStatus.EXACT_SOLUTION
 
 
+#: tree_growth values: the sampler of the proposed planner's Alg. 1 (uniform / RRT*-smart's beacons).
+TREE_GROWTHS = ("rrt_star", "rrt_star_smart")
+
+
 @dataclasses.dataclass(frozen=True)
 class PlannerSettings:
-    """Tunable parameters of the planners (units in the names or comments)."""
+    """Tunable parameters of the planners (the planner node declares them under these names)."""
 
-    max_step: float = 50.0            # m, RRT steer range (eta)
-    goal_bias: float = 0.05           # probability of sampling the goal position
-    near_radius_scale: float = 1.0    # multiplies RRT*'s gamma (near radius, capped at max_step)
-    stop_at_first_solution: bool = False  # Alg. 1 "Break" on reaching the goal (else use all K)
-    weights: CostWeights = CostWeights()  # omega1..omega3 of eq. 11-12
-    cruise_speed: float | None = None     # m/s, steering speed; None = v_max
-    stop_at_goal: bool = True         # kinodynamic planners arrive in the goal region at rest
-    bias_ratio: int = 10              # RRT*-smart b: every b-th iteration samples at a beacon
-    beacon_radius: float = 10.0       # m, RRT*-smart R_beacons
-    bias_constant: float = 100.0      # B of eq. 10 (IntelligentBiasedSampling)
-    beacon_samples: int = 20          # k of Alg. 3 (samples per beacon)
-    feasible_point_attempts: int = 60 # FindFeasiblePoint samples per beacon
-    tree_growth: str = "rrt_star"     # kino_rrt_star_smart's Alg. 1 sampling: rrt_star | rrt_star_smart
-    post_processing_reserve: float = 0.05  # s of a time limit kept for kino_rrt_star_smart's Alg. 2-3
+    max_step: float = param(50.0, "RRT steer range eta", unit="m", lo=0.1, hi=1e4)
+    goal_bias: float = param(0.05, "Probability of sampling the goal position", lo=0.0, hi=0.99)
+    near_radius_scale: float = param(1.0, "Multiplier of RRT*'s near radius gamma (the radius is "
+                                     "capped at max_step)", lo=0.01, hi=100.0)
+    stop_at_first_solution: bool = param(False, "Stop the tree growth when the goal region is first "
+                                         "reached (Alg. 1 'Break') instead of using all K samples")
+    weights: CostWeights = section(CostWeights, flat=True)   # omega1..omega3 of eq. 11-12
+    cruise_speed: float = param(0.0, "Speed the steering drives at (0 = the vessel's v_max); at "
+                                "most v_max", unit="m/s", lo=0.0, hi=100.0)
+    stop_at_goal: bool = param(True, "Kinodynamic planners arrive in the goal region at rest")
+    bias_ratio: int = param(10, "RRT*-smart b: every b-th sample after the first path is drawn "
+                            "around a beacon", lo=1, hi=10_000)
+    beacon_radius: float = param(10.0, "RRT*-smart beacon sampling radius R_beacons", unit="m",
+                                 lo=0.01, hi=1e4)
+    bias_constant: float = param(100.0, "B of eq. 10 (bias radius sqrt(|X_free| / (pi B n)))",
+                                 lo=1e-6, hi=1e9)
+    beacon_samples: int = param(20, "k of Alg. 3: intelligent biased samples per beacon", lo=0,
+                                hi=10_000)
+    feasible_point_attempts: int = param(60, "FindFeasiblePoint samples per unreachable beacon",
+                                         lo=0, hi=10_000)
+    tree_growth: str = param("rrt_star", "Sampling of the proposed planner's Alg. 1 tree: uniform "
+                             "(rrt_star) or RRT*-smart's beacon-biased sampling (rrt_star_smart)",
+                             choices=TREE_GROWTHS)
+    post_processing_reserve: float = param(0.05, "Part of a finite time limit kept for the proposed "
+                                           "planner's Alg. 2-3 (at most half the limit)", unit="s",
+                                           lo=0.0, hi=10.0)
 
     def validate(self) -> "PlannerSettings":
-        def require(ok, msg):
-            if not ok:
-                raise InvalidRequestError(msg)
-        require(math.isfinite(self.max_step) and self.max_step > 0, f"max_step must be > 0 m, got {self.max_step}")
-        require(0.0 <= self.goal_bias < 1.0, f"goal_bias must be in [0, 1), got {self.goal_bias}")
-        require(math.isfinite(self.near_radius_scale) and self.near_radius_scale > 0,
-                f"near_radius_scale must be > 0, got {self.near_radius_scale}")
-        require(self.cruise_speed is None or (math.isfinite(self.cruise_speed) and self.cruise_speed > 0),
-                f"cruise_speed must be > 0 m/s, got {self.cruise_speed}")
-        require(int(self.bias_ratio) == self.bias_ratio and self.bias_ratio >= 1,
-                f"bias_ratio must be an integer >= 1, got {self.bias_ratio}")
-        require(math.isfinite(self.beacon_radius) and self.beacon_radius > 0,
-                f"beacon_radius must be > 0 m, got {self.beacon_radius}")
-        require(math.isfinite(self.bias_constant) and self.bias_constant > 0,
-                f"bias_constant B must be > 0, got {self.bias_constant}")
-        require(int(self.beacon_samples) == self.beacon_samples and self.beacon_samples >= 0,
-                f"beacon_samples must be an integer >= 0, got {self.beacon_samples}")
-        require(int(self.feasible_point_attempts) == self.feasible_point_attempts
-                and self.feasible_point_attempts >= 0,
-                f"feasible_point_attempts must be an integer >= 0, got {self.feasible_point_attempts}")
-        require(math.isfinite(self.post_processing_reserve) and self.post_processing_reserve >= 0,
-                f"post_processing_reserve must be >= 0 s, got {self.post_processing_reserve}")
-        require(self.tree_growth in ("rrt_star", "rrt_star_smart"),
-                f"tree_growth must be 'rrt_star' or 'rrt_star_smart', got {self.tree_growth!r}")
+        check_params(self, InvalidRequestError)
         return self
 
 
@@ -92,18 +86,13 @@ class PlanningContext:
     """Everything that depends only on the map and the vessel: built once per map."""
 
     def __init__(self, occ_map: OccupancyMap, vessel: VesselConfig | None = None,
-                 check_step: float | None = None, cruise_speed: float | None = None):
+                 check_step: float | None = None):
         vessel = vessel or load_vessel_config()
         self.map = occ_map
         self.vessel = vessel
         self.validity = ValidityChecker(occ_map, vessel.hull.radius + vessel.hull.safety_margin, check_step)
         self.space = PositionSpace.of_map(occ_map, self.validity.free_area)
-        self.limits = KinodynamicLimits.from_planning(vessel.planning, cruise_speed)
-
-    def with_cruise_speed(self, cruise_speed: float | None) -> KinodynamicLimits:
-        if cruise_speed is None:
-            return self.limits
-        return dataclasses.replace(self.limits, cruise_speed=float(cruise_speed))
+        self.limits = KinodynamicLimits.from_planning(vessel.planning)   # cruise speed = v_max
 
 
 @dataclasses.dataclass
@@ -167,7 +156,7 @@ class Planner:
         self.rng = np.random.default_rng(self.seed)
         self.validity = context.validity
         self.space = context.space
-        self.limits = context.with_cruise_speed(self.settings.cruise_speed)
+        self.limits = KinodynamicLimits.from_planning(context.vessel.planning, self.settings.cruise_speed)
         self.steering = SteeringFunction(self.limits)
         self.weights = self.settings.weights
         self.goal = problem.goal

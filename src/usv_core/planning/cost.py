@@ -11,24 +11,24 @@ the formula undefined). Eq. 11's CostJudgement picks x_check = argmin_i Cost(x_i
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 
+from usv_core.params import check_params, param
 from usv_core.planning.errors import InvalidRequestError
 
 
 @dataclasses.dataclass(frozen=True)
 class CostWeights:
-    omega1: float = 0.5   # per m of distance
-    omega2: float = 5.0   # per rad of heading deviation
-    omega3: float = 0.25  # per s of travel time
+    """omega1..omega3 of eq. 12."""
 
-    def __post_init__(self):
-        for name in ("omega1", "omega2", "omega3"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise InvalidRequestError(f"cost weight {name} must be a finite number >= 0, got {value}")
+    omega1: float = param(0.5, "Eq. 12 weight of distance", unit="1/m", lo=0.0, hi=1e6)
+    omega2: float = param(5.0, "Eq. 12 weight of heading deviation", unit="1/rad", lo=0.0, hi=1e6)
+    omega3: float = param(0.25, "Eq. 12 weight of travel time", unit="1/s", lo=0.0, hi=1e6)
+
+    def validate(self) -> "CostWeights":
+        check_params(self, InvalidRequestError)
+        return self
 
 
 def heading_deviation(theta1, p1, p2) -> np.ndarray:

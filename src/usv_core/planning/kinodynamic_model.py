@@ -50,11 +50,11 @@ class KinodynamicLimits:
             raise ConfigError(f"cruise_speed ({self.cruise_speed} m/s) must be <= v_max ({self.v_max} m/s)")
 
     @classmethod
-    def from_planning(cls, limits: PlanningLimits, cruise_speed: float | None = None) -> "KinodynamicLimits":
-        """From the vessel configuration's planning block; cruise speed defaults to v_max."""
+    def from_planning(cls, limits: PlanningLimits, cruise_speed: float = 0.0) -> "KinodynamicLimits":
+        """From the vessel configuration's planning block; cruise speed 0 = v_max."""
         return cls(v_max=limits.v_max, w_max=limits.w_max, a_min=limits.a_min, a_max=limits.a_max,
                    alpha_min=limits.alpha_min, alpha_max=limits.alpha_max,
-                   cruise_speed=limits.v_max if cruise_speed is None else float(cruise_speed))
+                   cruise_speed=float(cruise_speed) if cruise_speed else limits.v_max)
 
     @property
     def alpha_turn(self) -> float:
