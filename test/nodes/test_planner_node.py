@@ -26,6 +26,7 @@ from usv_common.geometry import time_to_seconds, yaw_to_quaternion
 from usv_common.map_msgs import map_to_grid
 from usv_common.qos import LATCHED
 from usv_core.errors import ConfigError
+from usv_core.planning import PlannerStatus
 from usv_core.vessel import load_vessel_config
 from usv_interfaces.srv import PlanPath
 from usv_planner_pkg import planner_node
@@ -144,6 +145,10 @@ def check_response(resp: PlanPath.Response, occ_map, goal=(150.0, 110.0), radius
 
 
 # --- error codes ---------------------------------------------------------------------------------------
+def test_every_planner_status_has_its_error_code():
+    assert set(planner_node._ERROR_CODES) == set(PlannerStatus)   # none falls to UNKNOWN
+
+
 def test_no_map_yet(harness):
     resp = harness.call(plan_request())
     assert resp.error_code == R.NO_MAP and "no /map" in resp.error_msg
@@ -283,8 +288,8 @@ def test_bad_parameters_refuse_to_start(ros_context):
 
 
 def test_ros2_run_planner_answers_on_the_harbour_chart(ros_context, ros_env):
-    """Done-when of issue 4: `ros2 run usv_planner_pkg planner` answers /plan_path on the harbour
-    chart (served by `ros2 run usv_planner_pkg map_loader`, its default) with a feasible trajectory."""
+    """`ros2 run usv_planner_pkg planner` answers /plan_path on the harbour chart (served by
+    `ros2 run usv_planner_pkg map_loader`, its default) with a feasible trajectory."""
     from usv_core.maps.url import load_map_url
     loaded = load_map_url("scenario:homer_harbour")
     procs = [subprocess.Popen(["ros2", "run", "usv_planner_pkg", exe], env=ros_env,

@@ -1,5 +1,5 @@
 """The four planners: feasible trajectories (checked independently), determinism by seed, every
-failure status with its typed error, Algorithm 3's fallback, the benchmark map and the harbour."""
+failure status, Algorithm 3's fallback, the benchmark map and the harbour."""
 from __future__ import annotations
 
 import math
@@ -69,21 +69,19 @@ def test_same_seed_same_path_other_seed_other_path(contexts, name):
         not np.array_equal(runs[0].trajectory.knot_states, runs[2].trajectory.knot_states)
 
 
-@pytest.mark.parametrize("start, goal, status, error, detail", [
-    ((-5.0, 10.0), GOAL, PlannerStatus.INVALID_START, errors.StartOutsideMapError, "outside the map"),
-    ((47.0, 40.0), GOAL, PlannerStatus.INVALID_START, errors.StartOccupiedError, "in an obstacle"),
-    ((38.5, 40.0), GOAL, PlannerStatus.INVALID_START, errors.StartOccupiedError, "closer than"),
-    (START, (150.0, 500.0), PlannerStatus.INVALID_GOAL, errors.GoalOutsideMapError, "outside the map"),
-    (START, (90.0, 90.0), PlannerStatus.INVALID_GOAL, errors.GoalOccupiedError, "in an obstacle"),
+@pytest.mark.parametrize("start, goal, status, detail", [
+    ((-5.0, 10.0), GOAL, PlannerStatus.START_OUTSIDE_MAP, "outside the map"),
+    ((47.0, 40.0), GOAL, PlannerStatus.START_OCCUPIED, "in an obstacle"),
+    ((38.5, 40.0), GOAL, PlannerStatus.START_OCCUPIED, "closer than"),
+    (START, (150.0, 500.0), PlannerStatus.GOAL_OUTSIDE_MAP, "outside the map"),
+    (START, (90.0, 90.0), PlannerStatus.GOAL_OCCUPIED, "in an obstacle"),
 ])
-def test_invalid_start_and_goal(contexts, start, goal, status, error, detail):
+def test_invalid_start_and_goal(contexts, start, goal, status, detail):
     ctx = contexts["blocks"]
     for name in PLANNER_NAMES:
         result = make_planner(name, ctx, _problem(ctx, start, goal), seed=1).solve(Termination(100))
-        assert result.status is status and detail in result.message
+        assert result.status is status and detail in result.message and not result.solved
         assert result.iterations == 0 and result.trajectory is None
-        with pytest.raises(error):
-            result.raise_for_status()
 
 
 @pytest.mark.parametrize("name", PLANNER_NAMES)
@@ -92,9 +90,7 @@ def test_unreachable_goal_uses_the_budget_and_reports_no_path(contexts, name):
     result = make_planner(name, ctx, _problem(ctx), seed=2).solve(Termination(300))
     assert result.status is PlannerStatus.APPROXIMATE_SOLUTION
     assert result.termination is TerminationReason.ITERATIONS and result.iterations == 300
-    assert "closest approach" in result.message and result.goal_distance > 10.0
-    with pytest.raises(errors.NoPathFoundError):
-        result.raise_for_status()
+    assert "closest approach" in result.message and result.goal_distance > 10.0 and not result.solved
 
 
 @pytest.mark.parametrize("name", ["kino_rrt_star_smart", "kino_rrt_star"])
@@ -102,9 +98,7 @@ def test_deadline_bounds_an_absurd_iteration_budget(contexts, name):
     ctx = contexts["walled"]
     result = make_planner(name, ctx, _problem(ctx), seed=2).solve(Termination(10**9, time_limit=0.3))
     assert result.status is PlannerStatus.TIMEOUT and result.termination is TerminationReason.DEADLINE
-    assert result.planning_time < 1.5
-    with pytest.raises(errors.PlanningTimeoutError):
-        result.raise_for_status()
+    assert result.planning_time < 1.5 and not result.solved
 
 
 def test_cancel_stops_planning(contexts):
@@ -118,15 +112,14 @@ def test_cancel_stops_planning(contexts):
     finally:
         timer.cancel()
     assert result.status is PlannerStatus.ABORT and result.termination is TerminationReason.CANCELED
-    assert result.planning_time < 5.0
-    with pytest.raises(errors.PlanningCanceledError):
-        result.raise_for_status()
+    assert result.planning_time < 5.0 and not result.solved
 
 
 def test_unknown_planner_names_the_choices(contexts):
     ctx = contexts["blocks"]
-    with pytest.raises(errors.UnknownPlannerError, match="kino_rrt_star_smart, kino_rrt_star"):
+    with pytest.raises(errors.UnknownPlannerError, match="kino_rrt_star_smart, kino_rrt_star") as info:
         make_planner("a_star", ctx, _problem(ctx))
+    assert info.value.status is PlannerStatus.UNKNOWN_PLANNER
 
 
 def test_settings_are_validated(contexts):
@@ -135,8 +128,9 @@ def test_settings_are_validated(contexts):
         make_planner("rrt_star", ctx, _problem(ctx), PlannerSettings(max_step=-1.0))
     with pytest.raises(errors.InvalidRequestError, match="tree_growth"):
         make_planner("kino_rrt_star_smart", ctx, _problem(ctx), PlannerSettings(tree_growth="prm"))
-    with pytest.raises(errors.InvalidRequestError, match="seed"):
+    with pytest.raises(errors.InvalidRequestError, match="seed") as info:
         make_planner("rrt_star", ctx, _problem(ctx), seed=-1)
+    assert info.value.status is PlannerStatus.INVALID_REQUEST
 
 
 def test_stop_at_first_solution_breaks_out_of_algorithm_1(contexts):

@@ -10,8 +10,10 @@ while one request plans, a second one is answered at once with BUSY and /map upd
 taken. A new map is converted (distance transform) in its own callback group; a planning request
 keeps the map it started with. On shutdown the cancel flag stops a running plan (CANCELED).
 
-Typed errors become error codes in ONE place (`_ERROR_CODES` / `_plan`), with a final catch-all
-that logs and answers UNKNOWN; no exception leaves a callback.
+Every outcome is a PlannerStatus - a planner's result, or the status of the PlanningError that
+refused the request before a planner ran (malformed numbers, unknown planner, no map) - and
+becomes an error code in ONE place (`_ERROR_CODES` / `_plan`), with a final catch-all that logs
+and answers UNKNOWN; no exception leaves a callback.
 """
 from __future__ import annotations
 
@@ -35,9 +37,9 @@ from usv_common.qos import LATCHED
 from usv_core.errors import UsvError
 from usv_core.maps.occupancy import MapError
 from usv_core.params import param
-from usv_core.planning import (PLANNER_NAMES, PlannerSettings, PlanningContext,
-                               PlanResult, ProblemDefinition, Termination, make_planner)
-from usv_core.planning import errors
+from usv_core.planning import (PLANNER_NAMES, InvalidRequestError, PlannerSettings, PlannerStatus,
+                               PlanningContext, PlanningError, PlanResult, ProblemDefinition,
+                               Termination, make_planner)
 from usv_core.planning.kinodynamic_model import KinodynamicLimits
 from usv_core.vessel import load_vessel_config
 from usv_interfaces.srv import PlanPath
@@ -45,19 +47,21 @@ from usv_interfaces.srv import PlanPath
 NAME = "planner"
 R = PlanPath.Response
 
-#: The one mapping from typed planning errors to PlanPath error codes.
-_ERROR_CODES = (
-    (errors.NoMapError, R.NO_MAP),
-    (errors.StartOutsideMapError, R.START_OUTSIDE_MAP),
-    (errors.StartOccupiedError, R.START_OCCUPIED),
-    (errors.GoalOutsideMapError, R.GOAL_OUTSIDE_MAP),
-    (errors.GoalOccupiedError, R.GOAL_OCCUPIED),
-    (errors.NoPathFoundError, R.NO_VALID_PATH),
-    (errors.PlanningTimeoutError, R.TIMEOUT),
-    (errors.PlanningCanceledError, R.CANCELED),
-    (errors.UnknownPlannerError, R.UNKNOWN_PLANNER),
-    (errors.InvalidRequestError, R.INVALID_REQUEST),
-)
+#: The one mapping from planning outcomes to PlanPath error codes (anything else: UNKNOWN).
+_ERROR_CODES = {
+    PlannerStatus.EXACT_SOLUTION: R.SUCCESS,
+    PlannerStatus.NO_MAP: R.NO_MAP,
+    PlannerStatus.START_OUTSIDE_MAP: R.START_OUTSIDE_MAP,
+    PlannerStatus.START_OCCUPIED: R.START_OCCUPIED,
+    PlannerStatus.GOAL_OUTSIDE_MAP: R.GOAL_OUTSIDE_MAP,
+    PlannerStatus.GOAL_OCCUPIED: R.GOAL_OCCUPIED,
+    PlannerStatus.APPROXIMATE_SOLUTION: R.NO_VALID_PATH,
+    PlannerStatus.NO_SOLUTION: R.NO_VALID_PATH,
+    PlannerStatus.TIMEOUT: R.TIMEOUT,
+    PlannerStatus.ABORT: R.CANCELED,
+    PlannerStatus.UNKNOWN_PLANNER: R.UNKNOWN_PLANNER,
+    PlannerStatus.INVALID_REQUEST: R.INVALID_REQUEST,
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -145,43 +149,50 @@ class PlannerNode(Node):
     # --- the one place where errors become codes -----------------------------------------------------------
     def _plan(self, request: PlanPath.Request, response: PlanPath.Response) -> None:
         try:
-            result, notes = self._solve(request)
-            response.seed = result.seed
-            response.planning_time = result.planning_time
-            response.iterations = result.iterations
-            response.tpbvp_calls = result.tpbvp_calls
-            self._publish_tree(result)
-            result.raise_for_status()
-            self._fill(response, result)
-            response.error_code, response.error_msg = R.SUCCESS, "; ".join(notes)
-            self._path_pub.publish(response.path)
-            self.get_logger().info(
-                f"/plan_path: {result.planner} seed {result.seed}: {result.path_length:.1f} m, cost "
-                f"{result.path_cost:.1f}, {result.planning_time:.3f} s, {result.iterations} iterations, "
-                f"{result.tpbvp_calls} TPBVPs" + (f" ({response.error_msg})" if notes else ""))
-        except errors.PlanningError as exc:
-            response.error_code = next(code for cls, code in _ERROR_CODES + ((errors.PlanningError, R.UNKNOWN),)
-                                       if isinstance(exc, cls))
-            response.error_msg = str(exc)
-            self.get_logger().warn(f"/plan_path failed (code {response.error_code}): {exc}")
+            status, message = self._answer(request, response)
+        except PlanningError as exc:          # refused before a planner ran
+            status, message = exc.status, str(exc)
         except Exception as exc:  # noqa: BLE001 - the node keeps serving after any bad request
             response.error_code, response.error_msg = R.UNKNOWN, f"unexpected error: {exc!r}"
             self.get_logger().error(f"/plan_path: unexpected error: {exc!r}")
+            return
+        response.error_code, response.error_msg = _ERROR_CODES.get(status, R.UNKNOWN), message
+        if response.error_code != R.SUCCESS:
+            self.get_logger().warn(f"/plan_path failed (code {response.error_code}): {message}")
 
     # --- request -> problem -> result ----------------------------------------------------------------------
+    def _answer(self, request: PlanPath.Request, response: PlanPath.Response) -> tuple[PlannerStatus, str]:
+        """Plan `request`; fill `response` (its path only on success); (status, message)."""
+        result, notes = self._solve(request)
+        response.seed = result.seed
+        response.planning_time = result.planning_time
+        response.iterations = result.iterations
+        response.tpbvp_calls = result.tpbvp_calls
+        self._publish_tree(result)
+        if not result.solved:
+            return result.status, result.message
+        self._fill(response, result)
+        self._path_pub.publish(response.path)
+        message = "; ".join(notes)
+        self.get_logger().info(
+            f"/plan_path: {result.planner} seed {result.seed}: {result.path_length:.1f} m, cost "
+            f"{result.path_cost:.1f}, {result.planning_time:.3f} s, {result.iterations} iterations, "
+            f"{result.tpbvp_calls} TPBVPs" + (f" ({message})" if message else ""))
+        return result.status, message
+
     def _solve(self, request: PlanPath.Request) -> tuple[PlanResult, list[str]]:
         context = self._planning
         if context is None:
-            raise errors.NoMapError("no /map received yet")
+            raise PlanningError(PlannerStatus.NO_MAP, "no /map received yet")
         frame = context.map.frame_id
         for what, pose in (("start", request.start), ("goal", request.goal)):
             if pose.header.frame_id not in ("", frame):
-                raise errors.InvalidRequestError(f"{what} frame {pose.header.frame_id!r} is not the map "
+                raise InvalidRequestError(f"{what} frame {pose.header.frame_id!r} is not the map "
                                                  f"frame {frame!r}")
         try:
             start_yaw = unit_quaternion_yaw(request.start.pose.orientation, "start orientation")
         except MessageError as exc:
-            raise errors.InvalidRequestError(str(exc)) from None
+            raise InvalidRequestError(str(exc)) from None
         s = self.settings
         radius = request.goal_radius if request.goal_radius != 0.0 else s.default_goal_radius
         problem = ProblemDefinition.create(
@@ -195,7 +206,7 @@ class PlannerNode(Node):
             iterations = s.max_iterations_cap
         time_limit = request.time_limit if request.time_limit != 0.0 else s.default_time_limit
         if not (math.isfinite(time_limit) and time_limit > 0.0):
-            raise errors.InvalidRequestError(f"time_limit must be a finite number of seconds > 0, got {time_limit}")
+            raise InvalidRequestError(f"time_limit must be a finite number of seconds > 0, got {time_limit}")
         if time_limit > s.max_time_limit:
             notes.append(f"time_limit {time_limit:g} s capped to {s.max_time_limit:g} s")
             time_limit = s.max_time_limit

@@ -10,10 +10,10 @@ Planners: `rrt_star`, `rrt_star_smart` (geometric), `kino_rrt_star`, `kino_rrt_s
 """
 from __future__ import annotations
 
-from usv_core.planning.base import (PlannerSettings, PlannerStatus, PlanningContext,  # noqa: F401
-                                    PlanResult, Planner)
+from usv_core.planning.base import PlannerSettings, PlanningContext, PlanResult, Planner  # noqa: F401
 from usv_core.planning.cost import CostWeights  # noqa: F401
-from usv_core.planning.errors import UnknownPlannerError
+from usv_core.planning.errors import (InvalidRequestError, PlannerStatus, PlanningError,  # noqa: F401
+                                      UnknownPlannerError)
 from usv_core.planning.problem import GoalRegion, ProblemDefinition  # noqa: F401
 from usv_core.planning.termination import Termination, TerminationReason  # noqa: F401
 from usv_core.planning.trajectory import Trajectory  # noqa: F401

@@ -1,10 +1,9 @@
 """What the four planners share: the planning context (map, validity checker, model, steering),
-the settings, the status enum, the result, and the `solve(termination) -> result` skeleton
-(OMPL's Planner::solve returning a PlannerStatus)."""
+the settings, the result, and the `solve(termination) -> result` skeleton (OMPL's Planner::solve
+returning a PlannerStatus, errors.py)."""
 from __future__ import annotations
 
 import dataclasses
-import enum
 import math
 import time
 
@@ -12,9 +11,8 @@ import numpy as np
 
 from usv_core.maps.occupancy import OccupancyMap
 from usv_core.params import check_params, param, section
-from usv_core.planning import errors
 from usv_core.planning.cost import CostWeights, edge_cost
-from usv_core.planning.errors import InvalidRequestError
+from usv_core.planning.errors import InvalidRequestError, PlannerStatus
 from usv_core.planning.kinodynamic_model import KinodynamicLimits
 from usv_core.planning.problem import ProblemDefinition
 from usv_core.planning.state_space import PositionSpace
@@ -26,20 +24,6 @@ from usv_core.vessel import VesselConfig, load_vessel_config
 
 
 _BLOCK = 4096  # uniform samples drawn per Generator call
-
-
-class PlannerStatus(enum.Enum):
-    INVALID_START = "invalid start"            # start outside the map or too close to an obstacle
-    INVALID_GOAL = "invalid goal"              # goal outside the map or too close to an obstacle
-    TIMEOUT = "timeout"                        # deadline reached without reaching the goal region
-    ABORT = "abort"                            # canceled without reaching the goal region
-    APPROXIMATE_SOLUTION = "approximate solution"  # budget used up; only a path towards the goal
-    NO_SOLUTION = "no solution"                # budget used up and nothing usable (or post-processing failed)
-    EXACT_SOLUTION = "exact solution"          # a feasible trajectory into the goal region
-
-    @property
-    def solved(self) -> bool:
-        return self is PlannerStatus.EXACT_SOLUTION
 
 
 #: tree_growth values: the sampler of the proposed planner's Alg. 1 (uniform / RRT*-smart's beacons).
@@ -114,29 +98,11 @@ class PlanResult:
     beacons: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 2)))
     geometric_path: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 2)))
     goal_distance: float = math.nan     # m, closest approach to the goal position
-    detail: str = ""                    # INVALID_START / INVALID_GOAL: 'outside_map' or 'occupied'
     phase_times: dict = dataclasses.field(default_factory=dict)  # s per step (tree growth, Alg. 2, Alg. 3...)
 
     @property
     def solved(self) -> bool:
         return self.status.solved
-
-    def raise_for_status(self) -> "PlanResult":
-        """Raise the typed PlanningError of a failed result (the node maps those to codes)."""
-        s = self.status
-        if s is PlannerStatus.EXACT_SOLUTION:
-            return self
-        if s is PlannerStatus.INVALID_START:
-            raise (errors.StartOutsideMapError if self.detail == "outside_map"
-                   else errors.StartOccupiedError)(self.message)
-        if s is PlannerStatus.INVALID_GOAL:
-            raise (errors.GoalOutsideMapError if self.detail == "outside_map"
-                   else errors.GoalOccupiedError)(self.message)
-        if s is PlannerStatus.TIMEOUT:
-            raise errors.PlanningTimeoutError(self.message)
-        if s is PlannerStatus.ABORT:
-            raise errors.PlanningCanceledError(self.message)
-        raise errors.NoPathFoundError(self.message)
 
 
 class Planner:
@@ -218,14 +184,14 @@ class Planner:
         sx, sy = self.problem.start[:2]
         gx, gy = self.goal.x, self.goal.y
         clearance = self.validity.required_clearance
-        for what, status, (x, y) in (("start", PlannerStatus.INVALID_START, (sx, sy)),
-                                     ("goal", PlannerStatus.INVALID_GOAL, (gx, gy))):
+        for what, (x, y), outside, occupied in (
+                ("start", (sx, sy), PlannerStatus.START_OUTSIDE_MAP, PlannerStatus.START_OCCUPIED),
+                ("goal", (gx, gy), PlannerStatus.GOAL_OUTSIDE_MAP, PlannerStatus.GOAL_OCCUPIED)):
             if not self.validity.in_map([(x, y)])[0]:
-                return self._result(status, f"{what} ({x:.2f}, {y:.2f}) m lies outside the map", detail="outside_map")
+                return self._result(outside, f"{what} ({x:.2f}, {y:.2f}) m lies outside the map")
             if not self.validity.valid([(x, y)])[0]:
-                return self._result(status, f"{what} ({x:.2f}, {y:.2f}) m is in an obstacle or closer than "
-                                            f"{clearance:.2f} m (hull radius + safety margin) to one",
-                                    detail="occupied")
+                return self._result(occupied, f"{what} ({x:.2f}, {y:.2f}) m is in an obstacle or closer than "
+                                              f"{clearance:.2f} m (hull radius + safety margin) to one")
         return None
 
     # --- helpers shared by the tree planners --------------------------------------------------------
