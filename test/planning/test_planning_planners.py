@@ -14,7 +14,6 @@ from usv_core.planning import (PLANNER_NAMES, PlannerSettings, PlannerStatus, Pl
                                ProblemDefinition, Termination, TerminationReason, Trajectory,
                                make_planner)
 from usv_core.planning import errors
-from usv_core.planning.kino_rrt_star_smart import KinoRRTStarSmart
 
 START, GOAL = (10.0, 10.0), (150.0, 110.0)
 
@@ -160,7 +159,7 @@ def test_rewire_edges_falls_back_to_stopping_at_a_beacon():
     ctx = PlanningContext(OccupancyMap(occ, 1.0))
     problem = ProblemDefinition.create((10.0, 12.0), 0.0, 1.0, (10.0, 28.0), 5.0, ctx.limits)
     settings = PlannerSettings(feasible_point_attempts=0, beacon_samples=0)
-    planner = KinoRRTStarSmart(ctx, problem, settings, seed=0)
+    planner = make_planner("kino_rrt_star_smart", ctx, problem, settings, seed=0)
     beacons = np.array([(10.0, 12.0), (66.0, 12.0), (66.0, 28.0), (10.0, 28.0)])
     assert ctx.validity.polyline_valid(beacons)
     edges = planner.rewire_edges(beacons)

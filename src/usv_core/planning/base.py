@@ -19,11 +19,9 @@ from usv_core.planning.state_space import PositionSpace
 from usv_core.planning.steering import SteeringFunction
 from usv_core.planning.termination import Termination, TerminationReason
 from usv_core.planning.trajectory import Trajectory
+from usv_core.planning.tree import Tree
 from usv_core.planning.validity import ValidityChecker
 from usv_core.vessel import VesselConfig, load_vessel_config
-
-
-_BLOCK = 4096  # uniform samples drawn per Generator call
 
 
 #: tree_growth values: the sampler of the proposed planner's Alg. 1 (uniform / RRT*-smart's beacons).
@@ -106,15 +104,22 @@ class PlanResult:
 
 
 class Planner:
-    """Base class: validates the problem, runs `_solve`, fills the result's common fields."""
+    """Base class: validates the problem, runs `_solve` (the variant's steps around the tree
+    growth), fills the result's common fields.
 
-    name = "planner"
+    The tree growth (Alg. 1, a TreeGrowth class) and the sampler it draws from are handed in; the
+    registry (usv_core.planning.planner_variants) says which each planner name runs. Both are
+    built with this planner, whose seeded Generator, context, problem and settings they share.
+    """
+
     kinodynamic = False
 
     def __init__(self, context: PlanningContext, problem: ProblemDefinition,
-                 settings: PlannerSettings | None = None, seed: int = 0):
+                 settings: PlannerSettings | None = None, seed: int = 0, *, name: str,
+                 growth: type[TreeGrowth], sampler: type):
         if isinstance(seed, bool) or int(seed) != seed or seed < 0:
             raise InvalidRequestError(f"seed must be an integer >= 0, got {seed!r}")
+        self.name = name
         self.context = context
         self.problem = problem
         self.settings = (settings or PlannerSettings()).validate()
@@ -126,10 +131,8 @@ class Planner:
         self.steering = SteeringFunction(self.limits)
         self.weights = self.settings.weights
         self.goal = problem.goal
-        self.iterations = 0
-        self.first_solution_iteration: int | None = None
-        self._u = np.zeros((0, 3))
-        self._k = _BLOCK
+        self.sampler = sampler(self)
+        self.growth = growth(self, self.sampler)
 
     # --- the OMPL-shaped entry point --------------------------------------------------------------
     def solve(self, termination: Termination) -> PlanResult:
@@ -144,9 +147,9 @@ class Planner:
         if result is None:
             result = self._solve(termination)
         result.planning_time = time.perf_counter() - t0
-        result.iterations = self.iterations
+        result.iterations = self.growth.iterations
         result.tpbvp_calls = self.steering.calls
-        result.first_solution_iteration = self.first_solution_iteration
+        result.first_solution_iteration = self.growth.first_solution_iteration
         if result.trajectory is not None:
             result.path_length = result.trajectory.length
         return result
@@ -194,27 +197,11 @@ class Planner:
                                               f"{clearance:.2f} m (hull radius + safety margin) to one")
         return None
 
-    # --- helpers shared by the tree planners --------------------------------------------------------
-    def uniform_sampling(self) -> tuple[float, float]:
-        """Uniform in the map bounds; the goal position with probability goal_bias.
-
-        Random numbers come from the seeded Generator in blocks (one call per _BLOCK samples).
-        """
-        if self._k == _BLOCK:
-            self._u = self.rng.random((_BLOCK, 3))
-            self._k = 0
-        u = self._u[self._k]
-        self._k += 1
-        if u[0] < self.settings.goal_bias:
-            return self.goal.x, self.goal.y
-        s = self.space
-        return s.x_min + u[1] * (s.x_max - s.x_min), s.y_min + u[2] * (s.y_max - s.y_min)
-
-    def near_radius(self, n: int) -> float:
-        """RRT*'s shrinking near radius gamma (log n / n)^(1/2), capped at the steer range."""
-        gamma = self.settings.near_radius_scale * 2.0 * math.sqrt(1.5) * math.sqrt(self.space.free_area / math.pi)
-        n = max(n, 2)
-        return min(gamma * math.sqrt(math.log(n) / n), self.settings.max_step)
+    # --- helpers shared by the planners ---------------------------------------------------------------
+    def display(self) -> dict:
+        """The grown tree and the sampler's beacons, for /planner/tree."""
+        tree = self.growth.tree
+        return {"tree_edges": tree.edges(), "tree_size": tree.n, "beacons": np.asarray(self.sampler.beacons)}
 
     def edges_collision_free(self, edges) -> np.ndarray:
         """Bool per steering edge (EdgeBatch): every point along it is valid."""
@@ -231,13 +218,61 @@ class Planner:
     def failure(self, reason: TerminationReason | None, goal_distance: float, **kw) -> PlanResult:
         """The result when the goal region was not reached: status from the termination reason."""
         where = f"closest approach {goal_distance:.1f} m from the goal (region radius {self.goal.radius:.1f} m)"
+        iterations = self.growth.iterations
         if reason is TerminationReason.DEADLINE:
-            return self._result(PlannerStatus.TIMEOUT, f"time limit reached after {self.iterations} "
+            return self._result(PlannerStatus.TIMEOUT, f"time limit reached after {iterations} "
                                 f"iterations without reaching the goal region; {where}", termination=reason,
                                 goal_distance=goal_distance, **kw)
         if reason is TerminationReason.CANCELED:
-            return self._result(PlannerStatus.ABORT, f"canceled after {self.iterations} iterations",
+            return self._result(PlannerStatus.ABORT, f"canceled after {iterations} iterations",
                                 termination=reason, goal_distance=goal_distance, **kw)
         status = PlannerStatus.APPROXIMATE_SOLUTION if math.isfinite(goal_distance) else PlannerStatus.NO_SOLUTION
-        return self._result(status, f"no feasible path into the goal region within {self.iterations} "
+        return self._result(status, f"no feasible path into the goal region within {iterations} "
                             f"iterations; {where}", termination=reason, goal_distance=goal_distance, **kw)
+
+
+class TreeGrowth:
+    """What both tree growths (Alg. 1) share: the goal-region bookkeeping and RRT*'s near radius.
+
+    A subclass's `grow(termination)` builds `tree` and returns why it stopped; each iteration
+    draws its sample from the sampler (`random_sampling(growth)`, called after the iteration count
+    is incremented) and tells it of every added vertex (`on_new_vertex(growth)`).
+    """
+
+    def __init__(self, planner: Planner, sampler):
+        self.planner = planner
+        self.sampler = sampler
+        self.settings = planner.settings
+        self.validity = planner.validity
+        self.space = planner.space
+        self.goal = planner.goal
+        self.tree: Tree | None = None
+        self.goal_vertices: list[int] = []   # (a start in the goal region is handled by Planner.solve)
+        self.iterations = 0
+        self.first_solution_iteration: int | None = None
+
+    def grow(self, termination: Termination) -> TerminationReason:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def near_radius(self, n: int) -> float:
+        """RRT*'s shrinking near radius gamma (log n / n)^(1/2), capped at the steer range."""
+        gamma = self.settings.near_radius_scale * 2.0 * math.sqrt(1.5) * math.sqrt(self.space.free_area / math.pi)
+        n = max(n, 2)
+        return min(gamma * math.sqrt(math.log(n) / n), self.settings.max_step)
+
+    def reached_goal(self, vertex: int) -> None:
+        """Record a vertex in the goal region (and the iteration of the first one)."""
+        self.goal_vertices.append(vertex)
+        if self.first_solution_iteration is None:
+            self.first_solution_iteration = self.iterations
+
+    def best_goal_vertex(self) -> int:
+        """The goal-region vertex of least cost-to-come, or -1 when none."""
+        if not self.goal_vertices:
+            return -1
+        idx = np.asarray(self.goal_vertices)
+        return int(idx[np.argmin(self.tree.cost[idx])])
+
+    def closest_goal_distance(self) -> float:
+        """Distance (m) from the goal position to the nearest vertex."""
+        return float(math.sqrt(self.tree.sq_distances(self.goal.x, self.goal.y).min()))

@@ -1,9 +1,9 @@
 """Kinodynamic RRT*-smart, the paper's proposed planner (Song et al. 2023, §2.3, Algorithms 1-3).
 
-Algorithm 1 (tree growth): the geometric RRT* loop on positions (rrt_star.py), by default with
-RRT*-smart's beacon-biased sampling (`tree_growth = "rrt_star_smart"`; `"rrt_star"` gives the
-plain loop), over the whole budget K (or until the goal region is reached with
-stop_at_first_solution).
+Algorithm 1 (tree growth): the geometric RRT* loop on positions (rrt_star.py's RRTStarGrowth),
+by default with uniform sampling (`tree_growth = "rrt_star"`; `"rrt_star_smart"` hands it
+RRT*-smart's beacon-biased BeaconSampler instead), over the whole budget K (or until the goal
+region is reached with stop_at_first_solution).
 
 Algorithm 2 (`path_optimization`): the triangular-inequality shortcut of the best path; the kept
 vertices are the beacons b_0 = start, b_1 .. b_m (b_m in the goal region).
@@ -37,10 +37,10 @@ import time
 
 import numpy as np
 
-from usv_core.planning.base import PlannerStatus, PlanResult
+from usv_core.planning.base import Planner, PlanResult
 from usv_core.planning.cost import path_cost
-from usv_core.planning.rrt_star import RRTStar
-from usv_core.planning.rrt_star_smart import RRTStarSmart, path_optimization
+from usv_core.planning.errors import PlannerStatus
+from usv_core.planning.rrt_star_smart import path_optimization
 from usv_core.planning.steering import EdgeBatch
 from usv_core.planning.termination import Termination
 from usv_core.planning.trajectory import Trajectory
@@ -50,34 +50,25 @@ class RewireFailure(Exception):
     """Internal: Algorithm 3 could not connect a beacon (message names it)."""
 
 
-class KinoRRTStarSmart(RRTStarSmart):
-    name = "kino_rrt_star_smart"
+class KinoRRTStarSmart(Planner):
+    """Algorithm 2 on the grown tree's best path, then Algorithm 3 through its beacons."""
+
     kinodynamic = True
 
-    # --- Algorithm 1: which sampling the tree growth uses -------------------------------------------
-    def random_sampling(self):
-        if self.settings.tree_growth == "rrt_star":
-            return RRTStar.random_sampling(self)
-        return super().random_sampling()
-
-    def on_iteration_end(self) -> None:
-        if self.settings.tree_growth == "rrt_star_smart":
-            super().on_iteration_end()
-
-    # --- the planner ---------------------------------------------------------------------------------
     def _solve(self, termination: Termination) -> PlanResult:
         # Algorithm 1; a finite time limit keeps a reserve for Algorithms 2-3 (tens of ms)
         reserve = min(self.settings.post_processing_reserve, 0.5 * termination.time_limit)
         t0 = time.perf_counter()
-        reason = self.grow_tree(termination.reserving(reserve))
+        reason = self.growth.grow(termination.reserving(reserve))
         times = {"tree_growth": time.perf_counter() - t0}
-        goal_vertex = self.best_goal_vertex()
+        goal_vertex = self.growth.best_goal_vertex()
         display = self.display()
         display["phase_times"] = times
         if goal_vertex < 0:
-            return self.failure(reason, self.closest_goal_distance(), **display)
+            return self.failure(reason, self.growth.closest_goal_distance(), **display)
         t1 = time.perf_counter()
-        path = self.tree.pos[self.tree.path(goal_vertex)]
+        tree = self.growth.tree
+        path = tree.pos[tree.path(goal_vertex)]
         beacons = path[path_optimization(path, self.validity.segment_valid)]   # Algorithm 2
         t2 = time.perf_counter()
         times["path_optimization"] = t2 - t1
@@ -189,8 +180,6 @@ class KinoRRTStarSmart(RRTStarSmart):
         if nxt is None and not self.goal.contains(np.array([[edge.x1[0], edge.y1[0]]]))[0]:
             raise RewireFailure("the last edge does not end in the goal region")
         return _Candidates(edge, np.array([True]), self.edge_costs(edge))
-
-
 
 
 class _Candidates:
