@@ -114,6 +114,25 @@ def test_cancel_stops_planning(contexts):
     assert result.planning_time < 5.0 and not result.solved
 
 
+def test_cancel_during_rewire_edges_aborts(contexts):
+    """A cancel that arrives after the tree growth stops Algorithm 3 (ABORT, no trajectory)."""
+    ctx = contexts["blocks"]
+    cancel = threading.Event()
+    planner = make_planner("kino_rrt_star_smart", ctx, _problem(ctx), seed=4)
+    grow = planner.growth.grow
+
+    def grow_then_cancel(termination):
+        reason = grow(termination)
+        cancel.set()
+        return reason
+    planner.growth.grow = grow_then_cancel
+    result = planner.solve(Termination(1500, cancel=cancel))
+    assert result.status is PlannerStatus.ABORT and result.termination is TerminationReason.CANCELED
+    assert result.iterations == 1500 and result.first_solution_iteration is not None
+    assert result.trajectory is None and "rewire_edges" not in result.phase_times
+    assert "canceled after 1500 iterations" in result.message
+
+
 def test_unknown_planner_names_the_choices(contexts):
     ctx = contexts["blocks"]
     with pytest.raises(errors.UnknownPlannerError, match="kino_rrt_star_smart, kino_rrt_star") as info:

@@ -24,6 +24,10 @@ Algorithm 3 (`rewire_edges`): from s_begin = the start state, for each beacon b_
   s_begin plus the look-ahead edge to b_{i+1});
 * the edge s_begin -> s_end is committed and s_begin becomes its arrival state.
 
+A finite time limit keeps `post_processing_reserve` s for Algorithms 2-3 (the tree growth stops
+that much earlier), which then run to the end; a cancel (the node shutting down) is honoured
+between the beacons of Algorithm 3 as during the tree growth: the result is ABORT.
+
 Eq. 10, BiasRatio = f(n, |X_free|, B), is flattened in the available text ("n chi_free B"). Our
 reading: BiasRatio = |X_free| / (B n) is the area (m^2) of the bias disc at the n-th biased
 sample, i.e. radius r_n = sqrt(|X_free| / (pi B n)), clamped to [resolution, max_step]: the disc
@@ -33,6 +37,7 @@ space.
 from __future__ import annotations
 
 import math
+import threading
 import time
 
 import numpy as np
@@ -42,12 +47,16 @@ from usv_core.planning.cost import path_cost
 from usv_core.planning.errors import PlannerStatus
 from usv_core.planning.rrt_star_smart import path_optimization
 from usv_core.planning.steering import EdgeBatch
-from usv_core.planning.termination import Termination
+from usv_core.planning.termination import Termination, TerminationReason
 from usv_core.planning.trajectory import Trajectory
 
 
 class RewireFailure(Exception):
     """Internal: Algorithm 3 could not connect a beacon (message names it)."""
+
+
+class RewireCanceled(Exception):
+    """Internal: the cancel flag was set during Algorithm 3."""
 
 
 class KinoRRTStarSmart(Planner):
@@ -74,7 +83,9 @@ class KinoRRTStarSmart(Planner):
         times["path_optimization"] = t2 - t1
         display["beacons"] = beacons[1:]
         try:
-            edges = self.rewire_edges(beacons)                       # Algorithm 3
+            edges = self.rewire_edges(beacons, termination.cancel)   # Algorithm 3
+        except RewireCanceled:
+            return self.failure(TerminationReason.CANCELED, float(self.goal.distance(path[-1])[0]), **display)
         except RewireFailure as exc:
             return self._result(PlannerStatus.NO_SOLUTION, f"rewire_edges failed: {exc}", termination=reason,
                                 geometric_path=beacons, **display)
@@ -89,12 +100,15 @@ class KinoRRTStarSmart(Planner):
                             goal_distance=float(self.goal.distance(end[:2])[0]), **display)
 
     # --- Algorithm 3 -----------------------------------------------------------------------------------
-    def rewire_edges(self, beacons: np.ndarray) -> list[EdgeBatch]:
-        """Kinodynamic edges through the beacons (b_0 = start); raises RewireFailure."""
+    def rewire_edges(self, beacons: np.ndarray, cancel: threading.Event | None = None) -> list[EdgeBatch]:
+        """Kinodynamic edges through the beacons (b_0 = start); raises RewireFailure, or
+        RewireCanceled when `cancel` is set before a beacon."""
         s_begin = np.asarray(self.problem.start, dtype=float)   # x, y, theta, v
         edges: list[EdgeBatch] = []
         m = len(beacons) - 1
         for i in range(1, m + 1):
+            if cancel is not None and cancel.is_set():
+                raise RewireCanceled
             target = beacons[i]
             nxt = beacons[i + 1] if i < m else None
             nxt_final = i + 1 == m

@@ -1,5 +1,6 @@
 """Planner termination condition (OMPL's PlannerTerminationCondition): iteration cap, wall-clock
-deadline and a cancel flag, checked once per iteration."""
+deadline and a cancel flag, checked once per tree-growth iteration (the cancel flag also between
+the beacons of the proposed planner's Algorithm 3)."""
 from __future__ import annotations
 
 import enum
@@ -33,37 +34,23 @@ class Termination:
         self.time_limit = float(time_limit)
         self.cancel = cancel if cancel is not None else threading.Event()
         self._deadline = math.inf
-        self.started_at = 0.0
 
     def start(self) -> "Termination":
-        self.started_at = time.monotonic()
-        self._deadline = self.started_at + self.time_limit
+        self._deadline = time.monotonic() + self.time_limit
         return self
 
     def reserving(self, seconds: float) -> "Termination":
         """A started view of this condition whose deadline is `seconds` earlier (same cancel flag,
         same iteration cap): the tree growth stops in time for the post-processing."""
         view = Termination(self.max_iterations, self.time_limit, self.cancel)
-        view.started_at = self.started_at
         view._deadline = self._deadline - max(0.0, float(seconds))
         return view
-
-    def elapsed(self) -> float:
-        return time.monotonic() - self.started_at
 
     def reason(self, iteration: int) -> TerminationReason | None:
         if self.cancel.is_set():
             return TerminationReason.CANCELED
         if iteration >= self.max_iterations:
             return TerminationReason.ITERATIONS
-        if time.monotonic() >= self._deadline:
-            return TerminationReason.DEADLINE
-        return None
-
-    def interrupted(self) -> TerminationReason | None:
-        """Deadline or cancel only (for the post-processing steps after the tree growth)."""
-        if self.cancel.is_set():
-            return TerminationReason.CANCELED
         if time.monotonic() >= self._deadline:
             return TerminationReason.DEADLINE
         return None
