@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Planner benchmark (issue 4 §5), modelled on OMPL's Benchmark: a request is a set of planners
+"""Planner benchmark, modelled on OMPL's Benchmark: a request is a set of planners
 x budgets x runs on a set of problems; every run records its seeds; results go to a CSV under
 runs/benchmarks/ and a printed table (also saved next to the CSV).
 

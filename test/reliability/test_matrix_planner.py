@@ -1,5 +1,5 @@
-"""Bad-input matrix of the planner (issue 7 §1): every numeric field of a /plan_path request with
-NaN, inf and a huge value, frames, planner names, degenerate problems, and bad /map messages.
+"""Bad-input matrix of the planner: every numeric field of a /plan_path request with NaN, inf and
+a huge value, frames, planner names, degenerate problems, and bad /map messages.
 
 Each request gets its exact PlanPath error code with a message naming the field; a refused
 /map is logged and the previous map is kept. After every case the node answers the next good

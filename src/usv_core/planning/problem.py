@@ -20,10 +20,6 @@ class GoalRegion:
     y: float       # m
     radius: float  # m, > 0
 
-    @property
-    def center(self) -> np.ndarray:
-        return np.array([self.x, self.y])
-
     def distance(self, points) -> np.ndarray:
         """Distance (m) from positions (N, 2) to the goal position."""
         p = np.asarray(points, dtype=float).reshape(-1, 2)

@@ -27,17 +27,6 @@ class PositionSpace:
         return cls(float(corners[:, 0].min()), float(corners[:, 0].max()),
                    float(corners[:, 1].min()), float(corners[:, 1].max()), float(free_area))
 
-    @property
-    def extent(self) -> float:
-        """Diagonal length (m) of the bounds."""
-        return math.hypot(self.x_max - self.x_min, self.y_max - self.y_min)
-
-    def sample_uniform(self, rng: np.random.Generator, n: int) -> np.ndarray:
-        """n positions (n, 2) uniform in the bounds."""
-        u = rng.random((n, 2))
-        return np.column_stack((self.x_min + u[:, 0] * (self.x_max - self.x_min),
-                                self.y_min + u[:, 1] * (self.y_max - self.y_min)))
-
     @staticmethod
     def sample_disc(rng: np.random.Generator, center, radius, n: int) -> np.ndarray:
         """n positions uniform in the disc(s) of `radius` (scalar or (n,)) around `center`."""
