@@ -104,8 +104,8 @@ class PlanResult:
 
 
 class Planner:
-    """Base class: validates the problem, runs `_solve` (the variant's steps around the tree
-    growth), fills the result's common fields.
+    """Base class: validates the problem, grows the tree (Alg. 1), runs the variant's `solution`
+    once a vertex reached the goal region, fills the result's common fields.
 
     The tree growth (Alg. 1, a TreeGrowth class) and the sampler it draws from are handed in; the
     registry (usv_core.planning.planner_variants) says which each planner name runs. Both are
@@ -145,7 +145,7 @@ class Planner:
         start_in_goal = bool(self.goal.contains([self.problem.start[:2]])[0])
         result = self._start_in_goal() if start_in_goal else None
         if result is None:
-            result = self._solve(termination)
+            result = self._plan(termination)
         result.planning_time = time.perf_counter() - t0
         result.iterations = self.growth.iterations
         result.tpbvp_calls = self.steering.calls
@@ -177,7 +177,23 @@ class Planner:
                                             traj.edge_durations, self.weights)[0]),
                             goal_distance=float(self.goal.distance(traj.knot_states[-1, :2])[0]))
 
-    def _solve(self, termination: Termination) -> PlanResult:  # pragma: no cover - abstract
+    def _plan(self, termination: Termination) -> PlanResult:
+        """Alg. 1, then the variant's `solution`; the failure result when no vertex reached the goal."""
+        t0 = time.perf_counter()
+        reason = self.growth.grow(termination.reserving(self.reserve(termination)))
+        display = self.display()
+        display["phase_times"] = {"tree_growth": time.perf_counter() - t0}
+        if not self.growth.goal_vertices:
+            return self.failure(reason, self.growth.closest_goal_distance(), **display)
+        return self.solution(termination, reason, display)
+
+    def reserve(self, termination: Termination) -> float:
+        """Seconds of the time limit the tree growth leaves for `solution` (none here)."""
+        return 0.0
+
+    def solution(self, termination: Termination, reason: TerminationReason,
+                 display: dict) -> PlanResult:  # pragma: no cover - abstract
+        """The variant's steps after the tree growth (`display`: the tree, beacons, phase_times)."""
         raise NotImplementedError
 
     def _result(self, status: PlannerStatus, message: str, **kw) -> PlanResult:

@@ -21,8 +21,6 @@ the tree; `KinoRRTStar` returns the cheapest goal vertex's chain of edges (`conn
 """
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from usv_core.planning.base import Planner, PlanResult, TreeGrowth
@@ -124,13 +122,7 @@ class KinoRRTStar(Planner):
 
     kinodynamic = True
 
-    def _solve(self, termination: Termination) -> PlanResult:
-        t0 = time.perf_counter()
-        reason = self.growth.grow(termination)
-        display = self.display()
-        display["phase_times"] = {"tree_growth": time.perf_counter() - t0}
-        if not self.growth.goal_vertices:
-            return self.failure(reason, self.growth.closest_goal_distance(), **display)
+    def solution(self, termination: Termination, reason: TerminationReason, display: dict) -> PlanResult:
         solution = self.connect_goal()
         if solution is None:
             return self._result(PlannerStatus.NO_SOLUTION,

@@ -64,20 +64,15 @@ class KinoRRTStarSmart(Planner):
 
     kinodynamic = True
 
-    def _solve(self, termination: Termination) -> PlanResult:
-        # Algorithm 1; a finite time limit keeps a reserve for Algorithms 2-3 (tens of ms)
-        reserve = min(self.settings.post_processing_reserve, 0.5 * termination.time_limit)
-        t0 = time.perf_counter()
-        reason = self.growth.grow(termination.reserving(reserve))
-        times = {"tree_growth": time.perf_counter() - t0}
-        goal_vertex = self.growth.best_goal_vertex()
-        display = self.display()
-        display["phase_times"] = times
-        if goal_vertex < 0:
-            return self.failure(reason, self.growth.closest_goal_distance(), **display)
+    def reserve(self, termination: Termination) -> float:
+        """A finite time limit keeps post_processing_reserve s (tens of ms) for Algorithms 2-3."""
+        return min(self.settings.post_processing_reserve, 0.5 * termination.time_limit)
+
+    def solution(self, termination: Termination, reason: TerminationReason, display: dict) -> PlanResult:
+        times = display["phase_times"]
         t1 = time.perf_counter()
         tree = self.growth.tree
-        path = tree.pos[tree.path(goal_vertex)]
+        path = tree.pos[tree.path(self.growth.best_goal_vertex())]
         beacons = path[path_optimization(path, self.validity.segment_valid)]   # Algorithm 2
         t2 = time.perf_counter()
         times["path_optimization"] = t2 - t1

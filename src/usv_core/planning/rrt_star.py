@@ -127,24 +127,17 @@ class RRTStar(Planner):
 
     kinodynamic = False
 
-    def _solve(self, termination: Termination) -> PlanResult:
-        t0 = time.perf_counter()
-        reason = self.growth.grow(termination)
+    def solution(self, termination: Termination, reason: TerminationReason, display: dict) -> PlanResult:
         t1 = time.perf_counter()
-        goal_vertex = self.growth.best_goal_vertex()
-        if goal_vertex < 0:
-            return self.failure(reason, self.growth.closest_goal_distance(),
-                                phase_times={"tree_growth": t1 - t0}, **self.display())
         tree = self.growth.tree
-        path = self.final_geometric_path(tree.pos[tree.path(goal_vertex)])
+        path = self.final_geometric_path(tree.pos[tree.path(self.growth.best_goal_vertex())])
         traj = Trajectory.from_polyline(path, self.limits.cruise_speed, self.problem.start[2])
         cost = path_cost(traj.waypoints, traj.edge_durations, self.weights)
+        display["phase_times"]["path_extraction"] = time.perf_counter() - t1
         return self._result(PlannerStatus.EXACT_SOLUTION,
                             f"geometric path of {len(path)} vertices (not kinodynamically checked)",
                             trajectory=traj, path_cost=cost, termination=reason,
-                            goal_distance=float(self.goal.distance(path[-1])[0]), geometric_path=path,
-                            phase_times={"tree_growth": t1 - t0, "path_extraction": time.perf_counter() - t1},
-                            **self.display())
+                            goal_distance=float(self.goal.distance(path[-1])[0]), geometric_path=path, **display)
 
     def final_geometric_path(self, path: np.ndarray) -> np.ndarray:
         """The returned path (RRT*-smart shortcuts it)."""
