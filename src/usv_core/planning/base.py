@@ -1,90 +1,66 @@
 """What the four planners share: the planning context (map, validity checker, model, steering),
-the settings, the status enum, the result, and the `solve(termination) -> result` skeleton
-(OMPL's Planner::solve returning a PlannerStatus)."""
+the settings, the result, and the `solve(termination) -> result` skeleton (OMPL's Planner::solve
+returning a PlannerStatus, errors.py)."""
 from __future__ import annotations
 
 import dataclasses
-import enum
 import math
 import time
 
 import numpy as np
 
 from usv_core.maps.occupancy import OccupancyMap
-from usv_core.planning import errors
+from usv_core.params import check_params, param, section
 from usv_core.planning.cost import CostWeights, edge_cost
-from usv_core.planning.errors import InvalidRequestError
+from usv_core.planning.errors import InvalidRequestError, PlannerStatus
 from usv_core.planning.kinodynamic_model import KinodynamicLimits
 from usv_core.planning.problem import ProblemDefinition
 from usv_core.planning.state_space import PositionSpace
 from usv_core.planning.steering import SteeringFunction
 from usv_core.planning.termination import Termination, TerminationReason
 from usv_core.planning.trajectory import Trajectory
+from usv_core.planning.tree import Tree
 from usv_core.planning.validity import ValidityChecker
 from usv_core.vessel import VesselConfig, load_vessel_config
 
 
-_BLOCK = 4096  # uniform samples drawn per Generator call
-
-
-class PlannerStatus(enum.Enum):
-    INVALID_START = "invalid start"            # start outside the map or too close to an obstacle
-    INVALID_GOAL = "invalid goal"              # goal outside the map or too close to an obstacle
-    TIMEOUT = "timeout"                        # deadline reached without reaching the goal region
-    ABORT = "abort"                            # canceled without reaching the goal region
-    APPROXIMATE_SOLUTION = "approximate solution"  # budget used up; only a path towards the goal
-    NO_SOLUTION = "no solution"                # budget used up and nothing usable (or post-processing failed)
-    EXACT_SOLUTION = "exact solution"          # a feasible trajectory into the goal region
-
-    @property
-    def solved(self) -> bool:
-        return self is PlannerStatus.EXACT_SOLUTION
+#: tree_growth values: the sampler of the proposed planner's Alg. 1 (uniform / RRT*-smart's beacons).
+TREE_GROWTHS = ("rrt_star", "rrt_star_smart")
 
 
 @dataclasses.dataclass(frozen=True)
 class PlannerSettings:
-    """Tunable parameters of the planners (units in the names or comments)."""
+    """Tunable parameters of the planners (the planner node declares them under these names)."""
 
-    max_step: float = 50.0            # m, RRT steer range (eta)
-    goal_bias: float = 0.05           # probability of sampling the goal position
-    near_radius_scale: float = 1.0    # multiplies RRT*'s gamma (near radius, capped at max_step)
-    stop_at_first_solution: bool = False  # Alg. 1 "Break" on reaching the goal (else use all K)
-    weights: CostWeights = CostWeights()  # omega1..omega3 of eq. 11-12
-    cruise_speed: float | None = None     # m/s, steering speed; None = v_max
-    stop_at_goal: bool = True         # kinodynamic planners arrive in the goal region at rest
-    bias_ratio: int = 10              # RRT*-smart b: every b-th iteration samples at a beacon
-    beacon_radius: float = 10.0       # m, RRT*-smart R_beacons
-    bias_constant: float = 100.0      # B of eq. 10 (IntelligentBiasedSampling)
-    beacon_samples: int = 20          # k of Alg. 3 (samples per beacon)
-    feasible_point_attempts: int = 60 # FindFeasiblePoint samples per beacon
-    tree_growth: str = "rrt_star"     # kino_rrt_star_smart's Alg. 1 sampling: rrt_star | rrt_star_smart
-    post_processing_reserve: float = 0.05  # s of a time limit kept for kino_rrt_star_smart's Alg. 2-3
+    max_step: float = param(50.0, "RRT steer range eta", unit="m", lo=0.1, hi=1e4)
+    goal_bias: float = param(0.05, "Probability of sampling the goal position", lo=0.0, hi=0.99)
+    near_radius_scale: float = param(1.0, "Multiplier of RRT*'s near radius gamma (the radius is "
+                                     "capped at max_step)", lo=0.01, hi=100.0)
+    stop_at_first_solution: bool = param(False, "Stop the tree growth when the goal region is first "
+                                         "reached (Alg. 1 'Break') instead of using all K samples")
+    weights: CostWeights = section(CostWeights, flat=True)   # omega1..omega3 of eq. 11-12
+    cruise_speed: float = param(0.0, "Speed the steering drives at (0 = the vessel's v_max); at "
+                                "most v_max", unit="m/s", lo=0.0, hi=100.0)
+    stop_at_goal: bool = param(True, "Kinodynamic planners arrive in the goal region at rest")
+    bias_ratio: int = param(10, "RRT*-smart b: every b-th sample after the first path is drawn "
+                            "around a beacon", lo=1, hi=10_000)
+    beacon_radius: float = param(10.0, "RRT*-smart beacon sampling radius R_beacons", unit="m",
+                                 lo=0.01, hi=1e4)
+    bias_constant: float = param(100.0, "B of eq. 10 (bias radius sqrt(|X_free| / (pi B n)))",
+                                 lo=1e-6, hi=1e9)
+    beacon_samples: int = param(20, "k of Alg. 3: intelligent biased samples per beacon", lo=0,
+                                hi=10_000)
+    feasible_point_attempts: int = param(60, "FindFeasiblePoint samples per unreachable beacon",
+                                         lo=0, hi=10_000)
+    tree_growth: str = param("rrt_star", "Sampling of the proposed planner's Alg. 1 tree: uniform "
+                             "(rrt_star) or RRT*-smart's beacon-biased sampling (rrt_star_smart)",
+                             choices=TREE_GROWTHS)
+    post_processing_reserve: float = param(0.05, "Part of a finite time limit kept for the proposed "
+                                           "planner's Alg. 2-3 (at most half the limit)", unit="s",
+                                           lo=0.0, hi=10.0)
 
     def validate(self) -> "PlannerSettings":
-        def require(ok, msg):
-            if not ok:
-                raise InvalidRequestError(msg)
-        require(math.isfinite(self.max_step) and self.max_step > 0, f"max_step must be > 0 m, got {self.max_step}")
-        require(0.0 <= self.goal_bias < 1.0, f"goal_bias must be in [0, 1), got {self.goal_bias}")
-        require(math.isfinite(self.near_radius_scale) and self.near_radius_scale > 0,
-                f"near_radius_scale must be > 0, got {self.near_radius_scale}")
-        require(self.cruise_speed is None or (math.isfinite(self.cruise_speed) and self.cruise_speed > 0),
-                f"cruise_speed must be > 0 m/s, got {self.cruise_speed}")
-        require(int(self.bias_ratio) == self.bias_ratio and self.bias_ratio >= 1,
-                f"bias_ratio must be an integer >= 1, got {self.bias_ratio}")
-        require(math.isfinite(self.beacon_radius) and self.beacon_radius > 0,
-                f"beacon_radius must be > 0 m, got {self.beacon_radius}")
-        require(math.isfinite(self.bias_constant) and self.bias_constant > 0,
-                f"bias_constant B must be > 0, got {self.bias_constant}")
-        require(int(self.beacon_samples) == self.beacon_samples and self.beacon_samples >= 0,
-                f"beacon_samples must be an integer >= 0, got {self.beacon_samples}")
-        require(int(self.feasible_point_attempts) == self.feasible_point_attempts
-                and self.feasible_point_attempts >= 0,
-                f"feasible_point_attempts must be an integer >= 0, got {self.feasible_point_attempts}")
-        require(math.isfinite(self.post_processing_reserve) and self.post_processing_reserve >= 0,
-                f"post_processing_reserve must be >= 0 s, got {self.post_processing_reserve}")
-        require(self.tree_growth in ("rrt_star", "rrt_star_smart"),
-                f"tree_growth must be 'rrt_star' or 'rrt_star_smart', got {self.tree_growth!r}")
+        check_params(self, InvalidRequestError)
         return self
 
 
@@ -92,18 +68,13 @@ class PlanningContext:
     """Everything that depends only on the map and the vessel: built once per map."""
 
     def __init__(self, occ_map: OccupancyMap, vessel: VesselConfig | None = None,
-                 check_step: float | None = None, cruise_speed: float | None = None):
+                 check_step: float | None = None):
         vessel = vessel or load_vessel_config()
         self.map = occ_map
         self.vessel = vessel
         self.validity = ValidityChecker(occ_map, vessel.hull.radius + vessel.hull.safety_margin, check_step)
         self.space = PositionSpace.of_map(occ_map, self.validity.free_area)
-        self.limits = KinodynamicLimits.from_planning(vessel.planning, cruise_speed)
-
-    def with_cruise_speed(self, cruise_speed: float | None) -> KinodynamicLimits:
-        if cruise_speed is None:
-            return self.limits
-        return dataclasses.replace(self.limits, cruise_speed=float(cruise_speed))
+        self.limits = KinodynamicLimits.from_planning(vessel.planning)   # cruise speed = v_max
 
 
 @dataclasses.dataclass
@@ -125,41 +96,30 @@ class PlanResult:
     beacons: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 2)))
     geometric_path: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 2)))
     goal_distance: float = math.nan     # m, closest approach to the goal position
-    detail: str = ""                    # INVALID_START / INVALID_GOAL: 'outside_map' or 'occupied'
     phase_times: dict = dataclasses.field(default_factory=dict)  # s per step (tree growth, Alg. 2, Alg. 3...)
 
     @property
     def solved(self) -> bool:
         return self.status.solved
 
-    def raise_for_status(self) -> "PlanResult":
-        """Raise the typed PlanningError of a failed result (the node maps those to codes)."""
-        s = self.status
-        if s is PlannerStatus.EXACT_SOLUTION:
-            return self
-        if s is PlannerStatus.INVALID_START:
-            raise (errors.StartOutsideMapError if self.detail == "outside_map"
-                   else errors.StartOccupiedError)(self.message)
-        if s is PlannerStatus.INVALID_GOAL:
-            raise (errors.GoalOutsideMapError if self.detail == "outside_map"
-                   else errors.GoalOccupiedError)(self.message)
-        if s is PlannerStatus.TIMEOUT:
-            raise errors.PlanningTimeoutError(self.message)
-        if s is PlannerStatus.ABORT:
-            raise errors.PlanningCanceledError(self.message)
-        raise errors.NoPathFoundError(self.message)
-
 
 class Planner:
-    """Base class: validates the problem, runs `_solve`, fills the result's common fields."""
+    """Base class: validates the problem, grows the tree (Alg. 1), runs the variant's `solution`
+    once a vertex reached the goal region, fills the result's common fields.
 
-    name = "planner"
+    The tree growth (Alg. 1, a TreeGrowth class) and the sampler it draws from are handed in; the
+    registry (usv_core.planning.planner_variants) says which each planner name runs. Both are
+    built with this planner, whose seeded Generator, context, problem and settings they share.
+    """
+
     kinodynamic = False
 
     def __init__(self, context: PlanningContext, problem: ProblemDefinition,
-                 settings: PlannerSettings | None = None, seed: int = 0):
+                 settings: PlannerSettings | None = None, seed: int = 0, *, name: str,
+                 growth: type[TreeGrowth], sampler: type):
         if isinstance(seed, bool) or int(seed) != seed or seed < 0:
             raise InvalidRequestError(f"seed must be an integer >= 0, got {seed!r}")
+        self.name = name
         self.context = context
         self.problem = problem
         self.settings = (settings or PlannerSettings()).validate()
@@ -167,14 +127,12 @@ class Planner:
         self.rng = np.random.default_rng(self.seed)
         self.validity = context.validity
         self.space = context.space
-        self.limits = context.with_cruise_speed(self.settings.cruise_speed)
+        self.limits = KinodynamicLimits.from_planning(context.vessel.planning, self.settings.cruise_speed)
         self.steering = SteeringFunction(self.limits)
         self.weights = self.settings.weights
         self.goal = problem.goal
-        self.iterations = 0
-        self.first_solution_iteration: int | None = None
-        self._u = np.zeros((0, 3))
-        self._k = _BLOCK
+        self.sampler = sampler(self)
+        self.growth = growth(self, self.sampler)
 
     # --- the OMPL-shaped entry point --------------------------------------------------------------
     def solve(self, termination: Termination) -> PlanResult:
@@ -187,11 +145,11 @@ class Planner:
         start_in_goal = bool(self.goal.contains([self.problem.start[:2]])[0])
         result = self._start_in_goal() if start_in_goal else None
         if result is None:
-            result = self._solve(termination)
+            result = self._plan(termination)
         result.planning_time = time.perf_counter() - t0
-        result.iterations = self.iterations
+        result.iterations = self.growth.iterations
         result.tpbvp_calls = self.steering.calls
-        result.first_solution_iteration = self.first_solution_iteration
+        result.first_solution_iteration = self.growth.first_solution_iteration
         if result.trajectory is not None:
             result.path_length = result.trajectory.length
         return result
@@ -219,7 +177,23 @@ class Planner:
                                             traj.edge_durations, self.weights)[0]),
                             goal_distance=float(self.goal.distance(traj.knot_states[-1, :2])[0]))
 
-    def _solve(self, termination: Termination) -> PlanResult:  # pragma: no cover - abstract
+    def _plan(self, termination: Termination) -> PlanResult:
+        """Alg. 1, then the variant's `solution`; the failure result when no vertex reached the goal."""
+        t0 = time.perf_counter()
+        reason = self.growth.grow(termination.reserving(self.reserve(termination)))
+        display = self.display()
+        display["phase_times"] = {"tree_growth": time.perf_counter() - t0}
+        if not self.growth.goal_vertices:
+            return self.failure(reason, self.growth.closest_goal_distance(), **display)
+        return self.solution(termination, reason, display)
+
+    def reserve(self, termination: Termination) -> float:
+        """Seconds of the time limit the tree growth leaves for `solution` (none here)."""
+        return 0.0
+
+    def solution(self, termination: Termination, reason: TerminationReason,
+                 display: dict) -> PlanResult:  # pragma: no cover - abstract
+        """The variant's steps after the tree growth (`display`: the tree, beacons, phase_times)."""
         raise NotImplementedError
 
     def _result(self, status: PlannerStatus, message: str, **kw) -> PlanResult:
@@ -229,37 +203,21 @@ class Planner:
         sx, sy = self.problem.start[:2]
         gx, gy = self.goal.x, self.goal.y
         clearance = self.validity.required_clearance
-        for what, status, (x, y) in (("start", PlannerStatus.INVALID_START, (sx, sy)),
-                                     ("goal", PlannerStatus.INVALID_GOAL, (gx, gy))):
+        for what, (x, y), outside, occupied in (
+                ("start", (sx, sy), PlannerStatus.START_OUTSIDE_MAP, PlannerStatus.START_OCCUPIED),
+                ("goal", (gx, gy), PlannerStatus.GOAL_OUTSIDE_MAP, PlannerStatus.GOAL_OCCUPIED)):
             if not self.validity.in_map([(x, y)])[0]:
-                return self._result(status, f"{what} ({x:.2f}, {y:.2f}) m lies outside the map", detail="outside_map")
+                return self._result(outside, f"{what} ({x:.2f}, {y:.2f}) m lies outside the map")
             if not self.validity.valid([(x, y)])[0]:
-                return self._result(status, f"{what} ({x:.2f}, {y:.2f}) m is in an obstacle or closer than "
-                                            f"{clearance:.2f} m (hull radius + safety margin) to one",
-                                    detail="occupied")
+                return self._result(occupied, f"{what} ({x:.2f}, {y:.2f}) m is in an obstacle or closer than "
+                                              f"{clearance:.2f} m (hull radius + safety margin) to one")
         return None
 
-    # --- helpers shared by the tree planners --------------------------------------------------------
-    def uniform_sampling(self) -> tuple[float, float]:
-        """Uniform in the map bounds; the goal position with probability goal_bias.
-
-        Random numbers come from the seeded Generator in blocks (one call per _BLOCK samples).
-        """
-        if self._k == _BLOCK:
-            self._u = self.rng.random((_BLOCK, 3))
-            self._k = 0
-        u = self._u[self._k]
-        self._k += 1
-        if u[0] < self.settings.goal_bias:
-            return self.goal.x, self.goal.y
-        s = self.space
-        return s.x_min + u[1] * (s.x_max - s.x_min), s.y_min + u[2] * (s.y_max - s.y_min)
-
-    def near_radius(self, n: int) -> float:
-        """RRT*'s shrinking near radius gamma (log n / n)^(1/2), capped at the steer range."""
-        gamma = self.settings.near_radius_scale * 2.0 * math.sqrt(1.5) * math.sqrt(self.space.free_area / math.pi)
-        n = max(n, 2)
-        return min(gamma * math.sqrt(math.log(n) / n), self.settings.max_step)
+    # --- helpers shared by the planners ---------------------------------------------------------------
+    def display(self) -> dict:
+        """The grown tree and the sampler's beacons, for /planner/tree."""
+        tree = self.growth.tree
+        return {"tree_edges": tree.edges(), "tree_size": tree.n, "beacons": np.asarray(self.sampler.beacons)}
 
     def edges_collision_free(self, edges) -> np.ndarray:
         """Bool per steering edge (EdgeBatch): every point along it is valid."""
@@ -276,13 +234,61 @@ class Planner:
     def failure(self, reason: TerminationReason | None, goal_distance: float, **kw) -> PlanResult:
         """The result when the goal region was not reached: status from the termination reason."""
         where = f"closest approach {goal_distance:.1f} m from the goal (region radius {self.goal.radius:.1f} m)"
+        iterations = self.growth.iterations
         if reason is TerminationReason.DEADLINE:
-            return self._result(PlannerStatus.TIMEOUT, f"time limit reached after {self.iterations} "
+            return self._result(PlannerStatus.TIMEOUT, f"time limit reached after {iterations} "
                                 f"iterations without reaching the goal region; {where}", termination=reason,
                                 goal_distance=goal_distance, **kw)
         if reason is TerminationReason.CANCELED:
-            return self._result(PlannerStatus.ABORT, f"canceled after {self.iterations} iterations",
+            return self._result(PlannerStatus.ABORT, f"canceled after {iterations} iterations",
                                 termination=reason, goal_distance=goal_distance, **kw)
         status = PlannerStatus.APPROXIMATE_SOLUTION if math.isfinite(goal_distance) else PlannerStatus.NO_SOLUTION
-        return self._result(status, f"no feasible path into the goal region within {self.iterations} "
+        return self._result(status, f"no feasible path into the goal region within {iterations} "
                             f"iterations; {where}", termination=reason, goal_distance=goal_distance, **kw)
+
+
+class TreeGrowth:
+    """What both tree growths (Alg. 1) share: the goal-region bookkeeping and RRT*'s near radius.
+
+    A subclass's `grow(termination)` builds `tree` and returns why it stopped; each iteration
+    draws its sample from the sampler (`random_sampling(growth)`, called after the iteration count
+    is incremented) and tells it of every added vertex (`on_new_vertex(growth)`).
+    """
+
+    def __init__(self, planner: Planner, sampler):
+        self.planner = planner
+        self.sampler = sampler
+        self.settings = planner.settings
+        self.validity = planner.validity
+        self.space = planner.space
+        self.goal = planner.goal
+        self.tree: Tree | None = None
+        self.goal_vertices: list[int] = []   # (a start in the goal region is handled by Planner.solve)
+        self.iterations = 0
+        self.first_solution_iteration: int | None = None
+
+    def grow(self, termination: Termination) -> TerminationReason:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def near_radius(self, n: int) -> float:
+        """RRT*'s shrinking near radius gamma (log n / n)^(1/2), capped at the steer range."""
+        gamma = self.settings.near_radius_scale * 2.0 * math.sqrt(1.5) * math.sqrt(self.space.free_area / math.pi)
+        n = max(n, 2)
+        return min(gamma * math.sqrt(math.log(n) / n), self.settings.max_step)
+
+    def reached_goal(self, vertex: int) -> None:
+        """Record a vertex in the goal region (and the iteration of the first one)."""
+        self.goal_vertices.append(vertex)
+        if self.first_solution_iteration is None:
+            self.first_solution_iteration = self.iterations
+
+    def best_goal_vertex(self) -> int:
+        """The goal-region vertex of least cost-to-come, or -1 when none."""
+        if not self.goal_vertices:
+            return -1
+        idx = np.asarray(self.goal_vertices)
+        return int(idx[np.argmin(self.tree.cost[idx])])
+
+    def closest_goal_distance(self) -> float:
+        """Distance (m) from the goal position to the nearest vertex."""
+        return float(math.sqrt(self.tree.sq_distances(self.goal.x, self.goal.y).min()))
