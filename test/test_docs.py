@@ -28,26 +28,13 @@ def _param_docs():
 PARAM_DOCS = _param_docs()
 
 
-def declares(node: str) -> bool:
-    """The node's module declares its parameters from config fields (PARAMETERS)."""
-    return hasattr(importlib.import_module(PARAM_DOCS.NODES[node]), "PARAMETERS")
-
-
-#: The planner node declares its parameters itself until its settings carry them as fields; its
-#: page's table cannot be generated before, and these checks fail for it (AttributeError).
-PLANNER_PENDING = pytest.mark.xfail(not declares("planner"), raises=AttributeError, strict=True,
-                                    reason="planner_node has no PARAMETERS yet")
-
-
-@pytest.mark.parametrize("node", [pytest.param(n, marks=PLANNER_PENDING) if n == "planner" else n
-                                  for n in PARAM_DOCS.NODES])
+@pytest.mark.parametrize("node", list(PARAM_DOCS.NODES))
 def test_the_node_page_has_the_generated_parameter_table(node):
     current, generated = PARAM_DOCS.updated(node)
     assert current == generated, (f"docs/nodes/{node}.md: the parameter table is stale; "
                                   "run python scripts/param_docs.py")
 
 
-@pytest.mark.xfail(not declares("planner"), strict=True, reason="planner_node has no PARAMETERS yet")
 def test_param_docs_check_passes():
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     out = subprocess.run([sys.executable, str(REPO / "scripts" / "param_docs.py"), "--check"],
@@ -55,8 +42,7 @@ def test_param_docs_check_passes():
     assert out.returncode == 0, out.stdout + out.stderr
 
 
-def test_param_docs_check_reports_a_stale_table_and_the_rewrite_mends_it(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(PARAM_DOCS, "NODES", {n: m for n, m in PARAM_DOCS.NODES.items() if declares(n)})
+def test_param_docs_check_reports_a_stale_table_and_the_rewrite_mends_it(tmp_path, capsys):
     shutil.copytree(REPO / "docs" / "nodes", tmp_path / "docs" / "nodes")
     root = ["--root", str(tmp_path)]
     assert PARAM_DOCS.main(["--check", *root]) == 0
