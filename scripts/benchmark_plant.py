@@ -21,7 +21,10 @@ import subprocess
 import sys
 import time
 
+from usv_common import transport
+
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+transport.select_profile()  # loopback transports (unless the caller opted into the network)
 
 
 def bench_core(sim_time: float, period: float) -> float:

@@ -23,7 +23,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from usv_common import transport
+
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+transport.select_profile()  # loopback transports (unless the caller opted into the network)
 TICK_HZ = 500.0
 
 

@@ -1,7 +1,17 @@
 # Source me: `source scripts/env.sh` gives a shell where `ros2 run <pkg> <exe>` works for every
-# executable of the stack, with DDS discovery restricted to this host.
+# executable of the stack, with DDS discovery restricted to this host and its transports to
+# loopback (Fast DDS profile usv_common/dds/fastdds_loopback.xml). Opt-in for a graph on the
+# network: `USV_TRANSPORT=network source scripts/env.sh` (docs/security.md).
 _usv_root=$(cd "$(dirname "${BASH_SOURCE[0]:-$0}")/.." && pwd)
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+case ${USV_TRANSPORT:-loopback} in
+  loopback) export FASTRTPS_DEFAULT_PROFILES_FILE="$_usv_root/usv_common/dds/fastdds_loopback.xml";;
+  network)
+    export FASTRTPS_DEFAULT_PROFILES_FILE="$_usv_root/usv_common/dds/fastdds_network.xml"
+    echo "env.sh: USV_TRANSPORT=network - every host that reaches this one can read and command the graph (docs/security.md)" >&2;;
+  *) echo "env.sh: USV_TRANSPORT must be loopback or network, got '$USV_TRANSPORT'" >&2
+     return 1 2>/dev/null || exit 1;;
+esac
 if [ ! -f "$_usv_root/install/setup.bash" ] || [ ! -x "$_usv_root/.venv/bin/python" ]; then
   echo "env.sh: not set up yet; run $_usv_root/scripts/setup.sh first" >&2
   return 1 2>/dev/null || exit 1

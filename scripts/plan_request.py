@@ -29,9 +29,13 @@ from pathlib import Path
 
 import yaml
 
-# DDS discovery stays on this host whoever starts us; the domain is the caller's graph's
-# (run_scenario.sh holds one), as for any client joining a running graph.
+from usv_common import transport
+
+# DDS discovery stays on this host whoever starts us, its transports on loopback (unless the
+# caller opted into the network profile); the domain is the caller's graph's (run_scenario.sh
+# holds one), as for any client joining a running graph.
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+transport.select_profile()
 
 SECTION = "plan_request"
 RETRY_CODES = ("NO_MAP", "BUSY")

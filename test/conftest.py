@@ -1,5 +1,5 @@
 """Shared fixtures: every ROS test gets its own Context and its own ROS_DOMAIN_ID (rclpy's tests'
-pattern), discovery stays on this host, and every spin is bounded."""
+pattern), discovery stays on this host, its transports on loopback, and every spin is bounded."""
 from __future__ import annotations
 
 import itertools
@@ -10,7 +10,14 @@ from typing import Callable
 
 import pytest
 
+from usv_common import transport
+
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+#: Every participant of the suite - in process or in a subprocess given os.environ - takes the
+#: loopback-only Fast DDS profile, whatever the caller's shell opted into.
+LOOPBACK_PROFILE = str(transport.profile_path("loopback"))
+os.environ[transport.PROFILE_ENV] = LOOPBACK_PROFILE
+os.environ[transport.TRANSPORT_ENV] = "loopback"   # what scripts/env.sh selects in the scripts run
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = REPO.parent / "shared" / "data"
@@ -52,10 +59,13 @@ def ros_context(domain_id):
 
 @pytest.fixture
 def ros_env(domain_id) -> dict[str, str]:
-    """Environment for subprocess tests: this test's domain, discovery on localhost only."""
+    """Environment for subprocess tests: this test's domain, discovery on localhost only,
+    loopback transports."""
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain_id)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env[transport.PROFILE_ENV] = LOOPBACK_PROFILE
+    env[transport.TRANSPORT_ENV] = "loopback"
     return env
 
 

@@ -3,11 +3,12 @@
 <package format="3">
   <name>usv_common</name>
   <version>0.1.0</version>
-  <description>ROS-side helpers shared by the USV nodes: QoS profiles, declared parameters, message conversions, the node main loop.</description>
+  <description>ROS-side helpers shared by the USV nodes: QoS profiles, declared parameters, message conversions, the node main loop, the DDS transport profiles.</description>
   <maintainer email="maintainers@usv-stack.org">USV stack maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>usv_interfaces</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

@@ -1,8 +1,9 @@
 """Isolation (issue 7 §4): nothing leaves the host, no run hears another.
 
-* every script that starts ROS sets ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST itself, and either
-  holds a ROS_DOMAIN_ID of its own (domain_coordinator, when the caller gives none) or is a client
-  that joins its caller's graph (listed below with the caller that starts it);
+* every script that starts ROS sets ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST itself, selects the
+  loopback transport profile (sources scripts/env.sh, or calls usv_common.transport.select_profile),
+  and either holds a ROS_DOMAIN_ID of its own (domain_coordinator, when the caller gives none) or is
+  a client that joins its caller's graph (listed below with the caller that starts it);
 * every test builds its rclpy contexts on a domain of its own (`rclpy.init(context=...,
   domain_id=...)`), passes `context=` to every node, and `env=` (a fixture's domain) to every
   subprocess that starts ROS;
@@ -21,7 +22,8 @@ import yaml
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
-from conftest import REPO, spin_until
+from conftest import LOOPBACK_PROFILE, REPO, spin_until
+from usv_common import transport
 from usv_common.geometry import time_to_ns
 from usv_core.recording.reader import BagReader
 
@@ -58,6 +60,12 @@ def test_isolation_every_ros_script_restricts_discovery_and_owns_or_joins_a_doma
         text = path.read_text()
         if not re.search(r"ROS_AUTOMATIC_DISCOVERY_RANGE\"?\]?\s*=\s*\"?LOCALHOST", text):
             problems.append(f"{path.name} starts ROS without setting ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST")
+        code = "\n".join(ln for ln in text.splitlines() if not ln.lstrip().startswith("#"))
+        selects = (re.search(r"^\s*transport\.select_profile\(\)", code, re.M) if path.suffix == ".py" else
+                   re.search(r"source \S*(env|graph)\.sh|graph_setup|run_scenario\.sh\" ", code))
+        if not selects:
+            problems.append(f"{path.name} starts ROS without selecting the transport profile "
+                            "(source scripts/env.sh or call usv_common.transport.select_profile())")
         if path.name in CLIENTS:
             caller = CLIENTS[path.name]
             if caller is not None and (path.name not in (SCRIPTS / caller).read_text() or caller not in GRAPH_OWNERS):
@@ -111,6 +119,25 @@ def test_isolation_every_test_uses_its_own_context_and_domain():
 def test_isolation_the_fixture_environment_is_local_and_on_its_domain(ros_env, domain_id):
     assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
     assert ros_env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST" and ros_env["ROS_DOMAIN_ID"] == str(domain_id)
+    for env in (os.environ, ros_env):        # what every test process and subprocess inherits
+        assert env[transport.PROFILE_ENV] == LOOPBACK_PROFILE and transport.exposure(env) is None
+
+
+def test_isolation_env_sh_selects_the_loopback_profile_unless_the_network_is_asked_for():
+    def profile(transport_choice):
+        env = {k: v for k, v in os.environ.items() if k not in (transport.PROFILE_ENV, transport.TRANSPORT_ENV)}
+        if transport_choice is not None:
+            env[transport.TRANSPORT_ENV] = transport_choice
+        out = subprocess.run(["bash", "-c", f"source {SCRIPTS / 'env.sh'} && echo \"${transport.PROFILE_ENV}\""],
+                             env=env, capture_output=True, text=True, timeout=60)
+        return out.returncode, out.stdout.strip(), out.stderr
+    code, path, _ = profile(None)
+    assert code == 0 and transport.exposure({transport.PROFILE_ENV: path}) is None, path
+    code, path, err = profile("network")
+    assert code == 0 and "every interface" in transport.exposure({transport.PROFILE_ENV: path}), path
+    assert "USV_TRANSPORT=network" in err       # the opt-in says what it does
+    code, _, err = profile("wifi")
+    assert code != 0 and "USV_TRANSPORT must be loopback or network, got 'wifi'" in err
 
 
 # --- two scenario runs at once --------------------------------------------------------------------------------

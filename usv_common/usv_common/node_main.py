@@ -1,4 +1,5 @@
-"""The Jazzy `main()` every node shares: init, spin, clean exit on Ctrl-C / SIGTERM."""
+"""The Jazzy `main()` every node shares: transport profile, init, spin, clean exit on Ctrl-C /
+SIGTERM."""
 from __future__ import annotations
 
 import sys
@@ -9,6 +10,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
+from usv_common import transport
 from usv_core.errors import UsvError
 
 SPIN_WAKEUP_S = 0.25  # s, longest wait of the executor before it re-checks for shutdown
@@ -19,13 +21,24 @@ def run_node(make_node: Callable[[], Node], name: str, args: list[str] | None = 
     """Create the node `name` with `make_node()`, spin it, and return the process exit code.
 
     Exit 0 on Ctrl-C (SIGINT) or SIGTERM; 1 when the node refuses its parameters or
-    configuration at start (the message names the parameter).
+    configuration at start (the message names the parameter). Without a Fast DDS profile in the
+    environment the node takes the loopback-only one (usv_common.transport); with any profile
+    that lets other hosts reach it, it logs a warning naming the interfaces.
     """
+    try:
+        transport.select_profile()
+    except ValueError as exc:
+        print(f"[FATAL] [{name}]: refusing to start: {exc}", file=sys.stderr, flush=True)
+        return 1
     rclpy.init(args=args)
     node = None
     code = 0
     try:
         node = make_node()
+        exposed = transport.exposure()
+        if exposed:
+            node.get_logger().warning(f"reachable from other hosts - {exposed}; anyone there can read and "
+                                      "command this graph (docs/security.md)")
         executor = executor_factory()
         executor.add_node(node)
         # Not executor.spin(): with the wheels' rclpy 7.1, a SIGINT that arrives while the executor
