@@ -147,9 +147,10 @@ def _intruder_profile(path: Path, peers: list[tuple[str, int]]) -> Path:
     return path
 
 
-def _attack(netns, profile: str, realtime: str, tmp_path: Path) -> tuple[dict, dict, dict[str, str]]:
+def _attack(netns, profile: str, realtime: str, tmp_path: Path):
     """Start the graph on the host with `profile` (loopback | network), attack it from the
-    namespace; return (what the witness saw, what the intruder got, the host nodes' logs)."""
+    namespace; return what the witness saw, what the intruder got, the host nodes' logs and the
+    graph's sockets not on loopback (proc_sockets.classify)."""
     with free_domain() as domain:
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
         env[transport.PROFILE_ENV] = str(transport.profile_path(profile))
@@ -171,13 +172,14 @@ def _attack(netns, profile: str, realtime: str, tmp_path: Path) -> tuple[dict, d
                 {n: logs[n].read_text()[-2000:] for n in node_args}
             table = host_sockets()
             pids = [p.pid for p in procs] + [witness.pid]
-            v4 = [(pid, s) for pid in pids for s in process_sockets(pid, table)
-                  if s.proto == "udp" and not s.loopback and ipaddress.ip_address(s.local).version == 4]
+            outside = [(pid, s) for pid in pids for s in process_sockets(pid, table) if not s.loopback]
+            v4 = [(pid, s) for pid, s in outside if s.proto == "udp" and ipaddress.ip_address(s.local).version == 4]
             # every non-loopback UDP port of the graph, at the address it is bound to (the
             # unspecified address: the host's end of the veth pair)
             targets = sorted({(netns.host_addr if s.local == "0.0.0.0" else s.local, s.port) for _, s in v4})
+            kinds = {f"{process_name(pid)} {s}": classify(s, domain) for pid, s in outside}
             print(f"[{profile}] graph sockets not on loopback, each a target of the intruder: " +
-                  "; ".join(f"{process_name(pid)} {s} [{classify(s, domain)}]" for pid, s in v4))
+                  "; ".join(f"{k} [{v}]" for k, v in kinds.items()))
             ienv = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                         ROS_STATIC_PEERS=";".join(netns.host_addresses()))
             ienv[transport.PROFILE_ENV] = str(_intruder_profile(tmp_path / f"{profile}-intruder.xml", targets))
@@ -189,7 +191,7 @@ def _attack(netns, profile: str, realtime: str, tmp_path: Path) -> tuple[dict, d
             out, _ = witness.communicate("stop\n", timeout=30)
             assert witness.returncode == 0, (tmp_path / f"{profile}-witness.log").read_text()[-3000:]
             return (json.loads(out.strip().splitlines()[-1]), json.loads(intruder.stdout.strip().splitlines()[-1]),
-                    {n: logs[n].read_text() for n in node_args})
+                    {n: logs[n].read_text() for n in node_args}, kinds)
         finally:
             _stop(procs + ([witness] if witness is not None else []))
 
@@ -200,7 +202,8 @@ def _delivered(witness: dict) -> set[tuple[float, float]]:
 
 
 def test_attack_from_another_network_is_refused_by_the_loopback_profile(netns, realtime, tmp_path):
-    witness, intruder, logs = _attack(netns, "loopback", realtime, tmp_path)
+    witness, intruder, logs, sockets = _attack(netns, "loopback", realtime, tmp_path)
+    assert set(sockets.values()) == {"output-only"}, f"graph sockets that receive from other hosts: {sockets}"
     print(f"[loopback] intruder got: {json.dumps(intruder)}")
     print(f"[loopback] witness saw: {json.dumps(witness)}")
     assert set(HOST_NODES) <= set(witness["nodes"]), f"the host graph did not come up: {witness['nodes']}"
@@ -221,7 +224,8 @@ def test_attack_from_another_network_is_refused_by_the_loopback_profile(netns, r
 def test_attack_succeeds_without_the_loopback_profile_so_the_test_can_fail(netns, realtime, tmp_path):
     """The control: the same attack with the loopback profile switched off (the network
     profile, the users' opt-in) gets through."""
-    witness, intruder, logs = _attack(netns, "network", realtime, tmp_path)
+    witness, intruder, logs, sockets = _attack(netns, "network", realtime, tmp_path)
+    assert "exposed" in sockets.values(), sockets
     print(f"[network] intruder got: {json.dumps(intruder)}")
     print(f"[network] witness saw: {json.dumps(witness)}")
     achieved = {
