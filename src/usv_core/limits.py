@@ -4,3 +4,8 @@
 #: as a broken sensor, a unit error or a corrupt file (one such sample would otherwise make a
 #: map's queries, the MPC's QP or the fault triggers meaningless).
 MAX_COORDINATE = 1e7
+
+#: poses: the longest reference path the controller takes (a 200 km route at 1 m spacing). A
+#: longer /usv/reference_path is refused, naming this limit, before it is converted, so one
+#: message cannot hold the control loop for seconds (docs/security.md).
+MAX_PATH_POSES = 200_000

@@ -8,7 +8,8 @@ parameters, nothing else.
   with that odometry's stamp (a republished odometry gets the same command again); realtime: a
   `control_rate` Hz timer on the node clock (sim time) uses the latest odometry.
 * Reference: `reference.source` = line (`reference.line_origin`, `reference.line_heading`) or path
-  (/usv/reference_path, latched).
+  (/usv/reference_path, latched; read from its raw bytes, at most usv_core.limits.MAX_PATH_POSES
+  poses - a longer one is refused before conversion: no reference, zero thrust).
 * Faults: /usv/fault (latched) -> the strategy (mode rbf_ftc only).
 * Publishes /usv/thrust_cmd, /controller/status (usv_interfaces/ControllerStatus) and
   /controller/prediction (nav_msgs/Path, the MPC's predicted horizon).
@@ -35,6 +36,7 @@ from usv_common.fault_msgs import faults_of_message
 from usv_common.geometry import MessageError, time_to_ns, unit_quaternion_yaw, yaw_to_quaternion
 from usv_common.node_main import run_node
 from usv_common.params import ParamDeclarer, refuse_run_time_changes
+from usv_common.path_cdr import PathMessageError, path_points
 from usv_common.qos import LATCHED, RELIABLE
 from usv_core.control.controller import MODES, ControllerConfig, ControlOutput, TrackingController
 from usv_core.control.mpc import QP_SOLVERS, SOLVERS, MPCConfig, MPCWeights
@@ -42,6 +44,7 @@ from usv_core.control.rbf import RBFConfig
 from usv_core.control.reference import PolylinePath, ReferenceConfig, StraightLine
 from usv_core.errors import UsvError
 from usv_core.faults import FaultError, FaultTimeline
+from usv_core.limits import MAX_PATH_POSES
 from usv_core.vessel import load_vessel_config
 from usv_interfaces.msg import ControllerStatus, FaultStatus, ThrusterCommand
 
@@ -194,7 +197,9 @@ class ControllerNode(Node):
         self.create_subscription(Odometry, "/usv/odom", self._guarded(self._on_odom), RELIABLE)
         self.create_subscription(FaultStatus, "/usv/fault", self._guarded(self._on_fault), LATCHED)
         if s["source"] == "path":
-            self.create_subscription(Path, "/usv/reference_path", self._guarded(self._on_path), LATCHED)
+            # raw: the positions are read from the bytes (usv_common.path_cdr), not from one
+            # rclpy object per pose, and a path over MAX_PATH_POSES is refused before that
+            self.create_subscription(Path, "/usv/reference_path", self._guarded(self._on_path), LATCHED, raw=True)
         else:
             self.core.set_path(StraightLine(s["line_origin"], s["line_heading"]))
         # Sim time going back (a bag replayed in a loop, a restarted simulator) starts a new run.
@@ -290,18 +295,22 @@ class ControllerNode(Node):
                 + f" ({used}) from the step at t = {stamp_ns * 1e-9:.3f} s")
             self.core.set_faults(faults)
 
-    def _on_path(self, msg: Path) -> None:
-        if not msg.poses:
+    def _on_path(self, raw: bytes) -> None:
+        try:
+            frame, points = path_points(raw, MAX_PATH_POSES)
+        except PathMessageError as exc:
+            self.core.clear_path()
+            raise PathMessageError(f"/usv/reference_path refused: {exc} (usv_core.limits.MAX_PATH_POSES = "
+                                   f"{MAX_PATH_POSES}): no reference, zero thrust") from None
+        if not len(points):
             self.core.clear_path()
             self.get_logger().warning("empty /usv/reference_path: no reference, zero thrust")
             return
-        frame = msg.header.frame_id
         if frame not in ("", MAP_FRAME):
             self.core.clear_path()
             self.get_logger().error(f"/usv/reference_path in frame '{frame}', expected '{MAP_FRAME}': "
                                     "no reference, zero thrust")
             return
-        points = [(ps.pose.position.x, ps.pose.position.y) for ps in msg.poses]
         try:
             self.core.set_path(PolylinePath(points))
         except UsvError:

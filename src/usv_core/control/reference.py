@@ -25,7 +25,7 @@ import math
 import numpy as np
 
 from usv_core.errors import UsvError
-from usv_core.limits import MAX_COORDINATE
+from usv_core.limits import MAX_COORDINATE, MAX_PATH_POSES
 
 
 class ReferenceError(UsvError, ValueError):
@@ -87,6 +87,9 @@ class PolylinePath:
         pts = np.asarray(points, dtype=float)
         if pts.ndim != 2 or pts.shape[1] != 2:
             raise ReferenceError(f"path points must be an (n, 2) array, got shape {pts.shape}")
+        if len(pts) > MAX_PATH_POSES:
+            raise ReferenceError(f"a path of {len(pts)} points is longer than the {MAX_PATH_POSES} the "
+                                 "controller takes (usv_core.limits.MAX_PATH_POSES)")
         if not np.all(np.isfinite(pts)):
             raise ReferenceError("path points must be finite")
         if np.any(np.abs(pts) > MAX_COORDINATE):
@@ -108,31 +111,35 @@ class PolylinePath:
 
     def project(self, xy, s_hint: float | None = None, window_back: float = 5.0,
                 window_ahead: float = 50.0) -> Projection:
-        """Closest point, among segments overlapping [s_hint - back, s_hint + ahead] if a hint is given."""
+        """Closest point, among segments overlapping [s_hint - back, s_hint + ahead] if a hint is
+        given (only those segments are computed: a step costs the window, not the path)."""
         p = np.asarray(xy, float)
-        rel = p - self.points[:-1]
-        t_lo, t_hi = np.zeros_like(self._seg_len), self._seg_len.copy()
-        outside = np.zeros(len(self._seg_len), bool)
+        n = len(self._seg_len)
+        i0, i1 = 0, n
         if s_hint is not None:
-            # Only the part of the path within [s_hint - back, s_hint + ahead] is searched.
             lo, hi = s_hint - window_back, s_hint + window_ahead
-            outside = (self._s[1:] < lo) | (self._s[:-1] > hi)
-            if np.all(outside):
-                outside[:] = False
-            else:
-                t_lo = np.clip(lo - self._s[:-1], 0.0, self._seg_len)
-                t_hi = np.clip(hi - self._s[:-1], 0.0, self._seg_len)
-        t = np.clip(np.einsum("ij,ij->i", rel, self._seg_dir), t_lo, t_hi)
-        closest = self.points[:-1] + t[:, None] * self._seg_dir
-        dist = np.where(outside, np.inf, np.hypot(*(p - closest).T))
-        i = int(np.argmin(dist))
-        d = p - closest[i]
+            # the segments with s_start <= hi and s_end >= lo: one contiguous run, s increasing
+            i0 = int(np.searchsorted(self._s[1:], lo, side="left"))
+            i1 = int(np.searchsorted(self._s[:-1], hi, side="right"))
+        windowed = s_hint is not None and i0 < i1
+        if not windowed:                         # no hint, or no segment in the window: all
+            i0, i1 = 0, n
+        seg_len, seg_dir, start = self._seg_len[i0:i1], self._seg_dir[i0:i1], self.points[i0:i1]
+        t_lo, t_hi = np.zeros_like(seg_len), seg_len
+        if windowed:
+            t_lo = np.clip(lo - self._s[i0:i1], 0.0, seg_len)
+            t_hi = np.clip(hi - self._s[i0:i1], 0.0, seg_len)
+        t_all = np.clip(np.einsum("ij,ij->i", p - start, seg_dir), t_lo, t_hi)
+        closest = start + t_all[:, None] * seg_dir
+        k = int(np.argmin(np.hypot(*(p - closest).T)))
+        i, t = i0 + k, float(t_all[k])
+        d = p - closest[k]
         ct = float(-self._seg_dir[i, 1] * d[0] + self._seg_dir[i, 0] * d[1])
-        if t[i] <= 0.0 and i == 0 or t[i] >= self._seg_len[i] and i == len(self._seg_len) - 1:
+        if t <= 0.0 and i == 0 or t >= self._seg_len[i] and i == n - 1:
             # Beyond an end: the signed distance to the extended end segment.
             rel_i = p - self.points[i]
             ct = float(-self._seg_dir[i, 1] * rel_i[0] + self._seg_dir[i, 0] * rel_i[1])
-        return Projection(float(self._s[i] + t[i]), ct, float(self._seg_heading[i]))
+        return Projection(float(self._s[i] + t), ct, float(self._seg_heading[i]))
 
     def point(self, s):
         s = np.clip(np.asarray(s, float), 0.0, self.length)
