@@ -144,6 +144,44 @@ def test_no_path_and_invalid_states_give_zero_thrust_with_a_reason():
     assert c.compute(0.2, ON_LINE).ok  # and it keeps working
 
 
+BAD_INPUTS = {
+    "nan": lambda c, t: c.compute(t, [0, 0, math.nan, 0.8, 0, 0]),
+    "implausible": lambda c, t: c.compute(t, [0, 0, 0, 25.0, 0, 0]),
+    "refused-message": lambda c, t: c.zero_output("odometry refused: frame 'odom' is not 'map'"),  # the node's
+}
+
+
+@pytest.mark.parametrize("bad", BAD_INPUTS, ids=list(BAD_INPUTS))
+def test_a_bad_sample_resets_the_previous_step_no_training_across_it(bad):
+    """The documented rule: after invalid odometry the next good step does not train the
+    network on the transition across the bad sample (it starts a new one)."""
+    c = controller("rbf")
+    for k in range(5):
+        assert c.compute(0.1 * k, ON_LINE + [0.08 * k, 0, 0, 0, 0, 0]).ok
+    trained = len(c.network.buffer)
+    weights = c.network.weights_flat().copy()
+    assert not BAD_INPUTS[bad](c, 0.5).ok
+    assert c.compute(0.6, ON_LINE + [0.5, 0.02, 0.0, 0.05, 0.01, 0.0]).ok
+    assert len(c.network.buffer) == trained, "the step after the bad sample trained across it"
+    np.testing.assert_array_equal(c.network.weights_flat(), weights)
+    assert c.compute(0.7, ON_LINE + [0.58, 0.02, 0.0, 0.05, 0.01, 0.0]).ok
+    assert len(c.network.buffer) == trained + 1          # from there on it trains again
+
+
+@pytest.mark.parametrize("bad", BAD_INPUTS, ids=list(BAD_INPUTS))
+def test_a_bad_sample_resets_the_previous_step_no_plan_from_before_it(bad):
+    """...nor reuses a plan made before the bad sample when the solver fails right after it."""
+    c = controller("traditional")
+    assert c.compute(0.0, ON_LINE).ok
+    assert not BAD_INPUTS[bad](c, 0.1).ok
+    c.mpc.solve = lambda *a, **k: MPCSolution(ok=False, status="test failure", thrust=np.full(2, np.nan),
+                                              inputs=np.full((20, 2), np.nan), states=np.full((21, 6), np.nan),
+                                              cost=math.nan, solve_time=1e-3, iterations=1)
+    out = c.compute(0.2, ON_LINE)
+    assert out.fallback is Fallback.ZERO and np.all(out.thrust == 0.0), out.message
+    assert "no usable previous plan" in out.message
+
+
 def test_solver_failure_uses_the_shifted_plan_then_zero_thrust():
     c = controller("traditional")
     good = c.compute(0.0, ON_LINE)
