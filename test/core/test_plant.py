@@ -33,6 +33,19 @@ def test_proportional_fault_scales_the_faulty_thruster_and_turns_the_vessel_cloc
     assert plant.state[5] < 0.0  # weaker right thruster: yaw to starboard (negative r, REP-103)
 
 
+@pytest.mark.parametrize("command, delivered", [
+    ([150.0, 150.0], [100.0, 50.0]),     # saturated at 100 N first, then halved: 50 N (not 75)
+    ([-80.0, -80.0], [-50.0, -25.0]),    # saturated at -50 N first, then halved: -25 N (not -40)
+    ([60.0, 60.0], [60.0, 30.0]),        # inside the healthy bounds: the order does not matter
+])
+def test_proportional_fault_acts_on_the_healthy_saturated_thrust(command, delivered):
+    """Delivered = lambda * clip(command, healthy bounds) (SPEC §6): a proportional fault loses a
+    fraction of what the thruster can deliver; commands beyond the healthy maximum show the order."""
+    plant = PlantSimulator(VESSEL, disturbance_enabled=False)
+    plant.set_faults(FaultState().with_fault(ThrusterFault(Thruster.RIGHT, FaultKind.PROPORTIONAL, effectiveness=0.5)))
+    np.testing.assert_allclose(plant.step(command, 0.1).delivered, delivered)
+
+
 def test_limiting_fault_caps_the_faulty_thruster():
     plant = PlantSimulator(VESSEL)
     plant.set_faults(FaultState().with_fault(ThrusterFault(Thruster.RIGHT, FaultKind.LIMITING, max_thrust=50.0)))
