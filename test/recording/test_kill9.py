@@ -15,6 +15,7 @@ from std_msgs.msg import Header
 
 from conftest import spin_until
 from usv_common.qos import RELIABLE
+from usv_core.recording.errors import RecordingError
 from usv_core.recording.reader import BagReader
 
 RATE_HZ = 200.0
@@ -57,7 +58,7 @@ def test_kill9_then_recover_loses_at_most_half_a_second(ros_context, ros_env, tm
         node.destroy_node()
 
     assert not (bag / "metadata.yaml").exists()  # the killed recorder could not close the bag
-    with pytest.raises(Exception):
+    with pytest.raises(RecordingError, match="is not a rosbag2 bag \\(no metadata.yaml\\)"):
         BagReader(bag)
     out = subprocess.run([sys.executable, "-m", "usv_core.recording.recover", str(bag)], env=ros_env,
                          capture_output=True, text=True, timeout=60)

@@ -255,15 +255,17 @@ faults = st.lists(st.tuples(st.sampled_from([0, 1]), st.sampled_from([0, 1, 2]),
        commands=st.lists(st.tuples(finite_thrust, finite_thrust), min_size=1, max_size=60),
        period=st.floats(0.01, 0.5), fault=faults, disturbance=st.booleans())
 def test_the_plant_state_stays_finite_under_any_bounded_thrust(initial, commands, period, fault, disturbance):
-    from usv_core.faults import fault_state_of
+    from usv_core.faults import FaultError, fault_state_of
     from usv_core.plant import PlantSimulator
     from usv_core.vessel import load_vessel_config
     vessel = load_vessel_config()
     plant = PlantSimulator(vessel, initial, disturbance_enabled=disturbance)
-    try:
+    listed = [thruster for thruster, *_ in fault]
+    if len(set(listed)) < len(listed):          # the only invalid draw: one thruster twice
+        with pytest.raises(FaultError, match="listed twice"):
+            fault_state_of(fault, vessel.thrusters)
+    else:                                        # every other draw is a valid fault: applied
         plant.set_faults(fault_state_of(fault, vessel.thrusters))
-    except ValueError:
-        pass  # e.g. the same thruster twice: no faults then
     for cmd in commands:
         result = plant.step(cmd, period)
         assert np.all(np.isfinite(result.state)) and np.all(np.isfinite(result.delivered))
@@ -305,11 +307,27 @@ def controllers():
     return out
 
 
+#: The plausibility envelope the controller documents (usv_core.control.controller.STATE_LIMITS),
+#: restated: |X|, |Y| <= 1e7 m, any yaw, |u|, |v| <= 20 m/s, |r| <= 10 rad/s.
+PLAUSIBLE_STATE = (1e7, 1e7, math.inf, 20.0, 20.0, 10.0)
+
+
+INSIDE = st.tuples(st.floats(-1e7, 1e7), st.floats(-1e7, 1e7), st.floats(-100, 100),
+                   st.floats(-20, 20), st.floats(-20, 20), st.floats(-10, 10))
+
+
+@st.composite
+def just_outside(draw):
+    """A state inside the envelope but for one coordinate, up to 3 times beyond its limit."""
+    state = list(draw(INSIDE))
+    i = draw(st.sampled_from([0, 1, 3, 4, 5]))
+    state[i] = draw(st.sampled_from([-1.0, 1.0])) * PLAUSIBLE_STATE[i] * draw(st.floats(1.000001, 3.0))
+    return tuple(state)
+
+
 @bounded(60)
 @given(mode=st.sampled_from(["traditional", "rbf_ftc"]),
-       states=st.lists(st.tuples(*[st.floats(allow_nan=False, allow_infinity=False)] * 6)
-                       | st.tuples(st.floats(-1e7, 1e7), st.floats(-1e7, 1e7), st.floats(-100, 100),
-                                   st.floats(-20, 20), st.floats(-20, 20), st.floats(-10, 10)),
+       states=st.lists(st.tuples(*[st.floats(allow_nan=False, allow_infinity=False)] * 6) | INSIDE | just_outside(),
                        min_size=1, max_size=4))
 def test_the_controller_command_is_finite_and_within_the_bounds(controllers, mode, states):
     ctrl = controllers[mode]
@@ -318,3 +336,6 @@ def test_the_controller_command_is_finite_and_within_the_bounds(controllers, mod
         out = ctrl.compute(1000.0 + 0.1 * k, state)
         assert np.all(np.isfinite(out.thrust)), (state, out.message)
         assert np.all(out.thrust >= lo - 1e-9) and np.all(out.thrust <= hi + 1e-9), (state, out.thrust)
+        if any(abs(v) > limit for v, limit in zip(state, PLAUSIBLE_STATE)):
+            assert np.all(out.thrust == 0.0) and not out.ok, (state, out.thrust)
+            assert "implausible state" in out.message, out.message
