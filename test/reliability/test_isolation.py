@@ -123,23 +123,6 @@ def test_isolation_the_fixture_environment_is_local_and_on_its_domain(ros_env, d
         assert env[transport.PROFILE_ENV] == LOOPBACK_PROFILE and transport.exposure(env) is None
 
 
-def test_isolation_env_sh_selects_the_loopback_profile_unless_the_network_is_asked_for():
-    def profile(transport_choice):
-        env = {k: v for k, v in os.environ.items() if k not in (transport.PROFILE_ENV, transport.TRANSPORT_ENV)}
-        if transport_choice is not None:
-            env[transport.TRANSPORT_ENV] = transport_choice
-        out = subprocess.run(["bash", "-c", f"source {SCRIPTS / 'env.sh'} && echo \"${transport.PROFILE_ENV}\""],
-                             env=env, capture_output=True, text=True, timeout=60)
-        return out.returncode, out.stdout.strip(), out.stderr
-    code, path, _ = profile(None)
-    assert code == 0 and transport.exposure({transport.PROFILE_ENV: path}) is None, path
-    code, path, err = profile("network")
-    assert code == 0 and "every interface" in transport.exposure({transport.PROFILE_ENV: path}), path
-    assert "USV_TRANSPORT=network" in err       # the opt-in says what it does
-    code, _, err = profile("wifi")
-    assert code != 0 and "USV_TRANSPORT must be loopback or network, got 'wifi'" in err
-
-
 # --- two scenario runs at once --------------------------------------------------------------------------------
 DURATION = 8.0
 

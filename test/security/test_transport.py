@@ -2,11 +2,13 @@
 usv_common.node_main)."""
 from __future__ import annotations
 
+import os
 import subprocess
 import time
 
 import pytest
 
+from conftest import REPO
 from proc_sockets import classify, process_sockets
 from usv_common import transport
 
@@ -115,3 +117,20 @@ def test_transport_a_bad_transport_choice_refuses_the_start(ros_env):
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 1
     assert "[FATAL] [fault_injector]: refusing to start: USV_TRANSPORT must be one of" in out.stderr
+
+
+def test_transport_env_sh_selects_the_loopback_profile_unless_the_network_is_asked_for():
+    def profile(transport_choice):
+        env = {k: v for k, v in os.environ.items() if k not in (transport.PROFILE_ENV, transport.TRANSPORT_ENV)}
+        if transport_choice is not None:
+            env[transport.TRANSPORT_ENV] = transport_choice
+        out = subprocess.run(["bash", "-c", f"source {REPO / 'scripts' / 'env.sh'} && echo \"${transport.PROFILE_ENV}\""],
+                             env=env, capture_output=True, text=True, timeout=60)
+        return out.returncode, out.stdout.strip(), out.stderr
+    code, path, _ = profile(None)
+    assert code == 0 and transport.exposure({transport.PROFILE_ENV: path}) is None, path
+    code, path, err = profile("network")
+    assert code == 0 and "every interface" in transport.exposure({transport.PROFILE_ENV: path}), path
+    assert "USV_TRANSPORT=network" in err       # the opt-in says what it does
+    code, _, err = profile("wifi")
+    assert code != 0 and "USV_TRANSPORT must be loopback or network, got 'wifi'" in err
