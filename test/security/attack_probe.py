@@ -36,22 +36,32 @@ INTRUDER_NODE = "usv_intruder"
 PERIOD_S = 0.05
 
 
-def _context(domain: int) -> Context:
+def _participant(domain: int, name: str) -> tuple[Node, SingleThreadedExecutor]:
+    """A node `name` on its own Context on `domain`, and an executor spinning it."""
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
-    return ctx
+    node = Node(name, context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    return node, executor
 
 
-def _spin_for(executor, seconds: float, tick) -> None:
-    """Spin for `seconds`, calling tick() every PERIOD_S, until tick() returns True."""
+def _spin_then_close(node, executor, seconds: float, tick) -> None:
+    """Spin for `seconds`, calling tick() every PERIOD_S until it returns True; then close all."""
     end = time.monotonic() + seconds
     next_tick = 0.0
-    while time.monotonic() < end:
-        if time.monotonic() >= next_tick:
-            if tick():
-                return
-            next_tick = time.monotonic() + PERIOD_S
-        executor.spin_once(timeout_sec=0.01)
+    try:
+        while time.monotonic() < end:
+            if time.monotonic() >= next_tick:
+                if tick():
+                    return
+                next_tick = time.monotonic() + PERIOD_S
+            executor.spin_once(timeout_sec=0.01)
+    finally:
+        ctx = node.context
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
 
 
 def _thrust(node, values):
@@ -65,10 +75,7 @@ def _thrust(node, values):
 def witness(domain: int, duration: float, expect: set[str]) -> dict:
     from nav_msgs.msg import OccupancyGrid
     from usv_interfaces.msg import FaultStatus, ThrusterCommand
-    ctx = _context(domain)
-    node = Node("attack_witness", context=ctx)
-    executor = SingleThreadedExecutor(context=ctx)
-    executor.add_node(node)
+    node, executor = _participant(domain, "attack_witness")
     seen = {"thrust_actual": {}, "faults": [], "maps": [], "nodes": set(), "thrust_cmd_publishers": 0}
 
     def on_actual(m):
@@ -93,12 +100,7 @@ def witness(domain: int, duration: float, expect: set[str]) -> dict:
             print("graph up", flush=True)
         return bool(select.select([sys.stdin], [], [], 0)[0])      # a line (or EOF): stop
 
-    try:
-        _spin_for(executor, duration, tick)
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+    _spin_then_close(node, executor, duration, tick)
     seen["nodes"] = sorted(seen["nodes"])
     return seen
 
@@ -107,10 +109,7 @@ def intruder(domain: int, duration: float) -> dict:
     from nav_msgs.msg import OccupancyGrid, Odometry
     from usv_interfaces.msg import FaultStatus, ThrusterCommand, ThrusterFault
     from usv_interfaces.srv import InjectFault, LoadMap, PlanPath
-    ctx = _context(domain)
-    node = Node(INTRUDER_NODE, context=ctx)
-    executor = SingleThreadedExecutor(context=ctx)
-    executor.add_node(node)
+    node, executor = _participant(domain, INTRUDER_NODE)
     got = {"nodes": set(), "topics": set(), "odom": 0, "matched": {}, "answers": {}}
     node.create_subscription(Odometry, "/usv/odom", lambda _: got.__setitem__("odom", got["odom"] + 1), RELIABLE)
     pubs = {"/usv/thrust_cmd": node.create_publisher(ThrusterCommand, "/usv/thrust_cmd", RELIABLE),
@@ -154,12 +153,7 @@ def intruder(domain: int, duration: float) -> dict:
                 got["answers"][name] = int(pending[name].result().error_code)
         return False
 
-    try:
-        _spin_for(executor, duration, tick)
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+    _spin_then_close(node, executor, duration, tick)
     got["nodes"], got["topics"] = sorted(got["nodes"]), sorted(got["topics"])
     return got
 

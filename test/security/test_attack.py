@@ -42,7 +42,7 @@ from usv_common import transport
 HERE = Path(__file__).resolve().parent
 PROBE = HERE / "attack_probe.py"
 sys.path.insert(0, str(HERE))
-from attack_probe import INTRUDER_MAP_RESOLUTION, INTRUDER_NODE, INTRUDER_THRUST, WITNESS_THRUST  # noqa: E402
+from attack_probe import INTRUDER_MAP_RESOLUTION, INTRUDER_NODE, WITNESS_THRUST  # noqa: E402
 
 ATTACK_S = 10.0          # s the intruder tries
 GRAPH_UP_S = 60.0        # s the host graph may take to come up
