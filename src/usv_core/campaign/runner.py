@@ -1,7 +1,7 @@
 """The campaign engine: every run of a spec as a Ray task, results into the store as they finish.
 
-Without an address a local Ray instance is started on this machine, bound to the loopback
-interface (127.0.0.1; no dashboard); with one (`auto` or HOST:PORT) the runner joins an existing
+Without an address a local Ray instance is started on this machine, every server of it bound to
+the loopback interface (LOCAL_RAY_ENV; no dashboard); with one (`auto` or HOST:PORT) the runner joins an existing
 Ray cluster unchanged. A core run asks for 1 CPU, a graph run for 2 (its five processes). A task
 that fails (an exception or a dead worker) is retried once by Ray; if it fails again the run is
 stored as failed with its error, never dropped. Runs already in the store are not run again (a
@@ -10,6 +10,7 @@ killed campaign resumes), except failed ones with `retry_failed`.
 from __future__ import annotations
 
 import dataclasses
+import os
 import socket
 import subprocess
 import sys
@@ -47,11 +48,22 @@ def execute(spec: CampaignSpec, run: RunSpec, root: Path, work_dir: Path) -> dic
     return {"metrics": metrics, "wall": time.monotonic() - t0, "host": socket.gethostname()}
 
 
+#: Ray's single-machine mode (its default on Windows and macOS): the node address is 127.0.0.1
+#: and every Ray server binds loopback; `_node_ip_address="127.0.0.1"` alone does not do it
+#: (Ray swaps a loopback node address for the host's). No usage report leaves the host.
+#: (Measured with the pinned Ray; docs/security.md, test/security/test_ray_local.py.)
+LOCAL_RAY_ENV = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_USAGE_STATS_ENABLED": "0"}
+
+
 def start_ray(address: str | None, num_cpus: int | None):
-    """Join `address`, or start a local instance on 127.0.0.1 (see the module docstring)."""
-    import ray
+    """Join `address`, or start a local instance on loopback (see the module docstring)."""
     if address:
+        import ray
         return ray.init(address=address, include_dashboard=False, log_to_driver=False)
+    os.environ.update(LOCAL_RAY_ENV)   # read when ray is imported (here and in its workers)
+    import ray
+    from ray._private import ray_constants
+    ray_constants.ENABLE_RAY_CLUSTER = False   # ray may have been imported before the line above
     return ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False,
                     _node_ip_address="127.0.0.1")
 
