@@ -1,4 +1,4 @@
-"""Core model unit tests (issue 2 §6): steady surge speed, RK4 order, straight course."""
+"""Core model unit tests: steady surge speed, RK4 order, straight course."""
 from __future__ import annotations
 
 import math

@@ -1,4 +1,4 @@
-"""Fault schedule parsing and triggers (issue 6 §1, §6)."""
+"""Fault schedule parsing and triggers."""
 from __future__ import annotations
 
 import math

@@ -117,7 +117,7 @@ def test_whole_cell_by_default():
     assert 8400 < w.width < 8500 and 8300 < w.height < 8400
 
 
-# --- bad input (issue 3, section 4): each its own test ------------------------------------------------
+# --- bad input: each its own test ------------------------------------------------------------------
 
 def test_missing_cell(tmp_path):
     with pytest.raises(MapNotFoundError, match="does not exist"):

@@ -1,4 +1,4 @@
-"""fault_injector in-process (issue 6 §6): each invalid request gets its code; a position trigger
+"""fault_injector in-process: each invalid request gets its code; a position trigger
 fires once, at the right place, and the plant applies it."""
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """map_loader node: default harbour chart on /map (latched), /get_map, /load_map switching, and
-every bad input of issue 3 §4 answered with its code while the previous map keeps being served."""
+every bad input answered with its code while the previous map keeps being served."""
 from __future__ import annotations
 
 import signal

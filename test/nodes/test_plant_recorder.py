@@ -1,4 +1,4 @@
-"""In-process integration (issue 2 §6): plant_simulator, a thrust responder and the recorder in one
+"""In-process integration: plant_simulator, a thrust responder and the recorder in one
 executor on this test's ROS_DOMAIN_ID; the bag must hold every published message (count and
 content) and read back with both rosbags and mcap."""
 from __future__ import annotations

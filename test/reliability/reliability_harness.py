@@ -1,4 +1,4 @@
-"""Shared pieces of the reliability matrix (issue 7): a module-scoped ROS context on its own
+"""Shared pieces of the reliability matrix: a module-scoped ROS context on its own
 domain, a peer node that watches /rosout (the "logged rejection" of a case), bounded spins, and
 the bad numbers every numeric field is fed.
 

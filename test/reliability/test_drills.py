@@ -1,4 +1,4 @@
-"""Fault drills (issue 7 §2): processes started the way scripts/run_scenario.sh starts them
+"""Fault drills: processes started the way scripts/run_scenario.sh starts them
 (`ros2 run <pkg> <exe> --ros-args --params-file config/s3.yaml ...`), on this test's own
 ROS_DOMAIN_ID, watched by an in-process observer node.
 

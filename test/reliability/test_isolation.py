@@ -1,4 +1,4 @@
-"""Isolation (issue 7 §4): nothing leaves the host, no run hears another.
+"""Isolation: nothing leaves the host, no run hears another.
 
 * every script that starts ROS sets ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST itself, selects the
   loopback transport profile (sources scripts/env.sh, or calls usv_common.transport.select_profile),

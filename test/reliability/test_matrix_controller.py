@@ -1,4 +1,4 @@
-"""Bad-input matrix of the controller (issue 7 §1): /usv/odom, /usv/reference_path and /usv/fault.
+"""Bad-input matrix of the controller: /usv/odom, /usv/reference_path and /usv/fault.
 
 Lock-step contract: EVERY odometry gets exactly one /usv/thrust_cmd with its stamp. A bad one
 is answered with zero thrust and an error /controller/status naming the problem (plus a

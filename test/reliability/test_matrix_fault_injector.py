@@ -1,4 +1,4 @@
-"""Bad-input matrix of the fault_injector (issue 7 §1): /inject_fault requests and /usv/odom.
+"""Bad-input matrix of the fault_injector: /inject_fault requests and /usv/odom.
 
 A refused request gets its InjectFault code with a message naming the field; nothing new is
 published on the latched /usv/fault and the active faults are unchanged; the next good request

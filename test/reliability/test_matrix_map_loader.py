@@ -1,4 +1,4 @@
-"""Bad-input matrix of the map_loader (issue 7 §1): /load_map requests naming bad charts.
+"""Bad-input matrix of the map_loader: /load_map requests naming bad charts.
 
 Every numeric key of a Nav2 map YAML with NaN, inf and a huge value, malformed and hostile YAML,
 bad images (corrupt, truncated, zero-size), truncated and corrupt S-57 cells, ENC URL options

@@ -1,4 +1,4 @@
-"""Bad-input matrix of the plant_simulator (issue 7 §1): /usv/thrust_cmd, /usv/fault and /map.
+"""Bad-input matrix of the plant_simulator: /usv/thrust_cmd, /usv/fault and /map.
 
 Lock-step: a command with a non-finite thrust is rejected with a warning and the period is
 integrated with zero thrust (the plant never stalls); a huge finite thrust is saturated like any

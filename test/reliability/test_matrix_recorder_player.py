@@ -1,4 +1,4 @@
-"""Bad-input matrix of the recorder and the bag_player (issue 7 §1).
+"""Bad-input matrix of the recorder and the bag_player.
 
 recorder: it does not interpret what it records, so every payload - NaN, inf, huge numbers,
 non-monotonic header stamps - is written as it came off the wire (log times stay monotonic: the

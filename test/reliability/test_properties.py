@@ -1,4 +1,4 @@
-"""Property-based tests of the core (issue 7 §3), with hypothesis.
+"""Property-based tests of the core, with hypothesis.
 
 * the map parsers raise nothing but their typed MapError subclasses, whatever the YAML (random
   documents and text), the image bytes (mutated PNG / PGM) or the S-57 cell (truncated and

@@ -1,4 +1,4 @@
-"""Scenario scripts end to end (issue 6 §2, §4-6): S2 through scripts/run_scenario.sh, a short S3
+"""Scenario scripts end to end: S2 through scripts/run_scenario.sh, a short S3
 for both controllers through the script with the report on its bags, and the replay of a
 recorded bag's odometry through bag_player into a fresh controller.
 
