@@ -19,10 +19,12 @@ from conftest import spin_until
 from usv_common.geometry import time_to_ns, yaw_to_quaternion
 from usv_common.qos import CLOCK, LATCHED, RELIABLE
 from usv_control_pkg.controller_node import ControllerNode
+from usv_core.control.controller import TrackingController
 from usv_interfaces.msg import ControllerStatus, FaultStatus, ThrusterCommand, ThrusterFault
 from usv_sim_pkg.plant_simulator_node import PlantSimulatorNode
 
 LINE = {"reference.source": "line", "use_sim_time": True}
+ODOM_STATE = (0.0, 0.0, 0.0, 0.8, 0.0, 0.0)   # Harness.odom's default state
 
 
 class Harness:
@@ -52,7 +54,7 @@ class Harness:
     def spin_until(self, predicate, timeout=10.0):
         return spin_until(self.executor, predicate, timeout)
 
-    def odom(self, stamp_ns: int, state=(0.0, 0.0, 0.0, 0.8, 0.0, 0.0)):
+    def odom(self, stamp_ns: int, state=ODOM_STATE):
         msg = Odometry()
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
         msg.header.frame_id, msg.child_frame_id = "map", "base_link"
@@ -232,6 +234,12 @@ def test_missing_odometry_in_lockstep_gives_an_error_status(harness):
     h.odom(200_000_000)  # odometry again: normal answers
     assert h.spin_until(lambda: len(h.cmds) >= 2)
     assert stamps(h.cmds) == [100_000_000, 200_000_000]
+    # ... the very answers of a controller that never paused: the watchdog changed no state (the
+    # previous command of the MPC's rate term, the network's transition, the warm start)
+    core = TrackingController(h.ctrl.core.vessel, h.ctrl.core.config)
+    core.set_path(h.ctrl.core.config.reference.line())
+    expected = [core.compute(t, ODOM_STATE).thrust for t in (0.1, 0.2)]
+    assert [(c.left, c.right) for c in h.cmds] == [tuple(e) for e in expected]
 
 
 @pytest.mark.parametrize("harness", [dict(LINE, timing="realtime", control_rate=10.0, odom_timeout=0.5)],

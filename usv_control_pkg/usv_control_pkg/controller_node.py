@@ -245,13 +245,15 @@ class ControllerNode(Node):
 
         Only the status is published: in lock-step a command answers an odometry stamp, and the
         plant itself applies zero thrust when no answer comes within its command_timeout; a
-        command stamped "now" could be taken as the answer to an odometry still in our queue."""
+        command stamped "now" could be taken as the answer to an odometry still in our queue.
+        And nothing of the controller's state changes: a wall-clock pause of the plant (a loaded
+        machine) must not change the next answer, or a lock-step run would depend on the load."""
         if self._latest_odom is None:
             return
         age = (self._wall.now().nanoseconds - self._latest_odom[2]) * 1e-9
         if age > self.settings.odom_timeout:
             out = self.core.zero_output(f"no odometry for {age:.1f} s (odom_timeout "
-                                        f"{self.settings.odom_timeout} s)")
+                                        f"{self.settings.odom_timeout} s)", reset=False)
             self._publish(self.get_clock().now().nanoseconds, out, remember=False, command=False)
 
     # --- the control step: typed errors -> status, in one place ------------------------------
