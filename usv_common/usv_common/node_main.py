@@ -7,11 +7,18 @@ from typing import Callable
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
 from usv_core.errors import UsvError
 
 SPIN_WAKEUP_S = 0.25  # s, longest wait of the executor before it re-checks for shutdown
+
+#: rclpy's EventsExecutor (C++, an event queue) for the nodes of the lock-step loop: per callback
+#: it costs a fraction of what SingleThreadedExecutor spends rebuilding its wait set in Python on
+#: every spin (docs/performance.md). It hands subscription callbacks no MessageInfo, so a node
+#: that needs one (the recorder: publish times) keeps SingleThreadedExecutor.
+EVENTS_EXECUTOR = EventsExecutor
 
 
 def run_node(make_node: Callable[[], Node], name: str, args: list[str] | None = None, *,

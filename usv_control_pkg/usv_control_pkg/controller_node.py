@@ -33,7 +33,7 @@ from rclpy.node import Node
 from usv_common.callbacks import guarded
 from usv_common.fault_msgs import faults_of_message
 from usv_common.geometry import MessageError, time_to_ns, unit_quaternion_yaw, yaw_to_quaternion
-from usv_common.node_main import run_node
+from usv_common.node_main import EVENTS_EXECUTOR, run_node
 from usv_common.params import ParamDeclarer, refuse_run_time_changes
 from usv_common.qos import LATCHED, RELIABLE
 from usv_core.control.controller import MODES, ControllerConfig, ControlOutput, TrackingController
@@ -414,7 +414,7 @@ class ControllerNode(Node):
 
 
 def main(args=None):
-    return run_node(lambda: ControllerNode(), NAME, args)
+    return run_node(lambda: ControllerNode(), NAME, args, executor_factory=EVENTS_EXECUTOR)
 
 
 if __name__ == "__main__":

@@ -21,7 +21,7 @@ from rclpy.node import Node
 from usv_common.callbacks import guarded
 from usv_common.fault_msgs import fault_status_message
 from usv_common.geometry import MessageError, time_to_ns, time_to_seconds
-from usv_common.node_main import run_node
+from usv_common.node_main import EVENTS_EXECUTOR, run_node
 from usv_common.params import ParamDeclarer
 from usv_common.qos import LATCHED, RELIABLE
 from usv_core.fault_schedule import FaultInjector, parse_schedule
@@ -131,7 +131,7 @@ class FaultInjectorNode(Node):
 
 
 def main(args=None):
-    return run_node(lambda: FaultInjectorNode(), NAME, args)
+    return run_node(lambda: FaultInjectorNode(), NAME, args, executor_factory=EVENTS_EXECUTOR)
 
 
 if __name__ == "__main__":

@@ -24,7 +24,7 @@ from usv_common.callbacks import guarded
 from usv_common.fault_msgs import faults_of_message
 from usv_common.geometry import MessageError, time_to_ns, yaw_to_quaternion
 from usv_common.map_msgs import grid_to_map
-from usv_common.node_main import run_node
+from usv_common.node_main import EVENTS_EXECUTOR, run_node
 from usv_common.params import ParamDeclarer
 from usv_common.qos import CLOCK, LATCHED, RELIABLE
 from usv_core.faults import FaultError, FaultTimeline
@@ -286,7 +286,7 @@ class PlantSimulatorNode(Node):
 
 
 def main(args=None):
-    return run_node(lambda: PlantSimulatorNode(), NAME, args)
+    return run_node(lambda: PlantSimulatorNode(), NAME, args, executor_factory=EVENTS_EXECUTOR)
 
 
 if __name__ == "__main__":
