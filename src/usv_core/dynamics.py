@@ -72,6 +72,42 @@ def rk4_step_disturbed(state, tau, params: HydroParams, dt: float, t: float,
     return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
+def rk4_substeps(state, tau, params: HydroParams, h: float, n: int, t0: float,
+                 disturbance: Callable[[float], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """`n` steps of `rk4_step_disturbed` (step h s from t0 s): (the state after them, the (n, 2)
+    positions after each). The same operations in the same order on plain floats, so the result
+    is bit for bit that of the per-step function, at a fraction of the cost of small-array numpy."""
+    X, Y, psi, u, v, r = (float(a) for a in state)
+    tau_u, tau_r = float(tau[0]), float(tau[1])
+    p = params
+    m11, m22, m33, dm = p.m11, p.m22, p.m33, p.m11 - p.m22
+    half, sixth = 0.5 * h, h / 6.0
+    cos, sin = math.cos, math.sin
+
+    def deriv(psi, u, v, r, w):
+        d11 = -(p.Xu + p.Xuu * abs(u))
+        d22 = -(p.Yv + p.Yvv * abs(v))
+        d33 = -(p.Nr + p.Nrr * abs(r))
+        c, s = cos(psi), sin(psi)
+        return (u * c - v * s, u * s + v * c, r,
+                (tau_u - d11 * u + m22 * v * r + w[0]) / m11,
+                (-d22 * v - m11 * u * r + w[1]) / m22,
+                (tau_r - d33 * r + dm * u * v + w[2]) / m33)
+
+    positions = np.empty((n, 2))
+    for i in range(n):
+        t = t0 + i * h
+        w_start, w_mid, w_end = disturbance(t), disturbance(t + 0.5 * h), disturbance(t + h)
+        k1 = deriv(psi, u, v, r, w_start)
+        k2 = deriv(psi + half * k1[2], u + half * k1[3], v + half * k1[4], r + half * k1[5], w_mid)
+        k3 = deriv(psi + half * k2[2], u + half * k2[3], v + half * k2[4], r + half * k2[5], w_mid)
+        k4 = deriv(psi + h * k3[2], u + h * k3[3], v + h * k3[4], r + h * k3[5], w_end)
+        X, Y, psi, u, v, r = (a + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4
+                              in zip((X, Y, psi, u, v, r), k1, k2, k3, k4))
+        positions[i] = X, Y
+    return np.array([X, Y, psi, u, v, r]), positions
+
+
 def steady_surge_speed(total_thrust: float, params: HydroParams) -> float:
     """Forward speed u > 0 where -(Xu + Xuu u) u = T (straight course, no disturbance)."""
     a, b = -params.Xuu, -params.Xu  # a u^2 + b u - T = 0

@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from usv_core.dynamics import STATE_NAMES, paper_disturbance, rk4_step_disturbed, thrust_to_tau
+from usv_core.dynamics import STATE_NAMES, paper_disturbance, rk4_substeps, thrust_to_tau
 from usv_core.errors import ConfigError, UsvError
 from usv_core.faults import FaultState
 from usv_core.maps.occupancy import OccupancyMap
@@ -192,11 +192,7 @@ class PlantSimulator:
         h = period / n
         t0_ns = self._time_ns
         t0 = t0_ns * 1e-9
-        x = self._state
-        positions = np.empty((n, 2))
-        for i in range(n):
-            x = rk4_step_disturbed(x, tau, self._vessel.real_plant, h, t0 + i * h, self.disturbance)
-            positions[i] = x[:2]
+        x, positions = rk4_substeps(self._state, tau, self._vessel.real_plant, h, n, t0, self.disturbance)
         if not np.all(np.isfinite(x)):
             raise UsvError(f"plant integration diverged at t = {t0 + period:.3f} s: state {x.tolist()}")
         start_state = self._state
