@@ -26,6 +26,7 @@ import math
 import numpy as np
 
 from usv_core.control.ftc import fault_tolerant_strategy, healthy_strategy
+from usv_core.control.gn_rti import vector
 from usv_core.control.model import NominalModel
 from usv_core.control.mpc import MPCConfig, TrackingMPC
 from usv_core.control.rbf import RBFConfig, RBFError, RBFNetwork
@@ -232,7 +233,7 @@ class TrackingController:
         dt = t - t_prev
         if not 0.0 < dt <= self.config.max_transition_dt:
             return
-        predicted = np.asarray(self.model.step(x_prev, command, lam, dt)).reshape(-1)
+        predicted = vector(self.model.step(x_prev, command, lam, dt))
         target = (state[3:] - predicted[3:]) / dt
         try:
             self.network.train(np.concatenate([x_prev[3:], lam * command]), target, dt)

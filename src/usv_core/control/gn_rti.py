@@ -39,6 +39,12 @@ class GNResult:
     lam_a: np.ndarray    # multipliers of the last QP's linear constraints
 
 
+def vector(dm) -> np.ndarray:
+    """A CasADi column (DM) as a numpy vector; DM.elements() is several times cheaper than
+    np.asarray(dm) (DM.full) for the small vectors of one control step."""
+    return np.array(dm.elements())
+
+
 class GaussNewtonRTI:
     """See the module docstring."""
 
@@ -73,7 +79,7 @@ class GaussNewtonRTI:
         lam_x, lam_a = lam_x0, lam_a0
         for it in range(1, self.max_iter + 1):
             h, b, a, g, cost = self._lin(w, p)
-            g = np.asarray(g).reshape(-1)
+            g = vector(g)
             viol = float(np.max(np.abs(g))) if g.size else 0.0
             args = {"h": h, "g": b, "a": a, "lba": -g, "uba": -g, "lbx": lbx - w, "ubx": ubx - w}
             if lam_x is not None and lam_a is not None:
@@ -84,9 +90,9 @@ class GaussNewtonRTI:
             if not st.get("success", False):
                 success = False
                 break
-            d = np.asarray(sol["x"]).reshape(-1)
-            lam_x = np.asarray(sol["lam_x"]).reshape(-1)
-            lam_a = np.asarray(sol["lam_a"]).reshape(-1)
+            d = vector(sol["x"])
+            lam_x = vector(sol["lam_x"])
+            lam_a = vector(sol["lam_a"])
             w = w + d
             step = float(np.max(np.abs(d)))
             if step < self.tol:

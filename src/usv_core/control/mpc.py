@@ -154,6 +154,8 @@ class TrackingMPC:
         self._w0 = None
         self._lam_g0 = None
         self._lam_x0 = None
+        #: positions of u_0..u_{N-1} in w, stage by stage (the bounds' rows)
+        self._u_rows = np.array([i * (NX + NU) + NX + j for i in range(n) for j in range(NU)])
 
     # --- problem construction --------------------------------------------------------------
     def _build(self, model: NominalModel, network: RBFNetwork | None) -> None:
@@ -274,9 +276,7 @@ class TrackingMPC:
 
         lbx = np.full(self._nw, -np.inf)
         ubx = np.full(self._nw, np.inf)
-        for i in range(n):
-            k = i * (NX + NU) + NX
-            lbx[k:k + NU], ubx[k:k + NU] = lower, upper
+        lbx[self._u_rows], ubx[self._u_rows] = np.tile(lower, n), np.tile(upper, n)
         w0 = self._initial_guess(state, u_prev, lower, upper)
         lam_x0, lam_g0 = self._shifted_multipliers()
         if self._gn is not None:

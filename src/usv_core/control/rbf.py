@@ -131,6 +131,7 @@ class RBFNetwork:
         self.W = np.zeros((self.num_weights, N_OUTPUTS))
         self.P = self.config.initial_covariance * np.eye(self.num_weights)
         self.buffer.clear()
+        self._errors = np.zeros((self.config.buffer_size, N_OUTPUTS))  # the buffer's err * dt, oldest first
         self.updates = 0
 
     # --- evaluation ---------------------------------------------------------------------------
@@ -170,6 +171,10 @@ class RBFNetwork:
         phi = self.regressor(q)
         err = y - phi @ self.W
         self.buffer.append((q, y, phi, err * dt))
+        n = len(self.buffer)
+        if n == self.config.buffer_size:
+            self._errors[:-1] = self._errors[1:]  # the deque dropped its oldest entry
+        self._errors[n - 1] = err * dt
         if self.config.rule == "rls":
             self._rls_update(phi, err)
         else:
@@ -199,7 +204,7 @@ class RBFNetwork:
         """RMS a-priori one-step velocity prediction error over the buffer (m/s, rad/s); 0 if empty."""
         if not self.buffer:
             return 0.0
-        e = np.array([b[3] for b in self.buffer])
+        e = self._errors[:len(self.buffer)]
         return float(np.sqrt(np.mean(e ** 2)))
 
     def weights_flat(self) -> np.ndarray:

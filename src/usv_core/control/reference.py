@@ -195,8 +195,11 @@ class ReferenceGenerator:
         self._s_hint = proj.s
         s = np.empty(n_steps)
         s_i = proj.s
-        for i in range(n_steps):
-            s_i = s_i + float(self.speed_profile(s_i)) * dt
+        cruise, length, decel = self.config.cruise_speed, self.path.length, self.config.stop_decel
+        finite = math.isfinite(length)
+        for i in range(n_steps):  # speed_profile(s_i) in plain floats (the same operations)
+            v = min(cruise, math.sqrt(2.0 * decel * max(length - s_i, 0.0))) if finite else cruise
+            s_i = s_i + v * dt
             s[i] = s_i
         pts, tangent = self.path.point(s)
         if math.isfinite(self.path.length):
