@@ -18,8 +18,9 @@ log line to the plant's exit): the real-time factor (sim s per wall s), the wall
 step (0.1 s of sim time), each node process's CPU seconds per sim second (utime + stime from
 /proc/<pid>/stat, sampled every 0.1 s), the controller's CPU per step divided by its median MPC
 solve time (from the bag's /controller/status), and the bag's message count per topic. For a core
-case: the same wall figures for the loop alone (the controller's build excluded) and, for S3, the
-command sequence, so that `--baseline` can check it (max |new - baseline| in N).
+case: the same wall figures for the loop alone (the controller's build excluded), its CPU time per
+step (less sensitive than wall time to other jobs on the machine) and, for S3, the command
+sequence, so that `--baseline` can check it (max |new - baseline| in N).
 
 With `--baseline PATH` (a worktree of another commit, set up with its scripts/setup.sh) the two
 checkouts run alternately (new, baseline, new, baseline ...) in one invocation, each with its own
@@ -89,12 +90,12 @@ t0 = time.perf_counter()
 controller = TrackingController(vessel, ControllerConfig(mode=mode))
 controller.set_path(path)
 plant = PlantSimulator(vessel, section("plant_simulator")["initial_state"], occupancy=chart)
-t1 = time.perf_counter()
+t1, c1 = time.perf_counter(), time.process_time()
 log = closed_loop.run_closed_loop(controller, plant, float(duration), 0.1, **kwargs)
-t2 = time.perf_counter()
+t2, c2 = time.perf_counter(), time.process_time()
 np.save(out, log.command)
 solve = np.array([o.solve_time for o in log.outputs])
-print(json.dumps({"build_s": t1 - t0, "loop_s": t2 - t1, "steps": len(log.t),
+print(json.dumps({"build_s": t1 - t0, "loop_s": t2 - t1, "loop_cpu_s": c2 - c1, "steps": len(log.t),
                   "fault_time": log.fault_time, "solve_p50_ms": float(np.median(solve) * 1e3)}))
 '''
 
@@ -219,7 +220,8 @@ def run_core(checkout: Path, scenario: str, controller: str, out: Path, s5_run: 
     r = json.loads(proc.stdout.strip().splitlines()[-1])
     duration = SPECS[scenario]
     return {"wall_per_sim_s": r["loop_s"] / duration, "rtf": duration / r["loop_s"],
-            "step_ms": r["loop_s"] / r["steps"] * 1e3, "loop_s": r["loop_s"], "build_s": r["build_s"],
+            "step_ms": r["loop_s"] / r["steps"] * 1e3, "cpu_step_ms": r["loop_cpu_s"] / r["steps"] * 1e3,
+            "loop_s": r["loop_s"], "build_s": r["build_s"],
             "solve_p50_ms": r["solve_p50_ms"]}
 
 
