@@ -385,7 +385,9 @@ class ControllerNode(Node):
         if not out.ok:
             self.get_logger().warning(f"t = {stamp_ns * 1e-9:.2f} s: {out.message}",
                                       throttle_duration_sec=2.0)
-        if prediction and len(out.prediction):
+        # The horizon as a Path is the step's largest message: built only for a subscriber (a
+        # recorded run has one, the recorder; an unrecorded run skips it)
+        if prediction and len(out.prediction) and self._pred_pub.get_subscription_count():
             self._pred_pub.publish(self._prediction_msg(stamp_ns, out.prediction))
 
     def _prediction_msg(self, stamp_ns: int, states: np.ndarray) -> Path:
