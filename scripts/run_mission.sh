@@ -9,6 +9,8 @@
 #    seed, hence the same path, in both runs) -> plant_simulator + controller + fault_injector
 #    (lambda = 0.5 on the left thruster part-way, config/s5.yaml), the recorder recording it all.
 #    --duration S cuts the tracking to S s of sim time (default: the whole planned path).
+#    While a run goes: "controller i/n (name): sim t / T s, real-time factor, ETA" (in place on a
+#    terminal, plain lines otherwise).
 # 3. scripts/report.py on both runs: figures, metrics.json, summary.md.
 # Output: runs/s5-<controller>-<YYYYmmdd-HHMMSS>/ (bag/, logs/, params.yaml, plan.yaml, run.yaml)
 # and runs/s5-report-<YYYYmmdd-HHMMSS>/; with --out DIR: DIR/s5-<controller>/ and DIR/report/.
@@ -24,7 +26,7 @@ while [ $# -gt 0 ]; do
     --duration) DURATION=${2:?--duration needs seconds}; shift 2;;
     --out) OUT=${2:?--out needs a directory}; shift 2;;
     --controllers) CONTROLLERS=${2:?--controllers needs a list}; shift 2;;
-    -h|--help) sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; exit 0;;
+    -h|--help) sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; exit 0;;
     *) echo "run_mission.sh: unknown argument '$1' (see --help)" >&2; exit 2;;
   esac
 done
@@ -67,12 +69,14 @@ trap 'on_signal 130' INT
 trap 'on_signal 143' TERM
 
 RUNS=()
+COUNT=$(wc -w <<<"$CONTROLLERS") INDEX=0
 for c in $CONTROLLERS; do
+  INDEX=$((INDEX + 1))
   dir=$(run_dir "$c")
   args=(s5 "$c" --out "$dir" --no-metrics)
   [ -z "$DURATION" ] || args+=(--duration "$DURATION")
-  echo "run_mission.sh: S5 with the $c controller -> $dir"
-  "$ROOT/scripts/run_scenario.sh" "${args[@]}" &
+  echo "run_mission.sh: controller $INDEX of $COUNT: S5 with the $c controller -> $dir"
+  USV_PROGRESS_LABEL="controller $INDEX/$COUNT ($c): " "$ROOT/scripts/run_scenario.sh" "${args[@]}" &
   CHILD=$!
   code=0; wait "$CHILD" || code=$?
   CHILD=""

@@ -19,6 +19,8 @@
 #   /usv/reference_path in the bag); fault_injector (if the file has a section for it),
 #   plant_simulator (lock-step, exits at max_sim_time), controller. Logs in DIR/logs/, the
 #   parameter file and a manifest in DIR.
+# While the plant runs, scripts/lib/progress.py shows sim time / duration, real-time factor and ETA
+# (in place on a terminal, plain lines otherwise; prefixed with $USV_PROGRESS_LABEL if set).
 # At the end, scripts/scenario_metrics.py prints the tracking metrics of the bag.
 # ROS_DOMAIN_ID: the caller's, else a free one from domain_coordinator (held during the run);
 # discovery stays on this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST).
@@ -26,7 +28,7 @@ set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 
-usage() { sed -n '2,20p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit "${1:-2}"; }
+usage() { sed -n '2,26p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit "${1:-2}"; }
 [ $# -ge 2 ] || usage 2
 SCENARIO=$1 CONTROLLER=$2
 shift 2
@@ -167,8 +169,14 @@ graph_wait_log controller "controller \\(" 60
 # Lock-step runs much faster than real time; a wall-clock cap guards against a hung graph.
 LIMIT=$(python -c "import sys; print(int(120 + 2 * float(sys.argv[1])))" "$DURATION")
 T0=$SECONDS
+# Progress from /clock (scripts/lib/progress.py): in place on a terminal, plain lines otherwise;
+# it ends by itself at the duration or when this script is gone.
+python "$ROOT/scripts/lib/progress.py" --duration "$DURATION" --label "${USV_PROGRESS_LABEL:-}" &
+PROGRESS_PID=$!
 graph_wait_exit plant "$LIMIT"     # fails if the plant exits non-zero, another process dies, or the cap passes
 WALL=$((SECONDS - T0))
+kill "$PROGRESS_PID" 2>/dev/null || true
+wait "$PROGRESS_PID" 2>/dev/null || true
 
 # Stop the others (reverse order) so the recorder closes the bag last.
 graph_stop || graph_fail "a process failed when the graph was stopped"
