@@ -13,9 +13,11 @@ tau_wr] enters additively.
 """
 from __future__ import annotations
 
+import functools
 import math
 from typing import Callable
 
+import casadi as ca
 import numpy as np
 
 from usv_core.vessel import HydroParams, ThrusterParams
@@ -29,23 +31,24 @@ def thrust_to_tau(thrust, thrusters: ThrusterParams) -> np.ndarray:
     return np.array([t_l + t_r, thrusters.arm * (t_r - t_l)])
 
 
+def _derivative_terms(psi, u, v, r, tau_u, tau_r, tau_w, p: HydroParams, cos, sin, fabs):
+    """The six terms of dx/dt; cos / sin / fabs from math for numbers, from casadi for symbols."""
+    d11 = -(p.Xu + p.Xuu * fabs(u))
+    d22 = -(p.Yv + p.Yvv * fabs(v))
+    d33 = -(p.Nr + p.Nrr * fabs(r))
+    c, s = cos(psi), sin(psi)
+    return (u * c - v * s,
+            u * s + v * c,
+            r,
+            (tau_u - d11 * u + p.m22 * v * r + tau_w[0]) / p.m11,
+            (-d22 * v - p.m11 * u * r + tau_w[1]) / p.m22,
+            (tau_r - d33 * r + (p.m11 - p.m22) * u * v + tau_w[2]) / p.m33)
+
+
 def state_derivative(state, tau, params: HydroParams, tau_w=(0.0, 0.0, 0.0)) -> np.ndarray:
     """dx/dt of the 3-DOF model for body forces tau = [tau_u, tau_r] and disturbance tau_w."""
     _, _, psi, u, v, r = state
-    tau_u, tau_r = tau
-    p = params
-    d11 = -(p.Xu + p.Xuu * abs(u))
-    d22 = -(p.Yv + p.Yvv * abs(v))
-    d33 = -(p.Nr + p.Nrr * abs(r))
-    c, s = math.cos(psi), math.sin(psi)
-    return np.array([
-        u * c - v * s,
-        u * s + v * c,
-        r,
-        (tau_u - d11 * u + p.m22 * v * r + tau_w[0]) / p.m11,
-        (-d22 * v - p.m11 * u * r + tau_w[1]) / p.m22,
-        (tau_r - d33 * r + (p.m11 - p.m22) * u * v + tau_w[2]) / p.m33,
-    ])
+    return np.array(_derivative_terms(psi, u, v, r, tau[0], tau[1], tau_w, params, math.cos, math.sin, abs))
 
 
 def rk4_step(state, tau, params: HydroParams, dt: float, tau_w=(0.0, 0.0, 0.0)) -> np.ndarray:
@@ -72,40 +75,32 @@ def rk4_step_disturbed(state, tau, params: HydroParams, dt: float, t: float,
     return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
-def rk4_substeps(state, tau, params: HydroParams, h: float, n: int, t0: float,
-                 disturbance: Callable[[float], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """`n` steps of `rk4_step_disturbed` (step h s from t0 s): (the state after them, the (n, 2)
-    positions after each). The same operations in the same order on plain floats, so the result
-    is bit for bit that of the per-step function, at a fraction of the cost of small-array numpy."""
-    X, Y, psi, u, v, r = (float(a) for a in state)
-    tau_u, tau_r = float(tau[0]), float(tau[1])
-    p = params
-    m11, m22, m33, dm = p.m11, p.m22, p.m33, p.m11 - p.m22
-    half, sixth = 0.5 * h, h / 6.0
-    cos, sin = math.cos, math.sin
+@functools.lru_cache(maxsize=32)
+def rk4_period(params: HydroParams, substeps: int, disturbed: bool) -> ca.Function:
+    """`substeps` steps of `rk4_step_disturbed` as one CasADi (SX) function, for the plant's period:
 
-    def deriv(psi, u, v, r, w):
-        d11 = -(p.Xu + p.Xuu * abs(u))
-        d22 = -(p.Yv + p.Yvv * abs(v))
-        d33 = -(p.Nr + p.Nrr * abs(r))
-        c, s = cos(psi), sin(psi)
-        return (u * c - v * s, u * s + v * c, r,
-                (tau_u - d11 * u + m22 * v * r + w[0]) / m11,
-                (-d22 * v - m11 * u * r + w[1]) / m22,
-                (tau_r - d33 * r + dm * u * v + w[2]) / m33)
+        [x (6), tau (2), t0 (s), h (s)] -> [x after the steps (6), X, Y after each step (2 substeps)]
 
-    positions = np.empty((n, 2))
-    for i in range(n):
+    with the paper's disturbance (or zero). The same operations in the same order as the numpy
+    functions (checked bit for bit by test_dynamics), evaluated by CasADi's virtual machine at a
+    fraction of the cost of the per-stage Python and small numpy arrays."""
+    arg = ca.SX.sym("arg", 10)
+    x, tau_u, tau_r, t0, h = [arg[i] for i in range(6)], arg[6], arg[7], arg[8], arg[9]
+
+    def f(x, t):
+        w = _disturbance_terms(t, ca.cos, ca.sin) if disturbed else (0.0, 0.0, 0.0)
+        return _derivative_terms(x[2], x[3], x[4], x[5], tau_u, tau_r, w, params, ca.cos, ca.sin, ca.fabs)
+
+    positions = []
+    for i in range(substeps):
         t = t0 + i * h
-        w_start, w_mid, w_end = disturbance(t), disturbance(t + 0.5 * h), disturbance(t + h)
-        k1 = deriv(psi, u, v, r, w_start)
-        k2 = deriv(psi + half * k1[2], u + half * k1[3], v + half * k1[4], r + half * k1[5], w_mid)
-        k3 = deriv(psi + half * k2[2], u + half * k2[3], v + half * k2[4], r + half * k2[5], w_mid)
-        k4 = deriv(psi + h * k3[2], u + h * k3[3], v + h * k3[4], r + h * k3[5], w_end)
-        X, Y, psi, u, v, r = (a + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4
-                              in zip((X, Y, psi, u, v, r), k1, k2, k3, k4))
-        positions[i] = X, Y
-    return np.array([X, Y, psi, u, v, r]), positions
+        k1 = f(x, t)
+        k2 = f([a + 0.5 * h * b for a, b in zip(x, k1)], t + 0.5 * h)
+        k3 = f([a + 0.5 * h * b for a, b in zip(x, k2)], t + 0.5 * h)
+        k4 = f([a + h * b for a, b in zip(x, k3)], t + h)
+        x = [a + (h / 6.0) * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
+        positions += x[:2]
+    return ca.Function("rk4_period", [arg], [ca.vertcat(*x, *positions)])
 
 
 def steady_surge_speed(total_thrust: float, params: HydroParams) -> float:
@@ -116,10 +111,12 @@ def steady_surge_speed(total_thrust: float, params: HydroParams) -> float:
     return (-b + math.sqrt(b * b + 4.0 * a * total_thrust)) / (2.0 * a)
 
 
+def _disturbance_terms(t, cos, sin):
+    return (3.0 * cos(0.5 * t) * cos(t) + 1.5 * cos(0.5 * t) * sin(0.5 * t),
+            0.6 * sin(0.1 * t),
+            0.9 * sin(1.1 * t) * cos(0.3 * t))
+
+
 def paper_disturbance(t: float) -> np.ndarray:
     """The paper's disturbance tau_w(t) in base_link (N, N, N m), t in seconds (SPEC §4)."""
-    return np.array([
-        3.0 * math.cos(0.5 * t) * math.cos(t) + 1.5 * math.cos(0.5 * t) * math.sin(0.5 * t),
-        0.6 * math.sin(0.1 * t),
-        0.9 * math.sin(1.1 * t) * math.cos(0.3 * t),
-    ])
+    return np.array(_disturbance_terms(t, math.cos, math.sin))

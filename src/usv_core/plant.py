@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from usv_core.dynamics import STATE_NAMES, paper_disturbance, rk4_substeps, thrust_to_tau
+from usv_core.dynamics import STATE_NAMES, paper_disturbance, rk4_period, thrust_to_tau
 from usv_core.errors import ConfigError, UsvError
 from usv_core.faults import FaultState
 from usv_core.maps.occupancy import OccupancyMap
@@ -192,7 +192,9 @@ class PlantSimulator:
         h = period / n
         t0_ns = self._time_ns
         t0 = t0_ns * 1e-9
-        x, positions = rk4_substeps(self._state, tau, self._vessel.real_plant, h, n, t0, self.disturbance)
+        period_fun = rk4_period(self._vessel.real_plant, n, self.disturbance_enabled)
+        out = np.array(period_fun(np.concatenate((self._state, tau, (t0, h)))).elements())
+        x, positions = out[:6], out[6:].reshape(n, 2)
         if not np.all(np.isfinite(x)):
             raise UsvError(f"plant integration diverged at t = {t0 + period:.3f} s: state {x.tolist()}")
         start_state = self._state

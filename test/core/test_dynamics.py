@@ -103,3 +103,24 @@ def test_disturbance_matches_the_paper_formula():
     assert w[0] == pytest.approx(3 * math.cos(0.5 * t) * math.cos(t) + 1.5 * math.cos(0.5 * t) * math.sin(0.5 * t))
     assert w[1] == pytest.approx(0.6 * math.sin(0.1 * t))
     assert w[2] == pytest.approx(0.9 * math.sin(1.1 * t) * math.cos(0.3 * t))
+
+
+@pytest.mark.parametrize("disturbed", [True, False])
+def test_period_function_is_bit_for_bit_the_per_step_rk4(disturbed):
+    """The plant's compiled period (rk4_period) does the numpy RK4's operations in its order."""
+    from usv_core.dynamics import rk4_period
+    rng = np.random.default_rng(5)
+    period = rk4_period(REAL, 10, disturbed)
+    x = np.array([3.0, -2.0, 0.4, 0.7, -0.05, 0.02])
+    for _ in range(50):
+        tau = thrust_to_tau(rng.uniform(-50.0, 100.0, 2), VESSEL.thrusters)
+        t0, h = float(rng.uniform(0.0, 500.0)), 0.01
+        out = np.array(period(np.concatenate((x, tau, (t0, h)))).elements())
+        expected, positions = x, []
+        for i in range(10):
+            w = (lambda t: paper_disturbance(t)) if disturbed else (lambda t: np.zeros(3))
+            expected = rk4_step_disturbed(expected, tau, REAL, h, t0 + i * h, w)
+            positions.append(expected[:2])
+        np.testing.assert_array_equal(out[:6], expected)
+        np.testing.assert_array_equal(out[6:].reshape(10, 2), np.array(positions))
+        x = expected
