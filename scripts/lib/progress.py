@@ -20,6 +20,8 @@ import signal
 import sys
 import time
 
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # (the caller's ROS_DOMAIN_ID: its graph's)
+
 POLL_S = 0.5       # s wall between looks at /clock
 PLAIN_EVERY_S = 30.0  # s wall between plain lines at most
 

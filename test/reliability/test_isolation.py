@@ -28,7 +28,7 @@ from usv_core.recording.reader import BagReader
 SCRIPTS = REPO / "scripts"
 TESTS = REPO / "test"
 #: Clients that join the graph of the script that starts them (they take its ROS_DOMAIN_ID).
-CLIENTS = {"plan_request.py": "run_scenario.sh"}
+CLIENTS = {"plan_request.py": "run_scenario.sh", "progress.py": "run_scenario.sh"}
 #: Scripts that start a graph: they hold a domain of their own when the caller gives none.
 GRAPH_OWNERS = ("run_scenario.sh", "graph.sh", "benchmark_plant.py", "benchmark_recorder.py")
 #: What starts ROS: Python importing rclpy; a shell script running `ros2 run`, the graph library
