@@ -9,7 +9,7 @@ import pytest
 
 from usv_core.control.model import NominalModel
 from usv_core.control.mpc import MPCConfig, MPCError, MPCWeights, TrackingMPC
-from usv_core.control.rbf import RBFNetwork
+from usv_core.control.rbf import RBFConfig, RBFNetwork
 from usv_core.control.reference import ReferenceGenerator, StraightLine
 from usv_core.vessel import load_vessel_config
 
@@ -143,3 +143,30 @@ def test_missing_network_weights_and_non_finite_inputs_are_refused():
 def test_invalid_configuration_is_refused(change, match):
     with pytest.raises(MPCError, match=match):
         dataclasses.replace(MPCConfig(), **change).validate()
+
+
+def test_compiled_rti_gives_the_interpreted_rti_bit_for_bit_and_is_cached(tmp_path, monkeypatch):
+    """gn_rti_compiled = gn_rti with C-compiled linearisation and cost: the same numbers; a second
+    build of the same problem loads the cached libraries (short horizon: a quick compile)."""
+    monkeypatch.setenv("USV_CACHE_DIR", str(tmp_path))
+    net = RBFNetwork(RBFConfig(num_centres=2))
+    cfg = MPCConfig(horizon=2)
+    plain = TrackingMPC(MODEL, cfg, net)
+    fast = TrackingMPC(MODEL, dataclasses.replace(cfg, solver="gn_rti_compiled"), net)
+    libraries = sorted(tmp_path.glob("*.so"))
+    assert len(libraries) == 2  # gn_lin, gn_cost
+    weights = np.random.default_rng(2).normal(scale=0.05, size=net.num_weights * 3)
+    state, u_prev = OFF_LINE.copy(), np.zeros(2)
+    for _ in range(5):
+        ref = ReferenceGenerator(StraightLine([0, 0], 0.0)).horizon(state, 2, 0.1)
+        a, b = (m.solve(state, ref.xy, ref.tangent, ref.speed, (1, 0.5), LO, HI, u_prev, weights)
+                for m in (plain, fast))
+        assert a.ok and b.ok
+        np.testing.assert_array_equal(a.inputs, b.inputs)
+        np.testing.assert_array_equal(a.states, b.states)
+        assert a.cost == b.cost
+        state, u_prev = a.states[1], a.thrust
+    mtimes = [p.stat().st_mtime_ns for p in libraries]
+    TrackingMPC(MODEL, dataclasses.replace(cfg, solver="gn_rti_compiled"), net)
+    assert sorted(tmp_path.glob("*.so")) == libraries
+    assert [p.stat().st_mtime_ns for p in libraries] == mtimes

@@ -24,6 +24,8 @@ import time
 import casadi as ca
 import numpy as np
 
+from usv_core.control.compiled import compiled
+
 
 @dataclasses.dataclass(frozen=True)
 class GNResult:
@@ -49,7 +51,9 @@ class GaussNewtonRTI:
     """See the module docstring."""
 
     def __init__(self, w: ca.MX, p: ca.MX, residuals: ca.MX, constraints: ca.MX,
-                 qpsol: str = "qrqp", max_iter: int = 1, tol: float = 1e-6, mu: float = 1e-6):
+                 qpsol: str = "qrqp", max_iter: int = 1, tol: float = 1e-6, mu: float = 1e-6,
+                 compile: bool = False):
+        """`compile`: the linearisation and the cost as compiled C (usv_core.control.compiled)."""
         jr = ca.jacobian(residuals, w)
         a = ca.jacobian(constraints, w)
         h = 2.0 * ca.mtimes(jr.T, jr) + mu * ca.DM.eye(w.shape[0])
@@ -57,6 +61,8 @@ class GaussNewtonRTI:
         lin = ca.Function("gn_lin", [w, p], [h, b, a, constraints, ca.sumsqr(residuals)])
         self._lin = lin.expand()
         self._cost = ca.Function("gn_cost", [w, p], [ca.sumsqr(residuals)]).expand()
+        if compile:
+            self._lin, self._cost = compiled(self._lin), compiled(self._cost)
         opts = {"error_on_fail": False}
         if qpsol == "qrqp":
             opts.update({"print_iter": False, "print_header": False, "print_info": False})

@@ -21,6 +21,8 @@ The cost is a sum of squared weighted residuals (`state_residuals`, `input_resid
 the Gauss-Newton solvers exploit. Solvers (`solver`):
 * "gn_rti" (default): Gauss-Newton real-time iteration (gn_rti.py) - one convex QP per control
   step (`qpsol`, default qrqp) from the previous solution and multipliers shifted by one step;
+* "gn_rti_compiled": the same with its linearisation and cost compiled to C (compiled.py;
+  bit for bit the same results, built once per machine and configuration, ~20 s);
 * "gn_sqp": the same iterated to convergence;
 * "sqp_rti" / "sqp": CasADi sqpmethod + qrqp with the exact Hessian, one iteration / converged;
 * "ipopt".
@@ -40,7 +42,7 @@ from usv_core.control.model import NU, NX, NominalModel
 from usv_core.control.rbf import N_OUTPUTS, RBFNetwork
 from usv_core.errors import UsvError
 
-SOLVERS = ("gn_rti", "gn_sqp", "sqp_rti", "sqp", "ipopt")
+SOLVERS = ("gn_rti", "gn_sqp", "sqp_rti", "sqp", "ipopt", "gn_rti_compiled")
 QP_SOLVERS = ("qrqp", "osqp", "qpoases", "daqp")
 
 
@@ -218,9 +220,10 @@ class TrackingMPC:
         cost = ca.sumsqr(res)
         self._ng = g.shape[0]
         if cfg.solver.startswith("gn_"):
+            rti = cfg.solver in ("gn_rti", "gn_rti_compiled")
             self._gn = GaussNewtonRTI(w, p, res, g, qpsol=cfg.qpsol,
-                                      max_iter=1 if cfg.solver == "gn_rti" else cfg.max_iter,
-                                      tol=cfg.tol)
+                                      max_iter=1 if rti else cfg.max_iter, tol=cfg.tol,
+                                      compile=cfg.solver == "gn_rti_compiled")
             self._solver = None
         else:
             self._gn = None
