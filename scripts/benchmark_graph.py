@@ -65,7 +65,7 @@ from usv_core.fault_schedule import parse_schedule
 from usv_core.plant import PlantSimulator
 from usv_core.vessel import load_vessel_config
 
-root, scenario, mode, duration, run_dir, out = sys.argv[1:7]
+root, scenario, mode, duration, run_dir, out, solver = sys.argv[1:8]
 cfg = yaml.safe_load(open(f"{root}/config/{scenario}.yaml"))
 section = lambda name: (cfg.get(name) or {}).get("ros__parameters") or {}
 vessel = load_vessel_config()
@@ -87,7 +87,10 @@ else:  # a FaultInjector (schedule + activation delay), as the fault_injector no
     from usv_core.fault_schedule import FaultInjectorConfig
     kwargs = {"injector": FaultInjectorConfig(schedule=tuple(schedule)).injector(vessel.thrusters)}
 t0 = time.perf_counter()
-controller = TrackingController(vessel, ControllerConfig(mode=mode))
+config = ControllerConfig(mode=mode)
+if solver:  # another mpc.solver than the default (the new checkout only)
+    config = dataclasses.replace(config, mpc=dataclasses.replace(config.mpc, solver=solver))
+controller = TrackingController(vessel, config)
 controller.set_path(path)
 plant = PlantSimulator(vessel, section("plant_simulator")["initial_state"], occupancy=chart)
 t1, c1 = time.perf_counter(), time.process_time()
@@ -208,12 +211,13 @@ def bag_figures(run_dir: Path, controller_cpu_per_step: float) -> dict:
     return out
 
 
-def run_core(checkout: Path, scenario: str, controller: str, out: Path, s5_run: Path | None) -> dict:
+def run_core(checkout: Path, scenario: str, controller: str, out: Path, s5_run: Path | None,
+             solver: str = "") -> dict:
     if scenario == "s5" and s5_run is None:
         raise BenchError("core-s5 tracks the plan of a graph-s5 run: include graph-s5 in --cases")
     python = checkout / ".venv/bin/python"
     cmd = [str(python), "-c", CORE_DRIVER, str(checkout), scenario, controller, str(SPECS[scenario]),
-           str(s5_run or ""), str(out)]
+           str(s5_run or ""), str(out), solver]
     proc = subprocess.run(cmd, capture_output=True, text=True, env=clean_env(), cwd=checkout)
     if proc.returncode != 0:
         raise BenchError(f"core loop in {checkout} failed:\n{proc.stderr[-2000:]}")
@@ -251,6 +255,8 @@ def main(argv=None) -> int:
                     choices=["graph-s3", "graph-s5", "core-s3", "core-s5"])
     ap.add_argument("--controllers", nargs="+", default=["rbf_ftc", "traditional"],
                     choices=["traditional", "rbf", "rbf_ftc"])
+    ap.add_argument("--solver", default="", help="core cases: this mpc.solver in the new checkout "
+                    "(e.g. gn_rti_compiled; default: the checkout's default)")
     ap.add_argument("--json", type=Path, help="write every run's figures here")
     ap.add_argument("--keep", action="store_true", help="keep the run directories")
     ap.add_argument("--all-metrics", action="store_true", help="print every metric (message counts too)")
@@ -281,7 +287,8 @@ def main(argv=None) -> int:
                             if scenario == "s5":
                                 s5_runs[label] = out
                         else:
-                            r = run_core(checkout, scenario, ctrl, out.with_suffix(".npy"), s5_runs.get(label))
+                            r = run_core(checkout, scenario, ctrl, out.with_suffix(".npy"), s5_runs.get(label),
+                                         args.solver if label == "new" else "")
                             if scenario == "s3":
                                 import numpy as np
                                 commands.setdefault((case, ctrl, label), []).append(np.load(out.with_suffix(".npy")))

@@ -12,7 +12,8 @@ In each run every step's measured state is also handed to "shadow" solvers, whic
 same problem (same model incl. the network's current weights, horizon, cost, bounds, previous
 command) from their own warm start without their output being applied:
 
-* CasADi alternatives: Gauss-Newton RTI with OSQP / qpOASES / DAQP, the GN SQP to convergence,
+* CasADi alternatives: the same GN-RTI compiled to C (gn_rti_compiled), Gauss-Newton RTI with
+  OSQP / qpOASES / DAQP, the GN SQP to convergence,
   sqpmethod + qrqp (exact Hessian) one iteration (RTI) and to convergence, IPOPT;
 * do-mpc (IPOPT, the same discrete RK4 model; the network's weights as time-varying
   parameters in run 2).
@@ -47,6 +48,7 @@ from usv_core.control.reference import StraightLine  # noqa: E402
 from usv_core.vessel import load_vessel_config  # noqa: E402
 
 CASADI_SHADOWS = {
+    "gn_rti_compiled+qrqp": dict(solver="gn_rti_compiled"),
     "gn_rti+osqp": dict(solver="gn_rti", qpsol="osqp"),
     "gn_rti+qpoases": dict(solver="gn_rti", qpsol="qpoases"),
     "gn_rti+daqp": dict(solver="gn_rti", qpsol="daqp"),
