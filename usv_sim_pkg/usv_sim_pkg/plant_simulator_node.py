@@ -17,6 +17,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
@@ -35,6 +36,12 @@ from usv_interfaces.msg import CollisionStatus, FaultStatus, ThrusterCommand
 
 NAME = "plant_simulator"
 MAP_FRAME, BASE_FRAME = "map", "base_link"
+#: Lock-step: every this many steps the plant waits until its reliable readers (the recorder) have
+#: acknowledged everything it published, so a reader that falls behind a fast run (a loaded
+#: machine) is never more than this many steps behind, far inside the 1000-sample histories.
+ACK_EVERY_STEPS = 50
+ACK_TIMEOUT_S = 2.0   # wall s per wait; a dead reader costs at most this per ACK_EVERY_STEPS
+FINAL_ACK_TIMEOUT_S = 10.0  # wall s at the end for the readers to acknowledge the last samples
 
 
 def _ns_to_time(ns: int) -> Time:
@@ -224,6 +231,8 @@ class PlantSimulatorNode(Node):
         self.steps += 1
         self._publish_step(result)
         self._publish_state()
+        if self.mode == "lockstep" and self.steps % ACK_EVERY_STEPS == 0:
+            self._wait_for_readers(ACK_TIMEOUT_S)
         if self.max_sim_time > 0 and self.plant.time_ns >= int(round(self.max_sim_time * 1e9)):
             self._finish()
 
@@ -235,8 +244,17 @@ class PlantSimulatorNode(Node):
         self.get_logger().info(f"max_sim_time {self.max_sim_time} s reached after {self.steps} steps "
                                f"({self.timeouts} timeouts, {self.rejected_commands} rejected commands, "
                                f"{self.plant.collision_count} collisions); stopping")
-        # a short wall grace so the last messages reach reliable subscribers before we leave
+        # every reliable reader has the last samples before we leave (the writer's history goes
+        # with the process), then a short wall grace for the controller's last answers
+        self._wait_for_readers(FINAL_ACK_TIMEOUT_S)
         self._grace = self.create_timer(0.3, self._on_grace_over, clock=self._wall)
+
+    def _wait_for_readers(self, timeout_s: float) -> None:
+        timeout = Duration(seconds=timeout_s)
+        for pub in (self._clock_pub, self._odom_pub, self._actual_pub, self._dist_pub, self._collision_pub):
+            if not pub.wait_for_all_acked(timeout):
+                self.get_logger().warning(f"a reader of {pub.topic_name} has not acknowledged its samples "
+                                          f"within {timeout_s} s", throttle_duration_sec=10.0)
 
     def _on_grace_over(self) -> None:
         self._grace.cancel()
