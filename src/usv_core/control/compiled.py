@@ -8,8 +8,8 @@ virtual machine's cost for the large expanded linearisations of the MPC.
 Cache: `$USV_CACHE_DIR`, else `$XDG_CACHE_HOME/usv_core`, else `~/.cache/usv_core`; one shared
 library per function, named by the SHA-256 of its serialized form, the compiler command and the
 CasADi version, so a changed model, horizon or weight set builds anew and an unchanged one is
-loaded at once. A build
-goes to a temporary file renamed into place (concurrent processes cannot see a partial library).
+loaded at once. A build goes to a temporary file renamed into place (concurrent processes cannot
+see a partial library).
 The compiler is `$CC` or `cc`; building the MPC's linearisation takes ~20 s on the 2-core
 machine (once per machine and configuration).
 """
