@@ -14,7 +14,8 @@ Cases (each once per controller and repeat):
   checkout's latest graph-s5 run (its bag's /usv/reference_path) against its chart.
 
 Measured for a graph case, over the tracking window (from the controller's "answering odometry"
-log line to the plant's exit): the real-time factor (sim s per wall s), the wall time per control
+log line to the plant's "max_sim_time ... reached" line, less the time it says it then waited for
+its readers): the real-time factor (sim s per wall s), the wall time per control
 step (0.1 s of sim time), each node process's CPU seconds per sim second (utime + stime from
 /proc/<pid>/stat, sampled every 0.1 s), the controller's CPU per step divided by its median MPC
 solve time (from the bag's /controller/status), and the bag's message count per topic. For a core
@@ -49,6 +50,7 @@ SPECS = {"s3": 200.0, "s5": 300.0}  # sim seconds per scenario
 NODES = ("controller", "plant_simulator", "recorder", "fault_injector", "map_loader", "planner")
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 TRACKING_STARTED = "answering odometry"
+TRACKING_ENDED = re.compile(r"max_sim_time \S+ s reached after[^\n]*?(?:within ([0-9.]+) s)?\); stopping")
 # Variables of an activated environment (ours or the caller's) that must not leak into a checkout's run.
 ENV_DROP = ("VIRTUAL_ENV", "PYTHONPATH", "PYTHONHOME", "AMENT_PREFIX_PATH", "CMAKE_PREFIX_PATH",
             "COLCON_PREFIX_PATH", "LD_LIBRARY_PATH", "_ROS_WHEELS_BOOTSTRAP_COMPLETE", "USV_ROOT",
@@ -162,8 +164,8 @@ def run_graph(checkout: Path, scenario: str, controller: str, out: Path) -> dict
                                 cwd=checkout, start_new_session=True)
     cpu: dict[str, float] = {}     # node -> latest CPU s
     cpu0: dict[str, float] = {}    # node -> CPU s when tracking started
-    plant_pid, t_start, t_end = None, None, None
-    ctrl_log = out / "logs/controller.log"
+    t_start, t_end = None, None
+    ctrl_log, plant_log = out / "logs/controller.log", out / "logs/plant.log"
     try:
         while proc.poll() is None:
             table = processes()
@@ -171,13 +173,14 @@ def run_graph(checkout: Path, scenario: str, controller: str, out: Path) -> dict
                 name = table[pid][1]
                 if name:
                     cpu[name] = table[pid][2]
-                    if name == "plant_simulator":
-                        plant_pid = pid
             if t_start is None and ctrl_log.exists() and TRACKING_STARTED in ctrl_log.read_text(errors="replace"):
                 t_start, cpu0 = time.perf_counter(), dict(cpu)
-            if t_start is not None and t_end is None and plant_pid is not None and (
-                    plant_pid not in table or Path(f"/proc/{plant_pid}/stat").read_text().split(") ")[1][0] == "Z"):
-                t_end, cpu_end = time.perf_counter(), dict(cpu)
+            if t_start is not None and t_end is None:
+                # the end of tracking: the plant's "max_sim_time ... reached" line, less the wall
+                # time it then waited for its readers' acknowledgements (when it says so)
+                done = TRACKING_ENDED.search(plant_log.read_text(errors="replace")) if plant_log.exists() else None
+                if done:
+                    t_end, cpu_end = time.perf_counter() - float(done.group(1) or 0.0), dict(cpu)
             time.sleep(0.1)
     except BaseException:
         os.killpg(proc.pid, signal.SIGTERM)

@@ -36,12 +36,9 @@ from usv_interfaces.msg import CollisionStatus, FaultStatus, ThrusterCommand
 
 NAME = "plant_simulator"
 MAP_FRAME, BASE_FRAME = "map", "base_link"
-#: Lock-step: every this many steps the plant waits until its reliable readers (the recorder) have
-#: acknowledged everything it published, so a reader that falls behind a fast run (a loaded
-#: machine) is never more than this many steps behind, far inside the 1000-sample histories.
-ACK_EVERY_STEPS = 50
-ACK_TIMEOUT_S = 2.0   # wall s per wait; a dead reader costs at most this per ACK_EVERY_STEPS
-FINAL_ACK_TIMEOUT_S = 10.0  # wall s at the end for the readers to acknowledge the last samples
+#: Wall s at the end for the reliable readers (the recorder) to acknowledge the last samples; Fast
+#: DDS's readers acknowledge on its heartbeats (every few seconds), so a wait takes up to that.
+FINAL_ACK_TIMEOUT_S = 10.0
 
 
 def _ns_to_time(ns: int) -> Time:
@@ -231,8 +228,6 @@ class PlantSimulatorNode(Node):
         self.steps += 1
         self._publish_step(result)
         self._publish_state()
-        if self.mode == "lockstep" and self.steps % ACK_EVERY_STEPS == 0:
-            self._wait_for_readers(ACK_TIMEOUT_S)
         if self.max_sim_time > 0 and self.plant.time_ns >= int(round(self.max_sim_time * 1e9)):
             self._finish()
 
@@ -241,20 +236,26 @@ class PlantSimulatorNode(Node):
         for timer in (self._timeout_timer, self._republish_timer, self._first_timer):
             if timer is not None:
                 timer.cancel()
-        self.get_logger().info(f"max_sim_time {self.max_sim_time} s reached after {self.steps} steps "
-                               f"({self.timeouts} timeouts, {self.rejected_commands} rejected commands, "
-                               f"{self.plant.collision_count} collisions); stopping")
         # every reliable reader has the last samples before we leave (the writer's history goes
         # with the process), then a short wall grace for the controller's last answers
-        self._wait_for_readers(FINAL_ACK_TIMEOUT_S)
+        waited = self._wait_for_readers(FINAL_ACK_TIMEOUT_S)
+        self.get_logger().info(f"max_sim_time {self.max_sim_time} s reached after {self.steps} steps "
+                               f"({self.timeouts} timeouts, {self.rejected_commands} rejected commands, "
+                               f"{self.plant.collision_count} collisions; readers acknowledged all "
+                               f"samples within {waited:.2f} s); stopping")
         self._grace = self.create_timer(0.3, self._on_grace_over, clock=self._wall)
 
-    def _wait_for_readers(self, timeout_s: float) -> None:
-        timeout = Duration(seconds=timeout_s)
+    def _wait_for_readers(self, timeout_s: float) -> float:
+        """Until every reliable reader acknowledged all samples (at most timeout_s wall s in all);
+        returns the wall s it took."""
+        start = self._wall.now().nanoseconds
+        deadline = start + int(timeout_s * 1e9)
         for pub in (self._clock_pub, self._odom_pub, self._actual_pub, self._dist_pub, self._collision_pub):
-            if not pub.wait_for_all_acked(timeout):
-                self.get_logger().warning(f"a reader of {pub.topic_name} has not acknowledged its samples "
-                                          f"within {timeout_s} s", throttle_duration_sec=10.0)
+            left = max(deadline - self._wall.now().nanoseconds, 0)
+            if not pub.wait_for_all_acked(Duration(nanoseconds=left)):
+                self.get_logger().warning(f"a reader of {pub.topic_name} has not acknowledged all samples "
+                                          f"within {timeout_s} s")
+        return (self._wall.now().nanoseconds - start) * 1e-9
 
     def _on_grace_over(self) -> None:
         self._grace.cancel()
