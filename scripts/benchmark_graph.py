@@ -176,8 +176,8 @@ def run_graph(checkout: Path, scenario: str, controller: str, out: Path) -> dict
             if t_start is None and ctrl_log.exists() and TRACKING_STARTED in ctrl_log.read_text(errors="replace"):
                 t_start, cpu0 = time.perf_counter(), dict(cpu)
             if t_start is not None and t_end is None:
-                # the end of tracking: the plant's "max_sim_time ... reached" line, less the wall
-                # time it then waited for its readers' acknowledgements (when it says so)
+                # the end of tracking: the plant's "max_sim_time ... reached" line (less the wall
+                # time it says it waited for its readers' acknowledgements, if it says so)
                 done = TRACKING_ENDED.search(plant_log.read_text(errors="replace")) if plant_log.exists() else None
                 if done:
                     t_end, cpu_end = time.perf_counter() - float(done.group(1) or 0.0), dict(cpu)

@@ -17,7 +17,6 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
@@ -36,9 +35,6 @@ from usv_interfaces.msg import CollisionStatus, FaultStatus, ThrusterCommand
 
 NAME = "plant_simulator"
 MAP_FRAME, BASE_FRAME = "map", "base_link"
-#: Wall s at the end for the reliable readers (the recorder) to acknowledge the last samples; Fast
-#: DDS's readers acknowledge on its heartbeats (every few seconds), so a wait takes up to that.
-FINAL_ACK_TIMEOUT_S = 10.0
 
 
 def _ns_to_time(ns: int) -> Time:
@@ -236,26 +232,11 @@ class PlantSimulatorNode(Node):
         for timer in (self._timeout_timer, self._republish_timer, self._first_timer):
             if timer is not None:
                 timer.cancel()
-        # every reliable reader has the last samples before we leave (the writer's history goes
-        # with the process), then a short wall grace for the controller's last answers
-        waited = self._wait_for_readers(FINAL_ACK_TIMEOUT_S)
         self.get_logger().info(f"max_sim_time {self.max_sim_time} s reached after {self.steps} steps "
                                f"({self.timeouts} timeouts, {self.rejected_commands} rejected commands, "
-                               f"{self.plant.collision_count} collisions; readers acknowledged all "
-                               f"samples within {waited:.2f} s); stopping")
+                               f"{self.plant.collision_count} collisions); stopping")
+        # a short wall grace so the last messages reach reliable subscribers before we leave
         self._grace = self.create_timer(0.3, self._on_grace_over, clock=self._wall)
-
-    def _wait_for_readers(self, timeout_s: float) -> float:
-        """Until every reliable reader acknowledged all samples (at most timeout_s wall s in all);
-        returns the wall s it took."""
-        start = self._wall.now().nanoseconds
-        deadline = start + int(timeout_s * 1e9)
-        for pub in (self._clock_pub, self._odom_pub, self._actual_pub, self._dist_pub, self._collision_pub):
-            left = max(deadline - self._wall.now().nanoseconds, 0)
-            if not pub.wait_for_all_acked(Duration(nanoseconds=left)):
-                self.get_logger().warning(f"a reader of {pub.topic_name} has not acknowledged all samples "
-                                          f"within {timeout_s} s")
-        return (self._wall.now().nanoseconds - start) * 1e-9
 
     def _on_grace_over(self) -> None:
         self._grace.cancel()
