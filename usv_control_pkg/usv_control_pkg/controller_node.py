@@ -35,7 +35,7 @@ from usv_common.callbacks import guarded
 from usv_common.fault_msgs import FaultInput
 from usv_common.geometry import (MessageError, ns_to_time, time_to_ns, unit_quaternion_yaw,
                                  yaw_to_quaternion)
-from usv_common.node_main import run_node
+from usv_common.node_main import EVENTS_EXECUTOR, run_node
 from usv_common.params import declare_config, refuse_run_time_changes, vessel_config_param
 from usv_common.path_cdr import PathMessageError, path_points
 from usv_common.qos import LATCHED, RELIABLE
@@ -300,7 +300,9 @@ class ControllerNode(Node):
         if not out.ok:
             self.get_logger().warning(f"t = {stamp_ns * 1e-9:.2f} s: {out.message}",
                                       throttle_duration_sec=2.0)
-        if prediction and len(out.prediction):
+        # The horizon as a Path is the step's largest message: built only for a subscriber (a
+        # recorded run has one, the recorder; an unrecorded run skips it)
+        if prediction and len(out.prediction) and self._pred_pub.get_subscription_count():
             self._pred_pub.publish(self._prediction_msg(stamp_ns, out.prediction))
 
     def _prediction_msg(self, stamp_ns: int, states: np.ndarray) -> Path:
@@ -329,7 +331,7 @@ class ControllerNode(Node):
 
 
 def main(args=None):
-    return run_node(lambda: ControllerNode(), NAME, args)
+    return run_node(lambda: ControllerNode(), NAME, args, executor_factory=EVENTS_EXECUTOR)
 
 
 if __name__ == "__main__":
