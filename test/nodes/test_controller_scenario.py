@@ -31,7 +31,12 @@ def test_short_s3_run_records_the_whole_lockstep_run_and_reports_metrics(ros_env
     assert stamps[0] == 0 and stamps[-1] == 12 * 10**9
     assert np.all(np.diff(stamps) == 100_000_000)
     assert sorted({s for s, _ in cmds}) == stamps
-    assert all(m.ok for _, m in status) and all(m.mode == "rbf_ftc" for _, m in status)
+    answers = [m for s, m in status if s in set(stamps)]
+    assert all(m.ok for m in answers) and all(m.mode == "rbf_ftc" for _, m in status)
+    # besides the answers only the watchdog's "no odometry" after the run's end (the plant has left,
+    # the controller is stopped a moment later; on a loaded machine that moment can pass 1 s)
+    late = [(s, m) for s, m in status if s not in set(stamps)]
+    assert all(s >= stamps[-1] and "no odometry" in m.message for s, m in late), late
     first = min(odom, key=lambda o: o[0])[1]
     assert (first.pose.pose.position.x, first.pose.pose.position.y) == (0.0, 5.0)  # S3's start
     out = tmp_path / "m.json"

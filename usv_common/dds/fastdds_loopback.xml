@@ -29,4 +29,15 @@
       <useBuiltinTransports>false</useBuiltinTransports>
     </rtps>
   </participant>
+  <!-- Reliable writers announce what they have sent (heartbeat) every 100 ms instead of Fast DDS's
+       3 s, so a writer that waits for its readers' acknowledgements (the plant at the end of a
+       run, until the recorder has everything) waits ~0.1 s, not 3 s. -->
+  <data_writer profile_name="usv_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod>
+        <sec>0</sec>
+        <nanosec>100000000</nanosec>
+      </heartbeatPeriod>
+    </times>
+  </data_writer>
 </profiles>

@@ -27,4 +27,14 @@
       <useBuiltinTransports>false</useBuiltinTransports>
     </rtps>
   </participant>
+  <!-- as in fastdds_loopback.xml: a 100 ms heartbeat, so the plant's final wait for its readers'
+       acknowledgements is short -->
+  <data_writer profile_name="usv_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod>
+        <sec>0</sec>
+        <nanosec>100000000</nanosec>
+      </heartbeatPeriod>
+    </times>
+  </data_writer>
 </profiles>

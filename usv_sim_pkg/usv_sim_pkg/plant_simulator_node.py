@@ -12,11 +12,13 @@ The plant is the clock source: its timers run on the steady (wall) clock, never 
 from __future__ import annotations
 
 import dataclasses
+import time
 
 import rclpy
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
@@ -34,6 +36,8 @@ from usv_core.vessel import load_vessel_config
 from usv_interfaces.msg import CollisionStatus, FaultStatus, ThrusterCommand
 
 NAME = "plant_simulator"
+#: s (wall) the plant waits at the end of a run for its readers to acknowledge what it published.
+FINAL_ACK_TIMEOUT = 10.0
 MAP_FRAME, BASE_FRAME = "map", "base_link"
 
 
@@ -222,7 +226,19 @@ class PlantSimulatorNode(Node):
         self._grace = self.create_timer(0.3, self._on_grace_over, clock=self._wall)
 
     def _on_grace_over(self) -> None:
+        """Leave once every reliable reader has acknowledged everything published (at most
+        FINAL_ACK_TIMEOUT s): a recorder that lags on a loaded machine still gets the run's tail."""
         self._grace.cancel()
+        start = time.monotonic()
+        for pub in self.publishers:
+            left = start + FINAL_ACK_TIMEOUT - time.monotonic()
+            if left <= 0 or not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                self.get_logger().warning(f"{pub.topic_name}: not every reader acknowledged the last "
+                                          f"messages within {FINAL_ACK_TIMEOUT} s; leaving anyway")
+                break
+        else:
+            self.get_logger().info(f"every reader acknowledged the run's messages "
+                                   f"({time.monotonic() - start:.2f} s)")
         self._on_finished()
 
     def _shutdown(self) -> None:
