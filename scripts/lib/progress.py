@@ -20,7 +20,10 @@ import signal
 import sys
 import time
 
+from usv_common import transport
+
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # (the caller's ROS_DOMAIN_ID: its graph's)
+transport.select_profile()  # loopback transports, as the graph it watches
 
 POLL_S = 0.5       # s wall between looks at /clock
 PLAIN_EVERY_S = 30.0  # s wall between plain lines at most
