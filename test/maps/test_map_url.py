@@ -4,6 +4,7 @@ import pytest
 
 from conftest import SHARED_DATA
 from usv_core.maps.benchmark import benchmark_map
+from usv_core.maps.benchmark_families import FAMILIES, family_scenario
 from usv_core.maps.errors import (MapMetadataError, MapNotFoundError, MapTooLargeError, MapUrlError,
                                   MapWindowError)
 from usv_core.maps.nav2_yaml import save_nav2_map
@@ -27,6 +28,14 @@ def test_default_url_is_the_homer_harbour_scenario():
 def test_benchmark_url():
     loaded = load_map_url("benchmark:4")
     assert loaded.kind == "benchmark" and np.array_equal(loaded.map.occupied, benchmark_map(4).occupied)
+    assert loaded.start == (20.0, 20.0) and loaded.goal == (480.0, 480.0)
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_benchmark_family_url(family):
+    loaded = load_map_url(f"benchmark:{family}:2")
+    assert loaded.kind == "benchmark" and family in loaded.description
+    assert np.array_equal(loaded.map.occupied, family_scenario(family, 2).map.occupied)
     assert loaded.start == (20.0, 20.0) and loaded.goal == (480.0, 480.0)
 
 
@@ -59,6 +68,13 @@ def test_nav2_yaml_url(tmp_path):
     ("benchmark:", MapUrlError, "seed"),
     ("benchmark:-3", MapUrlError, "seed"),
     ("benchmark:abc", MapUrlError, "seed"),
+    ("benchmark:maze:", MapUrlError, "needs a seed >= 0, 'benchmark:maze:<seed>'"),
+    ("benchmark:maze:-1", MapUrlError, "needs a seed"),
+    ("benchmark:corridor:x", MapUrlError, "needs a seed"),
+    ("benchmark:forest:3", MapUrlError, "unknown benchmark map family 'forest'.*clutter, corridor, maze"),
+    ("benchmark:Maze:3", MapUrlError, "unknown benchmark map family 'Maze'"),
+    ("benchmark:maze:3:4", MapUrlError, "unknown benchmark map family 'maze:3'"),
+    ("benchmark::3", MapUrlError, "unknown benchmark map family ''"),
     ("/tmp/map.tif", MapUrlError, "cannot tell what map"),
     ("scenario:homer_harbour?zoom=3", MapUrlError, "unknown map URL option 'zoom'"),
     ("scenario:homer_harbour?resolution=fine", MapMetadataError, "resolution"),

@@ -156,6 +156,8 @@ CASES = [
     ("url.name-too-long", lambda c: str(c.root / ("x" * 5000 + ".yaml")), R.MAP_DOES_NOT_EXIST, "does not exist"),
     ("url.benchmark-seed=-1", lambda c: "benchmark:-1", R.INVALID_URL, "seed"),
     ("url.benchmark-seed=non-ascii-digit", lambda c: "benchmark:\u00b2", R.INVALID_URL, "seed"),
+    ("url.benchmark-family-unknown", lambda c: "benchmark:forest:3", R.INVALID_URL, "family 'forest'"),
+    ("url.benchmark-family-seed-missing", lambda c: "benchmark:maze:", R.INVALID_URL, "seed"),
     ("url.scenario-unknown", lambda c: "scenario:atlantis", R.MAP_DOES_NOT_EXIST, "atlantis"),
 ]
 

@@ -43,7 +43,7 @@ _ERROR_CODES = (
 @dataclasses.dataclass(frozen=True)
 class MapLoaderSettings:
     map_url: str = param(DEFAULT_MAP_URL, "Map to load at start: benchmark:<seed> | "
-                         "scenario:<name|path>[?options] | <cell>.000[?options] | <map>.yaml (empty = "
+                         "benchmark:<clutter|corridor|maze>:<seed> | scenario:<name|path>[?options] | <cell>.000[?options] | <map>.yaml (empty = "
                          "none until /load_map)")
     enc_resolution: float = param(2.0, "ENC cells (.000 URLs): grid resolution", unit="m/cell",
                                   lo=0.01, hi=1000.0)

@@ -14,7 +14,8 @@ stations." The paper gives no obstacle counts or sizes; this module's reading:
   draws again (so the result is still a pure function of the seed).
 
 With the defaults the obstacles cover about 15 % of the area: a path has to weave between
-several obstacles, as in the paper's Fig. 5.
+several obstacles, as in the paper's Fig. 5. These are the "open" family (`benchmark:<seed>`);
+benchmark_families.py adds denser and more constrained families on the same problem.
 """
 from __future__ import annotations
 
@@ -104,7 +105,9 @@ class BenchmarkScenario:
     seed: int
     obstacles: tuple[Obstacle, ...]
     attempts: int            # draws needed to satisfy the non-trivial + solvable tests
-    options: BenchmarkOptions
+    options: object          # the family's options dataclass (BenchmarkOptions here)
+    family: str = "open"
+    layout: dict = dataclasses.field(default_factory=dict)   # what else was drawn (family-specific)
 
     @property
     def obstacle_fraction(self) -> float:
@@ -120,22 +123,40 @@ def benchmark_scenario(seed: int, options: BenchmarkOptions | None = None) -> Be
     """Draw the benchmark map of `seed`; raises BenchmarkMapError if no valid draw is found."""
     opts = options or BenchmarkOptions()
     opts.validate()
+    check_seed(seed)
+    return random_obstacle_scenario(np.random.default_rng(int(seed)), int(seed), opts, "open")
+
+
+def check_seed(seed) -> None:
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise BenchmarkMapError(f"benchmark seed must be an integer >= 0, got {seed!r}")
-    rng = np.random.default_rng(int(seed))
-    n = int(round(BENCHMARK_SIZE_M / BENCHMARK_RESOLUTION))
-    centres = (np.arange(n) + 0.5) * BENCHMARK_RESOLUTION
-    xs, ys = np.meshgrid(centres, centres)  # [iy, ix] layout: row = y
+
+
+def map_label(family: str, seed: int) -> str:
+    """The map URL of a benchmark map: benchmark:<seed> (open) or benchmark:<family>:<seed>."""
+    return f"benchmark:{seed}" if family == "open" else f"benchmark:{family}:{seed}"
+
+
+def random_obstacle_scenario(rng: np.random.Generator, seed: int, opts: BenchmarkOptions,
+                             family: str) -> BenchmarkScenario:
+    """Draw circles and rectangles from `rng` until the problem is non-trivial and solvable."""
+    xs, ys = grid_centres()
     for attempt in range(1, opts.max_attempts + 1):
         obstacles = _draw_obstacles(rng, opts)
-        occupied = _rasterise(obstacles, xs, ys)
-        occ_map = OccupancyMap(occupied=occupied, resolution=BENCHMARK_RESOLUTION)
-        if _is_non_trivial(occ_map, opts) and _is_solvable(occ_map, opts):
+        occ_map = OccupancyMap(occupied=rasterise(obstacles, xs, ys), resolution=BENCHMARK_RESOLUTION)
+        if is_non_trivial(occ_map, opts.solvable_clearance) and is_solvable(occ_map, opts.solvable_clearance):
             return BenchmarkScenario(map=occ_map, start=BENCHMARK_START, goal=BENCHMARK_GOAL,
-                                     seed=int(seed), obstacles=tuple(obstacles), attempts=attempt,
-                                     options=opts)
-    raise BenchmarkMapError(f"benchmark:{seed}: no draw in {opts.max_attempts} attempts gave a "
-                            f"solvable, non-trivial map; reduce the obstacle counts or sizes")
+                                     seed=seed, obstacles=tuple(obstacles), attempts=attempt,
+                                     options=opts, family=family)
+    raise BenchmarkMapError(f"{map_label(family, seed)}: no draw in {opts.max_attempts} attempts "
+                            f"gave a solvable, non-trivial map; reduce the obstacle counts or sizes")
+
+
+def grid_centres() -> tuple[np.ndarray, np.ndarray]:
+    """x, y (m) of the benchmark grid's cell centres, [iy, ix] layout (row = y)."""
+    n = int(round(BENCHMARK_SIZE_M / BENCHMARK_RESOLUTION))
+    centres = (np.arange(n) + 0.5) * BENCHMARK_RESOLUTION
+    return np.meshgrid(centres, centres)
 
 
 def _draw_obstacles(rng: np.random.Generator, opts: BenchmarkOptions) -> list[Obstacle]:
@@ -165,7 +186,7 @@ def _draw_obstacles(rng: np.random.Generator, opts: BenchmarkOptions) -> list[Ob
     return obstacles
 
 
-def _rasterise(obstacles: list[Obstacle], xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+def rasterise(obstacles: list[Obstacle], xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
     """Boolean grid: a cell is occupied when its centre lies inside an obstacle."""
     occupied = np.zeros(xs.shape, dtype=bool)
     res = BENCHMARK_RESOLUTION
@@ -183,15 +204,15 @@ def _rasterise(obstacles: list[Obstacle], xs: np.ndarray, ys: np.ndarray) -> np.
     return occupied
 
 
-def _is_non_trivial(occ_map: OccupancyMap, opts: BenchmarkOptions) -> bool:
-    """The straight start-goal segment is blocked for the hull with its margin."""
-    return not occ_map.segment_free(BENCHMARK_START, BENCHMARK_GOAL, radius=opts.solvable_clearance)
+def is_non_trivial(occ_map: OccupancyMap, clearance: float) -> bool:
+    """The straight start-goal segment is blocked for a circle of radius `clearance` (m)."""
+    return not occ_map.segment_free(BENCHMARK_START, BENCHMARK_GOAL, radius=clearance)
 
 
-def _is_solvable(occ_map: OccupancyMap, opts: BenchmarkOptions) -> bool:
-    """Start and goal lie in one 8-connected free component of the map inflated by the clearance."""
+def is_solvable(occ_map: OccupancyMap, clearance: float) -> bool:
+    """Start and goal lie in one 8-connected free component of the map inflated by `clearance` (m)."""
     from scipy.ndimage import label
-    free = occ_map.clearance_grid >= opts.solvable_clearance
+    free = occ_map.clearance_grid >= clearance
     labels, _ = label(free, structure=np.ones((3, 3), dtype=int))
     (sx, gx), (sy, gy), _inside = occ_map.cell_index([BENCHMARK_START, BENCHMARK_GOAL])
     a, b = labels[sy, sx], labels[gy, gx]

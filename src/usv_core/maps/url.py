@@ -5,6 +5,8 @@ URL forms (LoadMap.srv's `map_url`):
 
 =============================================  =================================================
 ``benchmark:<seed>``                           the paper's 500 x 500 m random map (benchmark.py)
+``benchmark:<family>:<seed>``                  the same problem, family clutter, corridor or maze
+                                               (benchmark_families.py)
 ``scenario:<name or path>[?options]``          a chart scenario (scenario.py); ``scenario:``
                                                alone is the default, ``homer_harbour``
 ``<path>.000[?options]``, ``enc:<path>[?opt]`` an S-57 ENC cell (enc.py) with the ENC defaults
@@ -27,6 +29,7 @@ from pathlib import Path
 from urllib.parse import parse_qsl
 
 from usv_core.maps.benchmark import benchmark_scenario
+from usv_core.maps.benchmark_families import FAMILIES, family_scenario
 from usv_core.maps.enc import ChartWindow, EncOptions, load_enc
 from usv_core.maps.errors import MapMetadataError, MapUrlError, is_file
 from usv_core.maps.nav2_yaml import load_nav2_map
@@ -37,7 +40,7 @@ from usv_core.maps.yaml_keys import read_yaml_mapping
 
 #: The map_loader node's default URL: the Homer harbour scenario.
 DEFAULT_MAP_URL = f"scenario:{DEFAULT_SCENARIO}"
-URL_FORMS = ("benchmark:<seed>", "scenario:<name|path>[?options]", "<cell>.000[?options]",
+URL_FORMS = ("benchmark:<seed>", "benchmark:<family>:<seed>", "scenario:<name|path>[?options]", "<cell>.000[?options]",
              "enc:<cell>[?options]", "<map>.yaml")
 _OPTION_FIELDS = {"resolution": "resolution", "safety_depth": "safety_depth",
                   "point_radius": "point_obstacle_radius", "line_width": "line_obstacle_width"}
@@ -158,13 +161,20 @@ def _apply_options(base: EncOptions, options: dict[str, str]) -> EncOptions:
     return dataclasses.replace(base, **changes)
 
 
-def _load_benchmark(url: str, seed_text: str) -> LoadedMap:
-    if not re.fullmatch(r"[0-9]+", seed_text.strip()):  # str.isdigit() also takes '²'...
-        raise MapUrlError(f"benchmark map URL needs a seed >= 0, 'benchmark:<seed>', got {url!r}")
-    scenario = benchmark_scenario(int(seed_text))
+def _load_benchmark(url: str, body: str) -> LoadedMap:
+    family, sep, seed_text = body.strip().rpartition(":")
+    if sep and family not in FAMILIES:
+        raise MapUrlError(f"unknown benchmark map family {family!r} in {url!r}; one of: "
+                          f"{', '.join(FAMILIES)} ('benchmark:<family>:<seed>'), or "
+                          f"'benchmark:<seed>' for the open maps")
+    if not re.fullmatch(r"[0-9]+", seed_text):  # str.isdigit() also takes '²'...
+        form = f"'benchmark:{family}:<seed>'" if sep else "'benchmark:<seed>'"
+        raise MapUrlError(f"benchmark map URL needs a seed >= 0, {form}, got {url!r}")
+    scenario = family_scenario(family, int(seed_text)) if sep else benchmark_scenario(int(seed_text))
+    name = f"{family} " if sep else ""
     return LoadedMap(map=scenario.map, url=url, kind="benchmark",
-                     description=f"benchmark map seed {scenario.seed}: 500 x 500 m, "
-                                 f"{len(scenario.obstacles)} obstacles",
+                     description=f"benchmark map {name}seed {scenario.seed}: 500 x 500 m, "
+                                 f"{scenario.obstacle_fraction:.0%} blocked",
                      start=scenario.start, goal=scenario.goal)
 
 
