@@ -1,26 +1,39 @@
 #!/usr/bin/env python3
 """Planner benchmark, modelled on OMPL's Benchmark: a request is a set of planners
 x budgets x runs on a set of problems; every run records its seeds; results go to a CSV under
-runs/benchmarks/ and a printed table (also saved next to the CSV).
+runs/benchmarks/ and a Markdown report (printed, and saved next to the CSV).
 
     source scripts/env.sh && python scripts/benchmark_planners.py            # S1 + S2 + OMPL
     python scripts/benchmark_planners.py --suites S1 --s1-seeds 3 --no-ompl  # quicker
+    python scripts/benchmark_planners.py --suites S1 --terminations first --no-ompl \
+        --s1-maps open:0-9,clutter:0-11,corridor:0-11,maze:0-11 --run-time-limit 30
+    python scripts/benchmark_planners.py --report runs/benchmarks/planners_*.csv  # report only
 
 Suites
-  S1  the paper's Table 1 set-up: `benchmark:<s>` maps (500 x 500 m, 1 m cells), s = 0..N-1,
-      start (20, 20) m heading 45 deg at rest, goal (480, 480) m, goal radius 10 m; the four
-      planners at {2500, 5000} samples (K iterations, the whole budget used), planner seed s + 1.
+  S1  the paper's Table 1 set-up: 500 x 500 m maps at 1 m, start (20, 20) m heading 45 deg at
+      rest, goal (480, 480) m, goal radius 10 m; the maps of --s1-maps (default `benchmark:<s>`,
+      s = 0..N-1 of --s1-seeds; families `benchmark:<family>:<s>`), planner seed s + 1.
   S2  the harbour chart (`scenario:homer_harbour`, its start, yaw, goal and goal radius), same
       planners and budgets, planner seeds 1..M.
+  Budgets: K iterations {2500, 5000} under each termination rule of --terminations: `samples`
+      (anytime, all K used) and `first` (stop at the first solution, Alg. 1's "Break"; K caps).
+      --run-time-limit adds a wall-clock guard to each of these runs (reported when it cuts one).
   OMPL side by side on the same maps with the same validity checker (usv_core ValidityChecker,
       also the motion-check resolution): geometric RRTstar and InformedRRTstar (range =
       max_step, path-length objective) and control-based RRT with the SPEC §2 model as the
       propagator (RK4, controls within the a / alpha bounds, states within the v / w bounds), all
       with a wall-clock budget (default 1 s), against kino_rrt_star_smart with the same budget.
 
-Timings depend on the machine's load (2 cores shared here): re-run on a quiet machine for
-reference numbers. OMPL's time-budgeted runs are not bit-reproducible (their length depends on
-how many samples fit in the budget); our planners' iteration-budgeted runs are.
+Every problem's geodesic optimum L* (usv_core.maps.geodesic: fast marching on the cells the
+planners' validity checker accepts) is recorded with each run, and the length as excess over it.
+The report (usv_core.report.planner_benchmark) gives per map set, termination rule and budget
+the solved fractions, medians, paired-bootstrap intervals of the ratios proposed / baseline, and
+the paper's Table 1 claims with their verdict.
+
+Timings depend on the machine's load (2 cores shared here; the report's header records the load
+average): compare them as ratios within one invocation. OMPL's time-budgeted runs are not
+bit-reproducible (their length depends on how many samples fit in the budget); our planners'
+iteration-budgeted runs are, unless the time guard cuts them.
 """
 from __future__ import annotations
 
@@ -31,7 +44,7 @@ import datetime
 import math
 import os
 import platform
-import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -40,27 +53,43 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # house rul
 
 import numpy as np  # noqa: E402
 
+from usv_core.maps.benchmark import map_label  # noqa: E402
+from usv_core.maps.benchmark_families import FAMILIES  # noqa: E402
+from usv_core.maps.geodesic import geodesic_optimum, straight_line_bound  # noqa: E402
 from usv_core.maps.url import load_map_url  # noqa: E402
 from usv_core.planning import (PlannerSettings, PlanningContext, ProblemDefinition,  # noqa: E402
                                Termination, Trajectory, make_planner)
 from usv_core.planning.cost import path_cost  # noqa: E402
 from usv_core.planning.kinodynamic_model import propagate  # noqa: E402
+from usv_core.report.planner_benchmark import read_runs, report  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 OURS = ("kino_rrt_star_smart", "kino_rrt_star", "rrt_star_smart", "rrt_star")
 OMPL_PLANNERS = ("ompl_rrtstar", "ompl_informed_rrtstar", "ompl_control_rrt")
 PROPOSED = "kino_rrt_star_smart"
+TERMINATIONS = ("samples", "first")
 
 
 @dataclasses.dataclass
 class Problem:
     suite: str
     map_url: str
+    family: str                         # S1: open | clutter | corridor | maze; S2: harbour
     map_seed: int | None
     context: PlanningContext
     start: tuple[float, float, float]   # x, y (m), yaw (rad)
     goal: tuple[float, float]
     goal_radius: float
+    lstar: float = math.nan             # m, geodesic optimum on the planners' free cells
+    lstar_error: float = math.nan       # m, its error bound
+    line: float = math.nan              # m, straight-line distance to the goal region
+
+    def __post_init__(self):
+        v = self.context.validity
+        opt = geodesic_optimum(self.context.map, self.start[:2], self.goal, self.goal_radius,
+                               v.required_clearance + v.discretisation_margin)
+        self.lstar, self.lstar_error = opt.length, opt.error_bound
+        self.line = straight_line_bound(self.start[:2], self.goal, self.goal_radius)
 
     def definition(self) -> ProblemDefinition:
         return ProblemDefinition.create(self.start[:2], self.start[2], 0.0, self.goal, self.goal_radius,
@@ -71,11 +100,13 @@ class Problem:
 class Run:
     suite: str
     map: str
+    family: str
     planner: str
     budget_kind: str        # samples (anytime, all K) | first (K cap, stop at the first solution) | seconds
     budget: float
     seed: int               # planner RNG seed (OMPL: the global OMPL seed)
     status: str
+    termination: str        # why the tree growth stopped (ITERATIONS / DEADLINE / ...; OMPL: "")
     solved: bool
     kinodynamic: bool
     time_s: float
@@ -88,23 +119,48 @@ class Run:
     tree_growth_s: float
     path_optimization_s: float
     rewire_edges_s: float
+    lstar_m: float
+    lstar_error_m: float
+    line_m: float
+    excess: float           # length / L* - 1 (solved runs)
+
+
+def make_run(problem: Problem, **fields) -> Run:
+    """A Run of `problem` with its map fields and the excess over L* filled in."""
+    length = fields["length_m"]
+    excess = length / problem.lstar - 1.0 if fields["solved"] and problem.lstar > 0 else math.nan
+    return Run(suite=problem.suite, map=problem.map_url, family=problem.family, lstar_m=problem.lstar,
+               lstar_error_m=problem.lstar_error, line_m=problem.line, excess=excess, **fields)
 
 
 # --- our planners -------------------------------------------------------------------------------------
 def run_ours(problem: Problem, name: str, kind: str, budget: float, seed: int,
-             settings: PlannerSettings) -> Run:
+             settings: PlannerSettings, time_guard: float = math.inf) -> Run:
     if kind == "first":
         settings = dataclasses.replace(settings, stop_at_first_solution=True)
     planner = make_planner(name, problem.context, problem.definition(), settings, seed)
-    term = Termination(10**9, time_limit=budget) if kind == "seconds" else Termination(int(budget))
+    term = Termination(10**9, time_limit=budget) if kind == "seconds" else Termination(int(budget), time_guard)
     r = planner.solve(term)
     pt = r.phase_times
-    return Run(problem.suite, problem.map_url, name, kind, budget, seed, r.status.name, r.solved,
-               bool(r.trajectory is not None and r.trajectory.kinodynamic), r.planning_time,
-               r.path_length if r.solved else math.nan, r.path_cost if r.solved else math.nan,
-               r.tpbvp_calls, r.iterations, r.first_solution_iteration, r.goal_distance,
-               pt.get("tree_growth", math.nan), pt.get("path_optimization", math.nan),
-               pt.get("rewire_edges", math.nan))
+    return make_run(problem, planner=name, budget_kind=kind, budget=budget, seed=seed, status=r.status.name,
+                    termination=r.termination.name if r.termination else "", solved=r.solved,
+                    kinodynamic=bool(r.trajectory is not None and r.trajectory.kinodynamic),
+                    time_s=r.planning_time, length_m=r.path_length if r.solved else math.nan,
+                    cost=r.path_cost if r.solved else math.nan, tpbvp_calls=r.tpbvp_calls,
+                    iterations=r.iterations, first_solution_iteration=r.first_solution_iteration,
+                    goal_distance_m=r.goal_distance, tree_growth_s=pt.get("tree_growth", math.nan),
+                    path_optimization_s=pt.get("path_optimization", math.nan),
+                    rewire_edges_s=pt.get("rewire_edges", math.nan))
+
+
+def ompl_run(problem: Problem, name: str, seconds: float, ompl_seed: int, status, solved: bool,
+             kinodynamic: bool, elapsed: float, length: float, cost: float, iterations: int,
+             goal_d: float) -> Run:
+    return make_run(problem, planner=name, budget_kind="seconds", budget=seconds, seed=ompl_seed,
+                    status=str(status), termination="", solved=solved, kinodynamic=kinodynamic,
+                    time_s=elapsed, length_m=length, cost=cost, tpbvp_calls=0, iterations=iterations,
+                    first_solution_iteration=None, goal_distance_m=goal_d, tree_growth_s=elapsed,
+                    path_optimization_s=math.nan, rewire_edges_s=math.nan)
 
 
 # --- OMPL baselines ----------------------------------------------------------------------------------
@@ -150,8 +206,8 @@ def run_ompl(problem: Problem, name: str, seconds: float, ompl_seed: int, settin
         if solved:
             traj = Trajectory.from_polyline(pts, ctx.limits.cruise_speed, problem.start[2])
             length, cost = traj.length, path_cost(traj.waypoints, traj.edge_durations, settings.weights)
-    return Run(problem.suite, problem.map_url, name, "seconds", seconds, ompl_seed, str(status), solved, False,
-               elapsed, length, cost, 0, iterations, None, goal_d, elapsed, math.nan, math.nan)
+    return ompl_run(problem, name, seconds, ompl_seed, status, solved, False, elapsed, length, cost,
+                    iterations, goal_d)
 
 
 def _run_ompl_control(problem: Problem, seconds: float, ompl_seed: int, settings: PlannerSettings) -> Run:
@@ -230,187 +286,84 @@ def _run_ompl_control(problem: Problem, seconds: float, ompl_seed: int, settings
             # driven distance: v is linear within a control, so each leg is (v0 + v1) / 2 * duration
             length = float(sum(0.5 * (way[i, 3] + way[i + 1, 3]) * d for i, d in enumerate(durations)))
             cost = path_cost(way[:, :3], durations, settings.weights)
-    return Run(problem.suite, problem.map_url, "ompl_control_rrt", "seconds", seconds, ompl_seed, str(status),
-               solved, True, elapsed, length, cost, 0, 0, None, goal_d, elapsed, math.nan, math.nan)
+    return ompl_run(problem, "ompl_control_rrt", seconds, ompl_seed, status, solved, True, elapsed, length,
+                    cost, 0, goal_d)
 
 
 # --- problems -----------------------------------------------------------------------------------------
-def s1_problems(n: int) -> list[Problem]:
+def parse_map_sets(text: str) -> list[tuple[str, int]]:
+    """'open:0-9,maze:0-11,corridor:3' -> [(family, seed), ...]; ValueError naming the bad part."""
+    out: list[tuple[str, int]] = []
+    families = ("open",) + FAMILIES
+    for part in (p.strip() for p in text.split(",")):
+        family, sep, seeds = part.partition(":")
+        if not sep or family not in families:
+            raise ValueError(f"map set {part!r}: expected <family>:<seed> or <family>:<first>-<last> "
+                             f"with family one of {', '.join(families)}")
+        lo, dash, hi = seeds.partition("-")
+        if not (lo.isascii() and lo.isdigit() and (not dash or (hi.isascii() and hi.isdigit()))):
+            raise ValueError(f"map set {part!r}: seeds must be <seed> or <first>-<last>, integers >= 0")
+        first, last = int(lo), int(hi) if dash else int(lo)
+        if last < first:
+            raise ValueError(f"map set {part!r}: last seed {last} < first seed {first}")
+        out += [(family, s) for s in range(first, last + 1) if (family, s) not in out]
+    return out
+
+
+def s1_problems(maps: list[tuple[str, int]]) -> list[Problem]:
     out = []
-    for s in range(n):
-        loaded = load_map_url(f"benchmark:{s}")
-        out.append(Problem("S1", f"benchmark:{s}", s, PlanningContext(loaded.map),
+    for family, s in maps:
+        url = map_label(family, s)
+        loaded = load_map_url(url)
+        out.append(Problem("S1", url, family, s, PlanningContext(loaded.map),
                            (*loaded.start[:2], math.pi / 4), loaded.goal, 10.0))
     return out
 
 
 def s2_problem() -> Problem:
     loaded = load_map_url("scenario:homer_harbour")
-    return Problem("S2", "scenario:homer_harbour", None, PlanningContext(loaded.map),
+    return Problem("S2", "scenario:homer_harbour", "harbour", None, PlanningContext(loaded.map),
                    tuple(loaded.start), loaded.goal, loaded.goal_radius)
 
 
-# --- statistics and tables ------------------------------------------------------------------------------
-KIND_TITLES = {"samples": "iteration budgets K, the whole budget used (anytime)",
-               "first": "iteration cap K, stop at the first solution (Alg. 1 'Break')",
-               "seconds": "wall-clock budgets"}
-
-
-def _med(values):
-    v = [x for x in values if x is not None and math.isfinite(x)]
-    return statistics.median(v) if v else math.nan
-
-
-def _mean(values):
-    v = [x for x in values if x is not None and math.isfinite(x)]
-    return statistics.fmean(v) if v else math.nan
-
-
-def _fmt(x, digits=2):
-    return "-" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
-
-
-def _groups(runs: list[Run]) -> dict:
-    groups: dict = {}
-    for r in runs:
-        groups.setdefault((r.suite, r.budget_kind, r.budget, r.planner), []).append(r)
-    return groups
-
-
-def table(groups: dict, suite: str, kind: str) -> list[str]:
-    keys = sorted({k for k in groups if k[0] == suite and k[1] == kind}, key=lambda k: (k[2], _order(k[3])))
-    if not keys:
-        return []
-    unit = "budget s" if kind == "seconds" else "samples"
-    lines = [f"| {unit} | planner | solved | time s | cost | length m | TPBVPs | kinodynamic |",
-             "|---|---|---|---|---|---|---|---|"]
-    for k in keys:
-        rs = groups[k]
-        solved = [r for r in rs if r.solved]
-
-        def cell(attr, d=2, only_solved=True):
-            vals = [getattr(r, attr) for r in (solved if only_solved else rs)]
-            return f"{_fmt(_med(vals), d)} ({_fmt(_mean(vals), d)})"
-        kino = "-" if not solved else ("yes" if all(r.kinodynamic for r in solved) else "no")
-        lines.append(f"| {k[2]:g} | {k[3]} | {len(solved)}/{len(rs)} | {cell('time_s', 2, False)} | "
-                     f"{cell('cost', 1)} | {cell('length_m', 1)} | {cell('tpbvp_calls', 0, False)} | {kino} |")
-    return lines
-
-
-def _order(name):
-    names = OURS + OMPL_PLANNERS
-    return names.index(name) if name in names else len(names)
-
-
-def paired_ratios(groups: dict, suite: str, kind: str, budget: float, other: str,
-                  other_kind: str | None = None, other_budget: float | None = None) -> dict | None:
-    """Per-run ratios proposed / other for runs where both solved, paired by map and run order
-    (same map, same seed for our planners). Returns {metric: (median, mean, pairs)}."""
-    a = groups.get((suite, kind, budget, PROPOSED))
-    b = groups.get((suite, other_kind or kind, budget if other_budget is None else other_budget, other))
-    if not a or not b:
-        return None
-
-    def by_map(rs):
-        out: dict = {}
-        for r in rs:
-            out.setdefault(r.map, []).append(r)
-        return out
-    ma, mb = by_map(a), by_map(b)
-    pairs = [(x, y) for m in ma if m in mb for x, y in zip(ma[m], mb[m]) if x.solved and y.solved]
-    if not pairs:
-        return {m: (math.nan, math.nan, 0) for m in ("time", "cost", "length")}
-    out = {}
-    for metric, attr in (("time", "time_s"), ("cost", "cost"), ("length", "length_m")):
-        rat = [getattr(x, attr) / getattr(y, attr) for x, y in pairs if getattr(y, attr)]
-        out[metric] = (_med(rat), _mean(rat), len(pairs))
-    return out
-
-
-def _ratio_line(label, r) -> str:
-    return (f"{label} ({r['length'][2]} paired runs): " + ", ".join(
-        f"{m} {_fmt(r[m][0])} (mean {_fmt(r[m][1])})" for m in ("length", "cost", "time")))
-
-
-def report(runs: list[Run], args) -> list[str]:
-    groups = _groups(runs)
-    out = [f"# Planner benchmark {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC, "
-           f"{platform.node()} ({os.cpu_count()} cores; timings disturbed by other load)", "",
-           "Cells: median (mean); cost, length over the solved runs; time, TPBVPs over all runs. Cost = eq. "
-           f"11-12 with (omega1, omega2, omega3) = {dataclasses.astuple(args.settings.weights)}; length = "
-           "driven distance (m). Ratios: per-run proposed / other on the same map and seed, where both "
-           "solved; median (mean).", ""]
-    for suite in ("S1", "S2"):
-        for kind in ("samples", "first", "seconds"):
-            lines = table(groups, suite, kind)
-            if not lines:
-                continue
-            out += [f"## {suite}: {KIND_TITLES[kind]}", ""] + lines + [""]
-            if kind in ("samples", "first"):
-                for budget in args.budgets:
-                    for other in ("kino_rrt_star", "rrt_star_smart", "rrt_star"):
-                        r = paired_ratios(groups, suite, kind, budget, other)
-                        if r:
-                            out.append("- " + _ratio_line(f"K = {budget}, proposed / {other}", r))
-            else:
-                for other in OMPL_PLANNERS:
-                    r = paired_ratios(groups, suite, "seconds", args.time_budget, other)
-                    if r:
-                        out.append("- " + _ratio_line(f"{args.time_budget:g} s, proposed / {other}", r))
-                r = paired_ratios(groups, suite, "seconds", args.time_budget, "ompl_control_rrt",
-                                  other_budget=args.control_budget)
-                if r and args.control_budget > args.time_budget:
-                    out.append("- " + _ratio_line(f"proposed @ {args.time_budget:g} s / ompl_control_rrt @ "
-                                                  f"{args.control_budget:g} s", r))
-            out.append("")
-    out += targets(groups, args)
-    return out
-
-
-def targets(groups: dict, args) -> list[str]:
-    lines = ["## Targets (medians)", ""]
-
-    def check(label, value, limit):
-        verdict = ("NOT EVALUABLE (no run solved by both)" if not math.isfinite(value)
-                   else "MET" if value <= limit else "NOT MET")
-        lines.append(f"- {label}: {_fmt(value, 3)} (target <= {limit:g}) {verdict}")
-
-    r = paired_ratios(groups, "S1", "samples", 5000, "kino_rrt_star")
-    if r:
-        check("S1 K = 5000, length proposed / Kino-RRT*", r["length"][0], 0.80)
-        check("S1 K = 5000, cost proposed / Kino-RRT*", r["cost"][0], 0.71)
-        check("S1 K = 5000, time proposed / Kino-RRT*", r["time"][0], 0.69)
-    own = groups.get(("S1", "samples", 5000, PROPOSED))
-    if own:
-        check("S1 K = 5000, proposed planning time (s)", _med([x.time_s for x in own]), 1.0)
-    for suite in ("S1", "S2"):
-        for other, limit in (("ompl_rrtstar", 1.05), ("ompl_control_rrt", 0.6)):
-            r = paired_ratios(groups, suite, "seconds", args.time_budget, other)
-            if r:
-                b = groups[(suite, "seconds", args.time_budget, other)]
-                check(f"{suite} {args.time_budget:g} s budget, length proposed / OMPL {other[5:]} "
-                      f"({sum(x.solved for x in b)}/{len(b)} OMPL runs solved)", r["length"][0], limit)
-        r = paired_ratios(groups, suite, "seconds", args.time_budget, "ompl_control_rrt",
-                          other_budget=args.control_budget)
-        if r and args.control_budget > args.time_budget:
-            b = groups[(suite, "seconds", args.control_budget, "ompl_control_rrt")]
-            check(f"{suite} length proposed @ {args.time_budget:g} s / OMPL control_rrt @ {args.control_budget:g} s "
-                  f"({sum(x.solved for x in b)}/{len(b)} OMPL runs solved)", r["length"][0], 0.6)
-    return lines
+def header(argv: list[str], load_start: tuple[float, ...] | None, load_end: tuple[float, ...] | None) -> list[str]:
+    """The report's header: when, the machine and its load (None: a report of earlier CSVs,
+    whose own reports carry the load of their runs), the commit and the command."""
+    try:
+        commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True,
+                                text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, check=True).stdout.strip()
+        commit += " (with uncommitted changes)" if dirty else ""
+    except (OSError, subprocess.CalledProcessError):
+        commit = "unknown"
+    load = lambda la: "/".join(f"{x:.1f}" for x in la)  # noqa: E731
+    return [f"# Planner benchmark {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC",
+            "", f"- machine: {platform.node()}, {os.cpu_count()} cores" + (
+                f", load average (1/5/15 min) {load(load_start)} at the start, {load(load_end)} at the end"
+                if load_start else ""),
+            f"- commit: {commit}", f"- command: `python scripts/benchmark_planners.py {' '.join(argv)}`"]
 
 
 # --- main ----------------------------------------------------------------------------------------------
 def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--suites", default="S1,S2", help="comma list of S1, S2")
     ap.add_argument("--s1-seeds", type=int, default=10, help="benchmark maps 0..N-1 (default 10)")
+    ap.add_argument("--s1-maps", help="S1 maps as a comma list of <family>:<first>-<last> or <family>:<seed>, "
+                                      f"family one of open (benchmark:<seed>), {', '.join(FAMILIES)} "
+                                      "(default: open:0-<s1-seeds - 1>)")
     ap.add_argument("--s2-seeds", type=int, default=5, help="harbour runs with planner seeds 1..M (default 5)")
     ap.add_argument("--budgets", default="2500,5000", help="sample budgets K (default 2500,5000)")
     ap.add_argument("--planners", default=",".join(OURS), help="our planners to run")
-    ap.add_argument("--first-solution", action="store_true",
-                    help="also run every iteration budget as a cap with stop_at_first_solution (Alg. 1 read "
-                         "literally: stop when the goal region is reached)")
+    ap.add_argument("--terminations", default="samples",
+                    help="comma list: samples (anytime, all K used), first (stop at the first solution, "
+                         "Alg. 1's Break; K caps) (default samples)")
+    ap.add_argument("--first-solution", action="store_true", help="the same as adding 'first' to --terminations")
+    ap.add_argument("--run-time-limit", type=float, default=math.inf,
+                    help="wall-clock guard (s) on each of our iteration-budgeted runs (default none)")
     ap.add_argument("--time-budget", type=float, default=1.0, help="wall-clock budget (s) of the OMPL comparison")
     ap.add_argument("--control-budget", type=float, default=10.0,
                     help="extra, longer budget (s) for OMPL's control-based RRT, which rarely solves the "
@@ -418,15 +371,35 @@ def main(argv=None) -> int:
     ap.add_argument("--no-ompl", action="store_true", help="skip the OMPL comparison")
     ap.add_argument("--ompl-seed", type=int, default=1, help="OMPL's global RNG seed (recorded)")
     ap.add_argument("--out", default=str(REPO / "runs" / "benchmarks"), help="output directory")
+    ap.add_argument("--report", nargs="+", metavar="CSV",
+                    help="run nothing: the report of these benchmark CSVs (e.g. two invocations together)")
     args = ap.parse_args(argv)
-    args.budgets = [int(b) for b in args.budgets.split(",") if b]
-    args.settings = PlannerSettings()
-    args.kinds = ["samples"] + (["first"] if args.first_solution else [])
+    if args.report:
+        missing = [p for p in args.report if not Path(p).is_file()]
+        if missing:
+            ap.error(f"--report: no such CSV {', '.join(missing)}")
+        print("\n".join(report(read_runs(args.report), header(argv, None, None)
+                                + [f"- CSVs: {', '.join(Path(p).name for p in args.report)}"])))
+        return 0
+    try:
+        args.budgets = [int(b) for b in args.budgets.split(",") if b]
+        maps = parse_map_sets(args.s1_maps) if args.s1_maps else [("open", s) for s in range(args.s1_seeds)]
+    except ValueError as exc:
+        ap.error(str(exc))
+    kinds = [k.strip() for k in args.terminations.split(",") if k.strip()]
+    kinds += ["first"] if args.first_solution and "first" not in kinds else []
+    bad = [k for k in kinds if k not in TERMINATIONS]
+    if bad or not kinds:
+        ap.error(f"--terminations: unknown {bad or 'empty list'}; one of {', '.join(TERMINATIONS)}")
+    if not (args.run_time_limit > 0):
+        ap.error(f"--run-time-limit must be > 0 s, got {args.run_time_limit}")
+    settings = PlannerSettings()
+    load_start = os.getloadavg()
     planners = [p for p in args.planners.split(",") if p]
     suites = [s.strip() for s in args.suites.split(",") if s.strip()]
     problems: list[Problem] = []
     if "S1" in suites:
-        problems += s1_problems(args.s1_seeds)
+        problems += s1_problems(maps)
     if "S2" in suites:
         problems.append(s2_problem())
     if not args.no_ompl:
@@ -449,32 +422,37 @@ def main(argv=None) -> int:
             fh.flush()
             print(f"{run.suite} {run.map:24s} {run.planner:22s} {run.budget_kind}={run.budget:<6g} seed={run.seed:<3d} "
                   f"{run.status:22s} t={run.time_s:7.3f}s len={_fmt(run.length_m, 1):>7s} "
-                  f"cost={_fmt(run.cost, 1):>7s} tpbvp={run.tpbvp_calls}", flush=True)
+                  f"excess={_fmt(100 * run.excess, 1):>5s}% cost={_fmt(run.cost, 1):>7s} tpbvp={run.tpbvp_calls}",
+                  flush=True)
 
         for problem in problems:
             seeds = [problem.map_seed + 1] if problem.suite == "S1" else list(range(1, args.s2_seeds + 1))
             for seed in seeds:
-                for kind in args.kinds:
+                for kind in kinds:
                     for budget in args.budgets:
                         for name in planners:
-                            record(run_ours(problem, name, kind, budget, seed, args.settings))
+                            record(run_ours(problem, name, kind, budget, seed, settings, args.run_time_limit))
                 if not args.no_ompl:
-                    record(run_ours(problem, PROPOSED, "seconds", args.time_budget, seed, args.settings))
+                    record(run_ours(problem, PROPOSED, "seconds", args.time_budget, seed, settings))
                     for name in OMPL_PLANNERS:
-                        record(run_ompl(problem, name, args.time_budget, args.ompl_seed, args.settings))
+                        record(run_ompl(problem, name, args.time_budget, args.ompl_seed, settings))
                     if args.control_budget > args.time_budget:
                         record(run_ompl(problem, "ompl_control_rrt", args.control_budget, args.ompl_seed,
-                                        args.settings))
-    lines = report(runs, args)
-    text = "\n".join(lines)
+                                        settings))
+    rows = read_runs([csv_path])
+    text = "\n".join(report(rows, header(argv, load_start, os.getloadavg()) + [f"- CSV: {csv_path.name}"]))
     print("\n" + text)
     (out_dir / f"planners_{stamp}.md").write_text(text + "\n")
-    print(f"\nCSV: {csv_path}\ntable: {out_dir / f'planners_{stamp}.md'}")
+    print(f"\nCSV: {csv_path}\nreport: {out_dir / f'planners_{stamp}.md'}")
     sys.stdout.flush()
     sys.stderr.flush()
     if not args.no_ompl:
         os._exit(0)   # skip nanobind's leak report of OMPL's bound objects at interpreter exit
     return 0
+
+
+def _fmt(x, digits=2):
+    return "-" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
 
 
 if __name__ == "__main__":
