@@ -165,3 +165,11 @@ def test_claims_table_reports_the_primary_cell_with_interval_and_verdict():
     line = next(x for x in text.splitlines() if "length vs Kino-RRT" in x and x.startswith("| S1 constrained"))
     assert "| first, 5000 |" in line and "| 8 |" in line and "direction holds" in line
     assert "time vs Kino-RRT" in text and "length vs RRT\\*-smart" in text
+
+
+def test_ratios_pair_runs_of_the_same_budget():
+    rows = [normalise(_row("benchmark:maze:1", "maze", p, "first", 100, budget=k, seed=s))
+            for p in ("kino_rrt_star_smart", "kino_rrt_star") for k in (2500, 5000) for s in range(4)]
+    text = "\n".join(report(rows, ["# test"]))
+    section = text.split("K = iteration cap, 2500")[1].split("## ")[0]
+    assert section.count("| proposed / Kino-RRT") == 1 and "| proposed / Kino-RRT\\* | 4 |" in section

@@ -170,7 +170,10 @@ def ratio_table(rows: list[dict], kind: str, budget: float) -> list[str]:
     lines = ["| comparison | pairs | length | cost | time | excess over L\\* |", "|---|---|---|---|---|---|"]
     refs = OMPL if kind == "seconds" else ("kino_rrt_star", "rrt_star_smart", "rrt_star")
     for ref in refs:
-        for ref_budget in sorted({r["budget"] for r in rows if r["planner"] == ref and r["budget_kind"] == kind}):
+        # a wall-clock budget is also compared with the reference's longer ones (OMPL's control RRT)
+        budgets = (sorted({r["budget"] for r in rows if r["planner"] == ref and r["budget_kind"] == kind})
+                   if kind == "seconds" else [budget])
+        for ref_budget in budgets:
             theirs = select(rows, kind, ref_budget, ref)
             res = {m: paired(mine, theirs, m) for m in METRICS}
             label = f"proposed / {NAMES[ref]}" + (f" @ {ref_budget:g} s" if kind == "seconds" else "")
