@@ -6,7 +6,9 @@
   fault, collisions, clearance, the safety corridor, time to goal, solve-time statistics;
 * figures.py  — the paper's Figs. 7-15 as PNG files, several runs on the same axes;
 * summary.py  — the metrics JSON and the Markdown summary of a set of runs;
-* table1.py   — the S1 planner benchmark CSV as the paper's Table 1 (Markdown).
+* table1.py   — the S1 planner benchmark CSV as the paper's Table 1 (Markdown);
+* planner_benchmark.py — the planner benchmark's report: excess over L*, paired-bootstrap
+  intervals of the ratios, the paper's claims with their verdict (scripts/benchmark_planners.py).
 
 `scripts/report.py` only parses arguments and calls `write_report` / `planner_table`.
 """
