@@ -167,6 +167,16 @@ def test_claims_table_reports_the_primary_cell_with_interval_and_verdict():
     assert "time vs Kino-RRT" in text and "length vs RRT\\*-smart" in text
 
 
+def test_ompl_runs_pair_with_the_proposed_planners_run_on_the_same_map():
+    """OMPL's runs carry its one global seed, the proposed planner's the map's planner seed."""
+    mine = [normalise(_row(f"m{i}", "maze", "kino_rrt_star_smart", "seconds", 100 + i, budget=1, seed=i + 1))
+            for i in range(5)]
+    theirs = [normalise(_row(f"m{i}", "maze", "ompl_rrtstar", "seconds", 110 + i % 2, budget=1, seed=1))
+              for i in range(5)]
+    iv, _ = paired(mine, theirs, "length")
+    assert iv.n == 5 and iv.estimate == pytest.approx(510 / 552)
+
+
 def test_ratios_pair_runs_of_the_same_budget():
     rows = [normalise(_row("benchmark:maze:1", "maze", p, "first", 100, budget=k, seed=s))
             for p in ("kino_rrt_star_smart", "kino_rrt_star") for k in (2500, 5000) for s in range(4)]

@@ -4,7 +4,7 @@ cost, length and excess over the geodesic optimum L*; the paired ratios proposed
 (ratio of means with the paired-bootstrap 95 % interval of usv_core.campaign.stats, and the
 median of the per-map ratios); and the paper's Table 1 claims with the pre-registered verdict.
 
-Runs are paired by (map, planner seed) over the maps where both planners solved. Map sets: S1's
+Runs are paired by map (and planner seed) over the maps where both planners solved. Map sets: S1's
 `constrained` (the clutter, corridor and maze families pooled), each family, `open` (the
 benchmark:<seed> maps), and S2's harbour.
 """
@@ -87,12 +87,19 @@ def select(rows, kind: str, budget: float, planner: str) -> list[dict]:
 
 
 def paired(a_rows: list[dict], b_rows: list[dict], metric: str) -> tuple[Interval, float]:
-    """Ratio of means a / b of `metric` over the (map, seed) both solved, with its paired-bootstrap
-    95 % interval, and the median of the per-map ratios."""
+    """Ratio of means a / b of `metric` over the pairs both solved, with its paired-bootstrap 95 %
+    interval, and the median of the per-pair ratios. Runs pair by map and, with several runs on a
+    map, in the order of their planner seeds (OMPL's runs all carry OMPL's one global seed)."""
     column = METRICS[metric]
-    b_by = {(r["map"], r["seed"]): r for r in b_rows if r["solved"]}
-    pairs = [(r[column], b_by[(r["map"], r["seed"])][column]) for r in a_rows
-             if r["solved"] and (r["map"], r["seed"]) in b_by]
+
+    def by_map(rows):
+        out: dict = {}
+        for r in sorted(rows, key=lambda r: r["seed"]):
+            out.setdefault(r["map"], []).append(r)
+        return out
+    a_by, b_by = by_map(a_rows), by_map(b_rows)
+    pairs = [(x[column], y[column]) for m in a_by if m in b_by for x, y in zip(a_by[m], b_by[m])
+             if x["solved"] and y["solved"]]
     if not pairs:
         return Interval(math.nan, math.nan, math.nan, 0), math.nan
     a, b = zip(*pairs)
