@@ -326,17 +326,23 @@ def s2_problem() -> Problem:
                    tuple(loaded.start), loaded.goal, loaded.goal_radius)
 
 
-def header(argv: list[str], load_start: tuple[float, ...] | None, load_end: tuple[float, ...] | None) -> list[str]:
-    """The report's header: when, the machine and its load (None: a report of earlier CSVs,
-    whose own reports carry the load of their runs), the commit and the command."""
+def git_commit() -> str:
+    """The checkout's commit (short), marked when the tracked files differ from it."""
     try:
         commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True,
                                 text=True, check=True).stdout.strip()
         dirty = subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "--untracked-files=no"],
                                capture_output=True, text=True, check=True).stdout.strip()
-        commit += " (with uncommitted changes)" if dirty else ""
     except (OSError, subprocess.CalledProcessError):
-        commit = "unknown"
+        return "unknown"
+    return commit + (" (with uncommitted changes)" if dirty else "")
+
+
+def header(argv: list[str], commit: str, load_start: tuple[float, ...] | None,
+           load_end: tuple[float, ...] | None) -> list[str]:
+    """The report's header: when, the machine and its load (None: a report of earlier CSVs,
+    whose own reports carry the load of their runs), the commit (taken when the runs started)
+    and the command."""
     load = lambda la: "/".join(f"{x:.1f}" for x in la)  # noqa: E731
     return [f"# Planner benchmark {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC",
             "", f"- machine: {platform.node()}, {os.cpu_count()} cores" + (
@@ -378,7 +384,7 @@ def main(argv=None) -> int:
         missing = [p for p in args.report if not Path(p).is_file()]
         if missing:
             ap.error(f"--report: no such CSV {', '.join(missing)}")
-        print("\n".join(report(read_runs(args.report), header(argv, None, None)
+        print("\n".join(report(read_runs(args.report), header(argv, git_commit(), None, None)
                                 + [f"- CSVs: {', '.join(Path(p).name for p in args.report)}"])))
         return 0
     try:
@@ -394,7 +400,7 @@ def main(argv=None) -> int:
     if not (args.run_time_limit > 0):
         ap.error(f"--run-time-limit must be > 0 s, got {args.run_time_limit}")
     settings = PlannerSettings()
-    load_start = os.getloadavg()
+    load_start, commit = os.getloadavg(), git_commit()
     planners = [p for p in args.planners.split(",") if p]
     suites = [s.strip() for s in args.suites.split(",") if s.strip()]
     problems: list[Problem] = []
@@ -440,7 +446,7 @@ def main(argv=None) -> int:
                         record(run_ompl(problem, "ompl_control_rrt", args.control_budget, args.ompl_seed,
                                         settings))
     rows = read_runs([csv_path])
-    text = "\n".join(report(rows, header(argv, load_start, os.getloadavg()) + [f"- CSV: {csv_path.name}"]))
+    text = "\n".join(report(rows, header(argv, commit, load_start, os.getloadavg()) + [f"- CSV: {csv_path.name}"]))
     print("\n" + text)
     (out_dir / f"planners_{stamp}.md").write_text(text + "\n")
     print(f"\nCSV: {csv_path}\nreport: {out_dir / f'planners_{stamp}.md'}")
