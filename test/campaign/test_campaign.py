@@ -17,6 +17,7 @@ import pytest
 import yaml
 
 from conftest import REPO
+from usv_core.campaign import runner
 from usv_core.campaign.spec import CampaignError, load_spec, spec_from_dict
 from usv_core.campaign.stats import paired_ratio, proportion
 from usv_core.campaign.store import ResultStore
@@ -100,6 +101,18 @@ def test_the_expansion_is_deterministic_and_paired():
     other = copy.deepcopy(smoke_dict())
     other["master_seed"] = 8
     assert spec_from_dict(other, "x", REPO).expand()[0].values["onset"] != runs[0].values["onset"]
+
+
+def test_runs_are_submitted_replicate_by_replicate_across_the_cells():
+    spec = load_spec(SMOKE, REPO)
+    runs = spec.expand()
+    order = runner.submission_order(runs)
+    assert sorted(r.run_id for r in order) == sorted(r.run_id for r in runs)
+    cells, pairs = len(spec.cells()), len(runs) // (len(spec.cells()) * spec.replicates)
+    first = order[:cells * pairs]                      # a campaign stopped here ...
+    assert {r.cell for r in first} == set(range(cells)) and {r.replicate for r in first} == {0}
+    for a, b in zip(order[::pairs], order[1::pairs]):  # ... and the pairs stay together
+        assert (a.cell, a.replicate) == (b.cell, b.replicate)
 
 
 def _rows(db) -> list[str]:

@@ -124,7 +124,7 @@ def run_campaign(spec: CampaignSpec, store: ResultStore, root: Path, work_dir: P
     import ray
     runs = spec.expand() if runs is None else runs
     stored = store.done(include_failed=not retry_failed)
-    todo = [r for r in runs if r.run_id not in stored]
+    todo = submission_order([r for r in runs if r.run_id not in stored])
     progress = Progress(len(runs), len(runs) - len(todo), progress_stream)
     progress.show()
     if not todo:
@@ -156,6 +156,12 @@ def run_campaign(spec: CampaignSpec, store: ResultStore, root: Path, work_dir: P
         ray.shutdown()
     progress.show(final=True)
     return store.counts()
+
+
+def submission_order(runs: list[RunSpec]) -> list[RunSpec]:
+    """Replicate 0 of every cell, then replicate 1, ... (the pairs kept together): a campaign
+    stopped early holds the same number of replicates in every cell, give or take one."""
+    return sorted(runs, key=lambda r: (r.replicate, r.cell))
 
 
 def _error_text(exc: BaseException) -> str:
