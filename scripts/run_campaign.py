@@ -67,8 +67,14 @@ def main(argv=None) -> int:
     from usv_core.campaign.runner import run_campaign
     with ResultStore(out / "results.sqlite", spec.metrics) as store:
         store.set_campaign(spec.name, {"path": str(spec_path(args.spec)), "text": spec_path(args.spec).read_text()})
-        counts = run_campaign(spec, store, ROOT, out / "runs", address=args.address, num_cpus=args.num_cpus,
-                              retry_failed=args.retry_failed, runs=runs)
+        try:
+            counts = run_campaign(spec, store, ROOT, out / "runs", address=args.address, num_cpus=args.num_cpus,
+                                  retry_failed=args.retry_failed, runs=runs)
+        except KeyboardInterrupt:
+            counts = store.counts()
+            print(f"\nrun_campaign: interrupted with {counts.get('ok', 0)} ok, {counts.get('failed', 0)} failed "
+                  f"stored in {out / 'results.sqlite'}; run the same command again to resume", file=sys.stderr)
+            return 130
         store.export_csv(out / "results.csv")
         store.export_parquet(out / "results.parquet")
     print(f"run_campaign: {counts.get('ok', 0)} ok, {counts.get('failed', 0)} failed -> {out / 'results.sqlite'}")

@@ -116,8 +116,12 @@ def test_runs_are_submitted_replicate_by_replicate_across_the_cells():
 
 
 def _rows(db) -> list[str]:
-    with sqlite3.connect(db) as con:
-        return [r[0] for r in con.execute("SELECT run_id FROM runs")]
+    """The stored run ids ([] while the store is being created)."""
+    try:
+        with sqlite3.connect(db) as con:
+            return [r[0] for r in con.execute("SELECT run_id FROM runs")]
+    except sqlite3.OperationalError:
+        return []
 
 
 @pytest.mark.slow
@@ -167,6 +171,36 @@ def test_a_campaign_killed_with_kill9_resumes_running_only_what_is_missing(tmp_p
     assert report.returncode == 0, report.stderr
     md = (out / "report.md").read_text()
     assert "all cells" in md and "rms_ct_after_m" in md and (out / "rms_ct_after_m.png").stat().st_size > 5000
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("target", ["group", "driver"])
+def test_ctrl_c_stops_a_campaign_promptly_and_keeps_what_it_stored(tmp_path, target):
+    """SIGINT to the whole foreground group (Ctrl-C) or to the driver alone (kill -INT PID)."""
+    out = tmp_path / "camp"
+    cmd = [sys.executable, str(REPO / "scripts" / "run_campaign.py"), str(SMOKE), "--out", str(out),
+           "--num-cpus", "2"]
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    db = out / "results.sqlite"
+    try:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and proc.poll() is None and not (db.exists() and _rows(db)):
+            time.sleep(0.2)
+        assert proc.poll() is None, "the campaign ended before it could be interrupted"
+        (os.killpg if target == "group" else os.kill)(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    assert proc.returncode == 130, err[-1500:]
+    assert "interrupted with" in err and "run the same command again to resume" in err
+    with ResultStore(db) as store:
+        rows = store.rows()
+    assert 1 <= len(rows) < 16 and all(r["status"] == "ok" for r in rows), [r["error"] for r in rows]
 
 
 def test_a_failing_run_is_stored_as_failed_with_its_error(tmp_path, monkeypatch):

@@ -26,6 +26,9 @@ from usv_core.campaign.store import ResultStore
 CPUS = {"core": 1, "graph": 2}
 
 
+WAIT_S = 1.0  # s: longest wait for a result, so Ctrl-C is seen within it
+
+
 def git_commit(root: Path) -> str:
     """HEAD's short hash, '+ local changes' when the tree differs from it."""
     try:
@@ -137,7 +140,7 @@ def run_campaign(spec: CampaignSpec, store: ResultStore, root: Path, work_dir: P
                                            retry_exceptions=True)
         pending = {task.remote(spec, run, root, work_dir): run for run in todo}
         while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
+            ready, _ = ray.wait(list(pending), num_returns=1, timeout=WAIT_S)
             for ref in ready:
                 run = pending.pop(ref)
                 try:
