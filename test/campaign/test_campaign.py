@@ -124,22 +124,34 @@ def _rows(db) -> list[str]:
         return []
 
 
+def _smoke_command(out) -> tuple[list[str], dict]:
+    cmd = [sys.executable, str(REPO / "scripts" / "run_campaign.py"), str(SMOKE), "--out", str(out),
+           "--num-cpus", "2"]
+    return cmd, dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+
+
+def _start_smoke(out, stderr=subprocess.STDOUT):
+    """The smoke campaign in a session of its own (so its Ray instance can be killed with it)."""
+    cmd, env = _smoke_command(out)
+    return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=stderr, text=True,
+                            start_new_session=True), out / "results.sqlite"
+
+
+def _wait_for_rows(proc, db, n: int, timeout: float = 300.0) -> None:
+    """Until the store holds n runs; fails if the campaign ended first."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and proc.poll() is None and len(_rows(db)) < n:
+        time.sleep(0.2)
+    assert proc.poll() is None, "the campaign ended before it could be stopped"
+
+
 @pytest.mark.slow
 def test_a_campaign_killed_with_kill9_resumes_running_only_what_is_missing(tmp_path):
     out = tmp_path / "camp"
-    cmd = [sys.executable, str(REPO / "scripts" / "run_campaign.py"), str(SMOKE), "--out", str(out),
-           "--num-cpus", "2"]
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    first = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                             start_new_session=True)
-    db = out / "results.sqlite"
+    cmd, env = _smoke_command(out)
+    first, db = _start_smoke(out)
     try:
-        deadline = time.monotonic() + 300
-        while time.monotonic() < deadline and first.poll() is None:
-            if db.exists() and len(_rows(db)) >= 3:
-                break
-            time.sleep(0.2)
-        assert first.poll() is None, "the campaign ended before it could be killed"
+        _wait_for_rows(first, db, 3)
         os.kill(first.pid, signal.SIGKILL)
         first.wait(timeout=30)
     finally:
@@ -177,18 +189,9 @@ def test_a_campaign_killed_with_kill9_resumes_running_only_what_is_missing(tmp_p
 @pytest.mark.parametrize("target", ["group", "driver"])
 def test_ctrl_c_stops_a_campaign_promptly_and_keeps_what_it_stored(tmp_path, target):
     """SIGINT to the whole foreground group (Ctrl-C) or to the driver alone (kill -INT PID)."""
-    out = tmp_path / "camp"
-    cmd = [sys.executable, str(REPO / "scripts" / "run_campaign.py"), str(SMOKE), "--out", str(out),
-           "--num-cpus", "2"]
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
-    db = out / "results.sqlite"
+    proc, db = _start_smoke(tmp_path / "camp", stderr=subprocess.PIPE)
     try:
-        deadline = time.monotonic() + 300
-        while time.monotonic() < deadline and proc.poll() is None and not (db.exists() and _rows(db)):
-            time.sleep(0.2)
-        assert proc.poll() is None, "the campaign ended before it could be interrupted"
+        _wait_for_rows(proc, db, 1)
         (os.killpg if target == "group" else os.kill)(proc.pid, signal.SIGINT)
         _, err = proc.communicate(timeout=30)
     finally:
