@@ -2,23 +2,28 @@
 
 Lock-step (default): publishes /clock = t_k and /usv/odom at t_k, waits for the /usv/thrust_cmd
 stamped t_k, integrates one control period, publishes /usv/thrust_actual, /usv/disturbance and
-(with a /map) /usv/collision stamped t_k, then /clock = t_{k+1} and /usv/odom at t_{k+1}. Until the
+(with a /map) /usv/collision stamped t_k, then /clock = t_{k+1} and /usv/odom and /tf (map ->
+base_link, REP-105) at t_{k+1}. Until the
 first command it republishes the odometry every `odom_republish_period` wall seconds; afterwards a
 missing command within `command_timeout` wall seconds means zero thrust, a warning, and the next
 step. Real-time: a wall timer steps every control_period / rate_factor s with the latest command.
 
 The plant is the clock source: its timers run on the steady (wall) clock, never on sim time.
+The hull is drawn by /usv/hull (visualization_msgs/Marker in base_link, latched, frame-locked:
+published once, it moves with /tf, so the step costs nothing for it).
 """
 from __future__ import annotations
 
 import dataclasses
 
 import rclpy
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import TransformStamped, WrenchStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
+from tf2_msgs.msg import TFMessage
+from visualization_msgs.msg import Marker
 
 from usv_common.callbacks import guarded
 from usv_common.fault_msgs import FaultInput
@@ -90,6 +95,11 @@ class PlantSimulatorNode(Node):
         self._dist_pub = self.create_publisher(WrenchStamped, "/usv/disturbance", RELIABLE)
         self._collision_pub = self.create_publisher(CollisionStatus, "/usv/collision", RELIABLE)
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK)
+        self._tf_pub = self.create_publisher(TFMessage, "/tf", RELIABLE)
+        self._tf = TransformStamped()  # reused every step: only the stamp and the pose change
+        self._tf.header.frame_id, self._tf.child_frame_id = MAP_FRAME, BASE_FRAME
+        self._tf_msg = TFMessage(transforms=[self._tf])
+        self._hull_pub = self.create_publisher(Marker, "/usv/hull", LATCHED)
         self.create_subscription(ThrusterCommand, "/usv/thrust_cmd",
                                  self._guarded(self._on_command), RELIABLE)
         self.create_subscription(FaultStatus, "/usv/fault", self._guarded(
@@ -115,6 +125,7 @@ class PlantSimulatorNode(Node):
             self.create_timer(self.control_period / self.rate_factor,
                               self._guarded(self._on_realtime_tick), clock=self._wall)
         self._publish_state()
+        self._hull_pub.publish(hull_marker(self.plant.vessel.hull.radius, self.plant.time_ns))
         self.get_logger().info(
             f"{self.timing} plant: control_period {self.control_period} s, RK4 at "
             f"{self.plant.substeps_for(self.control_period) / self.control_period:g} Hz, disturbance "
@@ -252,7 +263,7 @@ class PlantSimulatorNode(Node):
                                           f"{r.collision.clearance:.2f} m)")
 
     def _publish_state(self) -> None:
-        """/clock = now, then /usv/odom at now; (re)arms the lock-step command timeout."""
+        """/clock = now, then /usv/odom and /tf at now; (re)arms the lock-step command timeout."""
         stamp = ns_to_time(self.plant.time_ns)
         self._clock_pub.publish(ClockMsg(clock=stamp))
         x, y, psi, u, v, r = (float(s) for s in self.plant.state)
@@ -264,8 +275,25 @@ class PlantSimulatorNode(Node):
         odom.twist.twist.linear.x, odom.twist.twist.linear.y = u, v
         odom.twist.twist.angular.z = r
         self._odom_pub.publish(odom)
+        tf = self._tf
+        tf.header.stamp = stamp
+        tf.transform.translation.x, tf.transform.translation.y = x, y
+        tf.transform.rotation = odom.pose.pose.orientation
+        self._tf_pub.publish(self._tf_msg)
         if self._timeout_timer is not None and self._got_command and not self.finished:
             self._timeout_timer.reset()
+
+
+def hull_marker(radius: float, stamp_ns: int) -> Marker:
+    """The hull to scale in base_link: a translucent disc of the collision radius (what the
+    planner and the collision check use), frame-locked so it follows /tf."""
+    m = Marker(ns="hull", id=0, type=Marker.CYLINDER, action=Marker.ADD, frame_locked=True)
+    m.header.frame_id, m.header.stamp = BASE_FRAME, ns_to_time(stamp_ns)
+    m.pose.orientation.w = 1.0
+    m.scale.x = m.scale.y = 2.0 * float(radius)
+    m.scale.z = 0.5  # m, drawn height
+    m.color.r, m.color.g, m.color.b, m.color.a = 1.0, 0.55, 0.0, 0.8
+    return m
 
 
 def main(args=None):
