@@ -26,6 +26,7 @@ NODES = {
     "fault_injector": "usv_sim_pkg.fault_injector_node",
     "recorder": "usv_sim_pkg.recorder_node",
     "bag_player": "usv_sim_pkg.bag_player_node",
+    "foxglove_bridge": "usv_sim_pkg.foxglove_bridge_node",
 }
 BEGIN, END = "<!-- parameters -->", "<!-- /parameters -->"
 

@@ -3,7 +3,7 @@
 <package format="3">
   <name>usv_sim_pkg</name>
   <version>0.1.0</version>
-  <description>Plant simulator, fault injector, MCAP recorder and bag player.</description>
+  <description>Plant simulator, fault injector, MCAP recorder, bag player and Foxglove bridge.</description>
   <maintainer email="maintainers@usv-stack.org">USV stack maintainers</maintainer>
   <license>Apache-2.0</license>
 

@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer='USV stack maintainers',
     maintainer_email='maintainers@usv-stack.org',
-    description='Plant simulator, fault injector, MCAP recorder and bag player.',
+    description='Plant simulator, fault injector, MCAP recorder, bag player and Foxglove bridge.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
@@ -22,6 +22,7 @@ setup(
             'fault_injector = usv_sim_pkg.fault_injector_node:main',
             'recorder = usv_sim_pkg.recorder_node:main',
             'bag_player = usv_sim_pkg.bag_player_node:main',
+            'foxglove_bridge = usv_sim_pkg.foxglove_bridge_node:main',
         ],
     },
 )

@@ -10,7 +10,8 @@ from std_msgs.msg import String
 from conftest import spin_until
 from usv_common.qos import LATCHED, RELIABLE
 from usv_core.recording.reader import BagReader
-from usv_sim_pkg.recorder_node import RecorderNode, subscription_qos
+from usv_common.topics import subscription_qos
+from usv_sim_pkg.recorder_node import RecorderNode
 
 BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 

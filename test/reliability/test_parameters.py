@@ -37,7 +37,7 @@ NODE_MODULES = {
     "map_loader": "usv_planner_pkg.map_loader_node", "planner": "usv_planner_pkg.planner_node",
     "controller": "usv_control_pkg.controller_node", "plant_simulator": "usv_sim_pkg.plant_simulator_node",
     "fault_injector": "usv_sim_pkg.fault_injector_node", "recorder": "usv_sim_pkg.recorder_node",
-    "bag_player": "usv_sim_pkg.bag_player_node",
+    "bag_player": "usv_sim_pkg.bag_player_node", "foxglove_bridge": "usv_sim_pkg.foxglove_bridge_node",
 }
 #: The planner's parameters, until its node declares them from its config classes.
 PLANNER = {
@@ -92,9 +92,10 @@ SEMANTIC = {
     ("recorder", "topics"): ([""], "topics"),
     ("bag_player", "bag"): ("", "'bag' is required"),
     ("bag_player", "topics"): (["/not-in-the-bag"], "/not-in-the-bag"),
+    ("foxglove_bridge", "topics"): ([""], "topics"),
 }
 #: Nodes that refuse a run-time change of use_sim_time (their clock must not switch mid-run).
-CLOCK_FIXED = {"recorder", "controller"}
+CLOCK_FIXED = {"recorder", "controller", "foxglove_bridge"}
 ROS_DECLARED = {"use_sim_time", "start_type_description_service"}
 
 
@@ -129,15 +130,17 @@ def build(node: str, ctx, files, overrides: dict):
     from usv_planner_pkg.planner_node import PlannerNode
     from usv_sim_pkg.bag_player_node import BagPlayerNode
     from usv_sim_pkg.fault_injector_node import FaultInjectorNode
+    from usv_sim_pkg.foxglove_bridge_node import FoxgloveBridgeNode
     from usv_sim_pkg.plant_simulator_node import PlantSimulatorNode
     from usv_sim_pkg.recorder_node import RecorderNode
     files["n"][0] += 1
     base = {"map_loader": {"map_url": "", "publish_inflated": False},
             "recorder": {"output": str(files["root"] / f"rec{files['n'][0]}")},
-            "bag_player": {"bag": str(files["bag"])}}.get(node, {})
+            "bag_player": {"bag": str(files["bag"])},
+            "foxglove_bridge": {"port": 0}}.get(node, {})  # any free port: tests run side by side
     classes = {"map_loader": MapLoaderNode, "planner": PlannerNode, "controller": ControllerNode,
                "plant_simulator": PlantSimulatorNode, "fault_injector": FaultInjectorNode,
-               "recorder": RecorderNode, "bag_player": BagPlayerNode}
+               "recorder": RecorderNode, "bag_player": BagPlayerNode, "foxglove_bridge": FoxgloveBridgeNode}
     params = []
     for name, value in {**base, **overrides}.items():
         if isinstance(value, list) and not value:
@@ -150,7 +153,7 @@ def build(node: str, ctx, files, overrides: dict):
 
 def destroy(node):
     shutdown = getattr(node, "on_shutdown", None)
-    if callable(shutdown) and type(node).__name__ == "RecorderNode":
+    if callable(shutdown) and type(node).__name__ in ("RecorderNode", "FoxgloveBridgeNode"):
         shutdown()
     node.destroy_node()
 

@@ -22,11 +22,11 @@ from usv_common.callbacks import guarded
 from usv_common.node_main import run_node
 from usv_common.params import declare_config
 from usv_common.qos import CLOCK, recorded_qos
+from usv_common.topics import message_class
 from usv_core.errors import ConfigError
 from usv_core.params import param
 from usv_core.recording.errors import RecordingError
 from usv_core.recording.reader import BagReader
-from usv_sim_pkg.recorder_node import message_class
 
 NAME = "bag_player"
 CLOCK_TOPIC = "/clock"

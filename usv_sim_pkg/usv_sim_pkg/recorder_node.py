@@ -13,40 +13,22 @@ from __future__ import annotations
 import dataclasses
 import datetime
 import functools
-import importlib
 import os
 from pathlib import Path
 
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import NameValidationException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.validate_full_topic_name import validate_full_topic_name
 
 from usv_common.callbacks import guarded
 from usv_common.node_main import run_node
 from usv_common.params import declare_config, refuse_run_time_changes
 from usv_common.qos import bag_qos
-from usv_core.errors import ConfigError, UsvError
+from usv_common.topics import check_topic_names, is_hidden, message_class, subscription_qos
+from usv_core.errors import UsvError
 from usv_core.params import param
 from usv_core.recording.writer import COMPRESSION, MAX_FLUSH_PERIOD, BagWriter
 
 NAME = "recorder"
-
-
-def message_class(type_name: str):
-    """The Python class of 'pkg/msg/Type' (ImportError / AttributeError if not installed)."""
-    pkg, sub, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.{sub}"), name)
-
-
-def subscription_qos(offered: list[QoSProfile], depth: int) -> QoSProfile:
-    """A subscription QoS that matches every offered profile (rosbag2's adaptation rule)."""
-    reliable = bool(offered) and all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
-    latched = bool(offered) and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                      reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
 
 def default_output() -> Path:
@@ -82,12 +64,7 @@ class RecorderNode(Node):
         super().__init__(NAME, **kwargs)
         s = declare_config(self, RecorderSettings)
         self.selected = set(s.topics)
-        for topic in sorted(self.selected):  # a name that can never match would record nothing
-            try:
-                validate_full_topic_name(topic)
-            except NameValidationException as exc:
-                raise ConfigError(f"parameter 'topics': {topic!r} is not a topic name: "
-                                  f"{str(exc).splitlines()[0]}") from None
+        check_topic_names(self.selected)
         self.depth = s.queue_depth
         refuse_run_time_changes(self, ["use_sim_time"], "the bag's log times would switch clocks "
                                 "mid-recording")
@@ -120,8 +97,8 @@ class RecorderNode(Node):
                 continue
             if self.selected and topic not in self.selected:
                 continue
-            if any(part.startswith("_") for part in topic.split("/")):
-                continue  # hidden topics
+            if is_hidden(topic):
+                continue
             self._try_subscribe(topic, types)
 
     def _skip(self, topic: str, reason: str) -> None:
