@@ -2,6 +2,7 @@
 """Ask the planner for a path: one /plan_path call (usv_interfaces/srv/PlanPath), a thin client.
 
     python scripts/plan_request.py --params config/s5.yaml [--planner NAME] [--seed N] [--out plan.yaml]
+                                   [--sim-time]
 
 The request comes from the `plan_request` section of a scenario parameter file (ROS 2 format,
 `plan_request: ros__parameters: {...}`; no node has that name):
@@ -15,6 +16,7 @@ The planner publishes the result latched on /usv/reference_path (so the recorder
 bag); this script prints a one-line summary and, with --out, writes it as YAML (error code and
 name, length, cost, planning time, iterations, TPBVP calls, seed, poses, planned duration).
 A planner without the map yet (NO_MAP) or busy (BUSY) is asked again until the timeout.
+--sim-time: the client node runs with use_sim_time (the graph's time base in a run with a plant).
 Exit code: 0 on success, 1 when the planner refuses or fails (its error code and message are
 printed), 2 for a bad parameter file or argument.
 """
@@ -94,18 +96,19 @@ def build_request(req: dict):
     return r
 
 
-def call(req: dict) -> tuple[object, float]:
+def call(req: dict, sim_time: bool = False) -> tuple[object, float]:
     """Call /plan_path until it answers other than NO_MAP / BUSY or the timeout; (response, wall s)."""
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
+    from rclpy.parameter import Parameter
     from usv_interfaces.srv import PlanPath
 
     names = code_names()
     ctx = Context()
     rclpy.init(context=ctx)
-    node = Node("plan_request", context=ctx)
+    node = Node("plan_request", context=ctx, parameter_overrides=[Parameter("use_sim_time", value=sim_time)])
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(node)
     t0 = time.monotonic()
@@ -154,6 +157,7 @@ def main(argv=None) -> int:
     ap.add_argument("--planner", help="override the file's planner")
     ap.add_argument("--seed", type=int, help="override the file's seed")
     ap.add_argument("--out", type=Path, help="write the result summary here (YAML)")
+    ap.add_argument("--sim-time", action="store_true", help="run the client with use_sim_time")
     args = ap.parse_args(argv)
     req = load_request(args.params, args.section)
     if args.planner is not None:
@@ -163,7 +167,7 @@ def main(argv=None) -> int:
             return _usage_error(f"--seed must be >= 0, got {args.seed}")
         req["seed"] = args.seed
     try:
-        response, wall = call(req)
+        response, wall = call(req, args.sim_time)
     except TimeoutError as exc:
         print(f"plan_request.py: {exc}", file=sys.stderr)
         return 1

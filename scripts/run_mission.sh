@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The main job: the S5 mission end to end for both controllers, then the report.
 #
-#   scripts/run_mission.sh [--duration S] [--out DIR] [--controllers "traditional rbf_ftc"]
+#   scripts/run_mission.sh [--duration S] [--out DIR] [--controllers "traditional rbf_ftc"] [--live]
 #
 # 1. Sets up if needed (scripts/setup.sh: venv, ROS 2 Jazzy wheels, colcon build; quick when done).
 # 2. For each controller (default: traditional, then rbf_ftc) runs scripts/run_scenario.sh s5:
@@ -9,6 +9,8 @@
 #    seed, hence the same path, in both runs) -> plant_simulator + controller + fault_injector
 #    (lambda = 0.5 on the left thruster part-way, config/s5.yaml), the recorder recording it all.
 #    --duration S cuts the tracking to S s of sim time (default: the whole planned path).
+#    --live: each run also starts foxglove_bridge; open Foxglove on the printed URL
+#    (ws://127.0.0.1:8765) with config/foxglove/usv.json to watch it.
 # 3. scripts/report.py on both runs: figures, metrics.json, summary.md.
 # Output: runs/s5-<controller>-<YYYYmmdd-HHMMSS>/ (bag/, logs/, params.yaml, plan.yaml, run.yaml)
 # and runs/s5-report-<YYYYmmdd-HHMMSS>/; with --out DIR: DIR/s5-<controller>/ and DIR/report/.
@@ -18,13 +20,14 @@ set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 
-DURATION="" OUT="" CONTROLLERS="traditional rbf_ftc"
+DURATION="" OUT="" CONTROLLERS="traditional rbf_ftc" LIVE=()
 while [ $# -gt 0 ]; do
   case $1 in
     --duration) DURATION=${2:?--duration needs seconds}; shift 2;;
     --out) OUT=${2:?--out needs a directory}; shift 2;;
     --controllers) CONTROLLERS=${2:?--controllers needs a list}; shift 2;;
-    -h|--help) sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; exit 0;;
+    --live) LIVE=(--live); shift;;
+    -h|--help) sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; exit 0;;
     *) echo "run_mission.sh: unknown argument '$1' (see --help)" >&2; exit 2;;
   esac
 done
@@ -69,7 +72,7 @@ trap 'on_signal 143' TERM
 RUNS=()
 for c in $CONTROLLERS; do
   dir=$(run_dir "$c")
-  args=(s5 "$c" --out "$dir" --no-metrics)
+  args=(s5 "$c" --out "$dir" --no-metrics "${LIVE[@]}")
   [ -z "$DURATION" ] || args+=(--duration "$DURATION")
   echo "run_mission.sh: S5 with the $c controller -> $dir"
   "$ROOT/scripts/run_scenario.sh" "${args[@]}" &

@@ -2,6 +2,7 @@
 # Run one scenario through the node graph and record it:
 #
 #   scripts/run_scenario.sh <scenario> <controller> [--duration S] [--out DIR] [--no-metrics]
+#                           [--live] [--live-port P]
 #
 #   <scenario>    a parameter file config/<scenario>.yaml (s2, s3, s4, s5, ...), or the path of one
 #                 (<dir>/<name>.yaml: the scenario is called <name>): one section per
@@ -13,6 +14,8 @@
 #   --duration S  sim seconds (default: the scenario's `duration`; 0 there = from the plan: path
 #                 length / cruise speed + `duration_margin`); the plant's max_sim_time
 #   --out DIR     run directory (default runs/<scenario>-<controller>-<YYYYmmdd-HHMMSS>/)
+#   --live        also start foxglove_bridge (ws://127.0.0.1:8765; --live-port P: another port)
+#                 and print the URL to open in Foxglove with config/foxglove/usv.json
 #
 # Processes, each started with `ros2 run` and torn down on exit, Ctrl-C or any failure:
 #   recorder (bag in DIR/bag); map_loader and planner when the file has sections for them, then
@@ -21,22 +24,26 @@
 #   plant_simulator (lock-step, exits at max_sim_time), controller. Logs in DIR/logs/, the
 #   parameter file and a manifest in DIR.
 # At the end, scripts/scenario_metrics.py prints the tracking metrics of the bag.
+# Time base: in a tracking scenario every node but the plant (the clock source) runs with
+# use_sim_time:=true, so every stamp and the bag's log times are sim time.
 # ROS_DOMAIN_ID: the caller's, else a free one from domain_coordinator (held during the run);
 # discovery stays on this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST).
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 
-usage() { sed -n '2,20p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit "${1:-2}"; }
+usage() { sed -n '2,30p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit "${1:-2}"; }
 [ $# -ge 2 ] || usage 2
 SCENARIO=$1 CONTROLLER=$2
 shift 2
-DURATION="" OUT="" METRICS=1
+DURATION="" OUT="" METRICS=1 LIVE=0 LIVE_PORT=8765
 while [ $# -gt 0 ]; do
   case $1 in
     --duration) DURATION=${2:?--duration needs a value}; shift 2;;
     --out) OUT=${2:?--out needs a directory}; shift 2;;
     --no-metrics) METRICS=0; shift;;
+    --live) LIVE=1; shift;;
+    --live-port) LIVE=1; LIVE_PORT=${2:?--live-port needs a port}; shift 2;;
     -h|--help) usage 0;;
     *) echo "run_scenario.sh: unknown argument '$1'" >&2; usage 2;;
   esac
@@ -74,6 +81,8 @@ elif [ "$PLANNING" = 1 ]; then
 else
   echo "run_scenario.sh: $CONFIG has neither a plant_simulator nor a plan_request section" >&2; exit 2
 fi
+[[ $LIVE_PORT =~ ^[0-9]+$ ]] && [ "$LIVE_PORT" -le 65535 ] || {
+  echo "run_scenario.sh: --live-port must be a TCP port number (0-65535), got '$LIVE_PORT'" >&2; exit 2; }
 DURATION=${DURATION:-$DEFAULT_DURATION}
 # as a float (ROS refuses an integer for a double parameter); 0 = from the plan (planning scenarios)
 DURATION=$(python -c "import sys; d = float(sys.argv[1]); assert d > 0 or (d == 0 and sys.argv[2] == '1'); print(d)" \
@@ -88,10 +97,15 @@ GRAPH_PROG=run_scenario.sh
 source "$ROOT/scripts/lib/graph.sh"
 graph_setup "$RUN"
 cp "$CONFIG" "$RUN/params.yaml"
+# One time base: with a plant, every other node takes the plant's /clock.
+SIM_TIME=()
+[ "$TRACKING" = 1 ] && SIM_TIME=(-p use_sim_time:=true)
 start() {  # start <name> <package> <executable> [ros args...]: ros2 run with the scenario's parameters
   local name=$1 pkg=$2 exe=$3
   shift 3
-  graph_start "$name" "$pkg" "$exe" --ros-args --params-file "$RUN/params.yaml" "$@"
+  local clock=("${SIM_TIME[@]}")
+  [ "$exe" = plant_simulator ] && clock=()  # the clock source
+  graph_start "$name" "$pkg" "$exe" --ros-args --params-file "$RUN/params.yaml" "${clock[@]}" "$@"
 }
 
 GIT=$(git -C "$ROOT" rev-parse --short HEAD 2>/dev/null || echo unknown)
@@ -114,12 +128,19 @@ fi
 
 start recorder usv_sim_pkg recorder -p "output:=$RUN/bag"
 graph_wait_log recorder "recording all topics|recording \[" 60
+if [ "$LIVE" = 1 ]; then
+  start foxglove_bridge usv_sim_pkg foxglove_bridge -p "port:=$LIVE_PORT"
+  graph_wait_log foxglove_bridge "Foxglove WebSocket server on" 60
+  URL=$(sed -n 's/.*Foxglove WebSocket server on \(ws:[^ ]*\).*/\1/p' "$RUN/logs/foxglove_bridge.log" | head -1)
+  echo "run_scenario.sh: live view: open Foxglove on $URL with the layout $ROOT/config/foxglove/usv.json"
+  echo "  (Foxglove web app: https://app.foxglove.dev/~/view?ds=foxglove-websocket&ds.url=$URL)"
+fi
 if has_node map_loader; then start map_loader usv_planner_pkg map_loader; graph_wait_log map_loader "/map: " 120; fi
 if has_node planner; then start planner usv_planner_pkg planner; fi
 if [ "$PLANNING" = 1 ]; then
   graph_wait_log planner "/map: " 120           # the planner has converted the chart
   PLAN_ARGS=(--params "$RUN/params.yaml" --out "$RUN/plan.yaml")
-  [ "$TRACKING" = 1 ] || PLAN_ARGS+=(--planner "$CONTROLLER")
+  if [ "$TRACKING" = 1 ]; then PLAN_ARGS+=(--sim-time); else PLAN_ARGS+=(--planner "$CONTROLLER"); fi
   graph_start_cmd plan_request python "$ROOT/scripts/plan_request.py" "${PLAN_ARGS[@]}"
   graph_wait_exit plan_request 600
   cat "$RUN/logs/plan_request.log"
@@ -172,9 +193,9 @@ graph_wait_log controller "controller \\(" 60
 
 # Lock-step runs much faster than real time; a wall-clock cap guards against a hung graph.
 LIMIT=$(python -c "import sys; print(int(120 + 2 * float(sys.argv[1])))" "$DURATION")
-T0=$SECONDS
+T0=$(date +%s.%N)
 graph_wait_exit plant "$LIMIT"     # fails if the plant exits non-zero, another process dies, or the cap passes
-WALL=$((SECONDS - T0))
+WALL=$(python -c "import sys; print(f'{float(sys.argv[2]) - float(sys.argv[1]):.2f}')" "$T0" "$(date +%s.%N)")
 
 # Stop the others (reverse order) so the recorder closes the bag last.
 graph_stop || graph_fail "a process failed when the graph was stopped"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import subprocess
 import time
 from pathlib import Path
 from typing import Callable
@@ -68,3 +69,19 @@ def spin_until(executor, predicate: Callable[[], bool], timeout: float = 10.0,
             return True
         executor.spin_once(timeout_sec=step)
     return predicate()
+
+
+#: Tracking per controller in the shared short mission (the full S5 tracks ~2200 s).
+MISSION_DURATION = 40
+
+
+@pytest.fixture(scope="session")
+def s5_mission(tmp_path_factory):
+    """scripts/run_mission.sh --duration 40 once per session, on a domain of its own: the mission
+    directory and the finished process. Tests read its bags; none may change them."""
+    out_dir = tmp_path_factory.mktemp("s5_mission") / "mission"
+    with free_domain() as did:
+        env = dict(os.environ, ROS_DOMAIN_ID=str(did), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+        proc = subprocess.run([str(REPO / "scripts" / "run_mission.sh"), "--duration", str(MISSION_DURATION),
+                               "--out", str(out_dir)], env=env, capture_output=True, text=True, timeout=280)
+    return out_dir, proc

@@ -14,16 +14,14 @@ import numpy as np
 import pytest
 import yaml
 
-from conftest import REPO
+from conftest import MISSION_DURATION, REPO
 from usv_core.recording.reader import BagReader
 
 
 @pytest.mark.slow
-def test_mission_plans_tracks_with_both_controllers_records_and_reports(ros_env, tmp_path):
+def test_mission_plans_tracks_with_both_controllers_records_and_reports(s5_mission):
     """The whole chain with 40 s of tracking per controller (the full mission tracks ~2200 s)."""
-    out_dir = tmp_path / "mission"
-    out = subprocess.run([str(REPO / "scripts" / "run_mission.sh"), "--duration", "40", "--out", str(out_dir)],
-                         env=ros_env, capture_output=True, text=True, timeout=280)
+    out_dir, out = s5_mission
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     paths = {}
     for controller in ("traditional", "rbf_ftc"):
@@ -36,12 +34,12 @@ def test_mission_plans_tracks_with_both_controllers_records_and_reports(ros_env,
             path = [m for _, _, m in bag.decoded(["/usv/reference_path"])]
             odom = [m for _, _, m in bag.decoded(["/usv/odom"])]
         for t in ("/map", "/usv/odom", "/usv/thrust_cmd", "/usv/thrust_actual", "/usv/collision",
-                  "/controller/status", "/usv/fault", "/planner/tree", "/clock"):
+                  "/controller/status", "/usv/fault", "/planner/tree", "/clock", "/tf", "/usv/hull"):
             assert topics[t].message_count >= 1, (controller, t)
-        assert topics["/usv/collision"].message_count >= 400  # 40 s at 10 Hz, checked against the chart
+        assert topics["/usv/collision"].message_count >= 10 * MISSION_DURATION  # at 10 Hz, checked against the chart
         paths[controller] = np.array([(p.pose.position.x, p.pose.position.y) for p in path[-1].poses])
         first, last = odom[0].pose.pose.position, odom[-1].header.stamp
-        assert (first.x, first.y) == (250.0, 150.0) and last.sec == 40 and last.nanosec == 0
+        assert (first.x, first.y) == (250.0, 150.0) and last.sec == MISSION_DURATION and last.nanosec == 0
     assert np.array_equal(paths["traditional"], paths["rbf_ftc"])  # same seed: the same plan
     report = out_dir / "report"
     assert f"report: {report / 'summary.md'}" in out.stdout
