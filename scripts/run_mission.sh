@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The main job: the S5 mission end to end for both controllers, then the report.
 #
-#   scripts/run_mission.sh [--duration S] [--out DIR] [--controllers "traditional rbf_ftc"] [--live]
+#   scripts/run_mission.sh [--duration S] [--out DIR] [--controllers "traditional rbf_ftc"]
+#                          [--live] [--live-port P]
 #
 # 1. Sets up if needed (scripts/setup.sh: venv, ROS 2 Jazzy wheels, colcon build; quick when done).
 # 2. For each controller (default: traditional, then rbf_ftc) runs scripts/run_scenario.sh s5:
@@ -10,7 +11,8 @@
 #    (lambda = 0.5 on the left thruster part-way, config/s5.yaml), the recorder recording it all.
 #    --duration S cuts the tracking to S s of sim time (default: the whole planned path).
 #    --live: each run also starts foxglove_bridge; open Foxglove on the printed URL
-#    (ws://127.0.0.1:8765) with config/foxglove/usv.json to watch it.
+#    (ws://127.0.0.1:8765; --live-port P: another port, 0 = any free one) with
+#    config/foxglove/usv.json to watch it.
 # 3. scripts/report.py on both runs: figures, metrics.json, summary.md.
 # Output: runs/s5-<controller>-<YYYYmmdd-HHMMSS>/ (bag/, logs/, params.yaml, plan.yaml, run.yaml)
 # and runs/s5-report-<YYYYmmdd-HHMMSS>/; with --out DIR: DIR/s5-<controller>/ and DIR/report/.
@@ -27,7 +29,8 @@ while [ $# -gt 0 ]; do
     --out) OUT=${2:?--out needs a directory}; shift 2;;
     --controllers) CONTROLLERS=${2:?--controllers needs a list}; shift 2;;
     --live) LIVE=(--live); shift;;
-    -h|--help) sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; exit 0;;
+    --live-port) LIVE=(--live-port "${2:?--live-port needs a port}"); shift 2;;
+    -h|--help) sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; exit 0;;
     *) echo "run_mission.sh: unknown argument '$1' (see --help)" >&2; exit 2;;
   esac
 done

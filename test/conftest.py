@@ -77,11 +77,12 @@ MISSION_DURATION = 40
 
 @pytest.fixture(scope="session")
 def s5_mission(tmp_path_factory):
-    """scripts/run_mission.sh --duration 40 once per session, on a domain of its own: the mission
-    directory and the finished process. Tests read its bags; none may change them."""
+    """scripts/run_mission.sh --duration 40 --live-port 0 once per session, on a domain of its
+    own (the live view on any free port): the mission directory and the finished process. Tests
+    read its bags; none may change them."""
     out_dir = tmp_path_factory.mktemp("s5_mission") / "mission"
     with free_domain() as did:
         env = dict(os.environ, ROS_DOMAIN_ID=str(did), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
         proc = subprocess.run([str(REPO / "scripts" / "run_mission.sh"), "--duration", str(MISSION_DURATION),
-                               "--out", str(out_dir)], env=env, capture_output=True, text=True, timeout=280)
+                               "--out", str(out_dir), "--live-port", "0"], env=env, capture_output=True, text=True, timeout=280)
     return out_dir, proc

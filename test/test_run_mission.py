@@ -28,6 +28,8 @@ def test_mission_plans_tracks_with_both_controllers_records_and_reports(s5_missi
         run = out_dir / f"s5-{controller}"
         assert f"bag:    {run / 'bag'}" in out.stdout
         assert yaml.safe_load((run / "run.yaml").read_text())["controller"] == controller
+        bridge = (run / "logs" / "foxglove_bridge.log").read_text()  # --live: the bridge ran beside
+        assert "Foxglove WebSocket server on ws://127.0.0.1:" in bridge and "forwarding /tf " in bridge
         assert yaml.safe_load((run / "plan.yaml").read_text())["error_name"] == "SUCCESS"
         with BagReader(run / "bag") as bag:
             topics = bag.topics()
@@ -41,6 +43,7 @@ def test_mission_plans_tracks_with_both_controllers_records_and_reports(s5_missi
         first, last = odom[0].pose.pose.position, odom[-1].header.stamp
         assert (first.x, first.y) == (250.0, 150.0) and last.sec == MISSION_DURATION and last.nanosec == 0
     assert np.array_equal(paths["traditional"], paths["rbf_ftc"])  # same seed: the same plan
+    assert out.stdout.count("live view: open Foxglove on ws://127.0.0.1:") == 2
     report = out_dir / "report"
     assert f"report: {report / 'summary.md'}" in out.stdout
     m = {r["label"]: r for r in json.loads((report / "metrics.json").read_text())["runs"]}

@@ -2,7 +2,7 @@
 // @foxglove/rosmsg, @foxglove/rosmsg2-serialization), as the Foxglove app uses them.
 //
 //   node ws_client.mjs URL [--subscribe /a,/b] [--also /c] [--count N] [--clients K] [--vanish]
-//                          [--timeout S]
+//                          [--timeout S] [--summary]
 //
 // Each of K clients connects, waits for the channels named by --subscribe, subscribes, decodes
 // every message with the channel's ros2msg schema and stops after N messages per topic (or the
@@ -10,7 +10,9 @@
 // its TCP connection without a close handshake after its first message, and is not counted.
 // Prints one JSON line per client: {"client", "channels": [{topic, schemaName, encoding}],
 // "messages": {topic: [{logTime, message}]}, "errors": [...]}; exit 0 when every counted client
-// got N messages on every topic, 1 otherwise.
+// got N messages on every topic, 1 otherwise. --summary: messages are decoded and counted, not
+// kept ("counts": {topic: n} instead of "messages"); the client runs until the timeout or the
+// server goes, and exits 0 unless a message failed to decode.
 import wsProtocol from "@foxglove/ws-protocol";
 import { parse } from "@foxglove/rosmsg";
 import { MessageReader } from "@foxglove/rosmsg2-serialization";
@@ -22,7 +24,8 @@ const { FoxgloveClient } = wsProtocol;
 const SUBPROTOCOL = "foxglove.sdk.v1";
 
 function parseArgs(argv) {
-  const args = { url: argv[0], subscribe: [], also: [], count: 1, clients: 1, vanish: false, timeout: 20 };
+  const args = { url: argv[0], subscribe: [], also: [], count: 1, clients: 1, vanish: false, timeout: 20,
+    summary: false };
   for (let i = 1; i < argv.length; i++) {
     const a = argv[i];
     if (a === "--subscribe") args.subscribe = argv[++i].split(",").filter(Boolean);
@@ -31,6 +34,7 @@ function parseArgs(argv) {
     else if (a === "--clients") args.clients = Number(argv[++i]);
     else if (a === "--timeout") args.timeout = Number(argv[++i]);
     else if (a === "--vanish") args.vanish = true;
+    else if (a === "--summary") args.summary = true;
     else throw new Error(`unknown argument ${a}`);
   }
   if (!args.url) throw new Error("usage: node ws_client.mjs URL [options]");
@@ -47,7 +51,7 @@ function toJson(value) {
 
 function runClient(index, args, vanish) {
   return new Promise((resolve) => {
-    const result = { client: index, channels: [], messages: {}, errors: [] };
+    const result = { client: index, channels: [], messages: {}, counts: {}, errors: [] };
     const ws = new WebSocket(args.url, [SUBPROTOCOL]);
     const client = new FoxgloveClient({ ws });
     const byId = new Map(); // channel id -> {topic, reader}
@@ -61,7 +65,7 @@ function runClient(index, args, vanish) {
       resolve(result);
     };
     const timer = setTimeout(() => {
-      result.errors.push(`timeout after ${args.timeout} s`);
+      if (!args.summary) result.errors.push(`timeout after ${args.timeout} s`);
       finish();
     }, args.timeout * 1000);
     const wanted = (topic) => args.subscribe.includes(topic) || args.also.includes(topic);
@@ -96,6 +100,15 @@ function runClient(index, args, vanish) {
         resolve(result);
         return;
       }
+      if (args.summary) {
+        try {
+          channel.reader.readMessage(data);
+          result.counts[channel.topic] = (result.counts[channel.topic] ?? 0) + 1;
+        } catch (err) {
+          result.errors.push(`${channel.topic}: cannot decode: ${err}`);
+        }
+        return;
+      }
       const list = (result.messages[channel.topic] ??= []);
       if (list.length >= args.count) return;
       try {
@@ -114,7 +127,8 @@ if (args.vanish) await runClient(-1, args, true);
 results.push(...(await Promise.all([...Array(args.clients).keys()].map((i) => runClient(i, args, false)))));
 const text = results.map((r) => toJson(r) + "\n").join("");
 const ok = results.every(
-  (r) => r.errors.length === 0 && args.subscribe.every((t) => (r.messages[t]?.length ?? 0) >= args.count),
+  (r) => r.errors.length === 0 &&
+    (args.summary || args.subscribe.every((t) => (r.messages[t]?.length ?? 0) >= args.count)),
 );
 // exit once the (asynchronous) pipe has taken all of it
 process.stdout.write(text, () => process.exit(ok ? 0 : 1));

@@ -1,0 +1,91 @@
+#!/usr/bin/env python3
+"""Benchmark: the graph's real-time factor with the live view and without it.
+
+Alternates, in one invocation, `scripts/run_scenario.sh SCENARIO CONTROLLER --duration D` runs
+  live   with --live-port 0 and a Foxglove client watching everything the layout
+         config/foxglove/usv.json shows (test/foxglove/js/ws_client.mjs --summary: Foxglove's
+         ws-protocol client, every message decoded), connected before the tracking starts;
+  plain  the same run without the bridge;
+and reads each run's tracking wall time (run.yaml wall_seconds): real-time factor = D / wall.
+Prints every pair, and min / median / max of the live / plain ratio.
+
+    source scripts/env.sh && python scripts/benchmark_live.py [--pairs 4] [--duration 300]
+        [--scenario s5] [--controller rbf_ftc] [--out DIR]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+
+def layout_topics() -> list[str]:
+    doc = json.loads((ROOT / "config" / "foxglove" / "usv.json").read_text())
+    topics = {"/tf"}
+    for panel, config in doc["configById"].items():
+        topics |= set(config.get("topics", {}))
+        topics |= {p["value"].split(".")[0] for p in config.get("paths", [])}
+        if "topicToRender" in config:
+            topics.add(config["topicToRender"])
+    return sorted(topics)
+
+
+def run(args, out: Path, live: bool) -> tuple[float, dict]:
+    cmd = [str(ROOT / "scripts" / "run_scenario.sh"), args.scenario, args.controller, "--duration",
+           str(args.duration), "--out", str(out), "--no-metrics"] + (["--live-port", "0"] if live else [])
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    client, counts, lines = None, {}, []
+    for line in proc.stdout:
+        lines.append(line)
+        m = re.search(r"live view: open Foxglove on (ws://\S+)", line)
+        if m:  # the bridge is up; the plant has not started yet
+            client = subprocess.Popen(["node", str(ROOT / "test" / "foxglove" / "js" / "ws_client.mjs"), m.group(1),
+                                       "--subscribe", ",".join(layout_topics()), "--summary", "--timeout", "3600"],
+                                      stdout=subprocess.PIPE, text=True)
+    if proc.wait() != 0:
+        raise SystemExit("".join(lines[-30:]) + f"\nbenchmark_live.py: {' '.join(cmd)} failed")
+    if client is not None:
+        stdout, _ = client.communicate(timeout=60)
+        counts = json.loads(stdout.splitlines()[0])["counts"] if stdout.strip() else {}
+    wall = float(yaml.safe_load((out / "run.yaml").read_text())["wall_seconds"])
+    return args.duration / wall, counts
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--pairs", type=int, default=4)
+    ap.add_argument("--duration", type=float, default=300.0, help="sim seconds of tracking per run")
+    ap.add_argument("--scenario", default="s5")
+    ap.add_argument("--controller", default="rbf_ftc")
+    ap.add_argument("--out", type=Path, help="keep the runs here (default: a temporary directory)")
+    args = ap.parse_args()
+    base = args.out or Path(tempfile.mkdtemp(prefix="benchmark_live-"))
+    print(f"live-view benchmark: {args.scenario} {args.controller}, {args.duration:g} s sim per run, "
+          f"{args.pairs} pairs (live, plain), load {os.getloadavg()[0]:.2f}; runs in {base}", flush=True)
+    ratios = []
+    for i in range(args.pairs):
+        rtf_live, counts = run(args, base / f"live-{i}", True)
+        rtf_plain, _ = run(args, base / f"plain-{i}", False)
+        ratios.append(rtf_live / rtf_plain)
+        print(f"  pair {i + 1}: live {rtf_live:6.2f}x  plain {rtf_plain:6.2f}x  ratio {ratios[-1]:.3f}  "
+              f"(client got {sum(counts.values())} messages on {len(counts)} topics; load "
+              f"{os.getloadavg()[0]:.2f})", flush=True)
+    print(f"  real-time factor live / plain: min {min(ratios):.3f}  median {statistics.median(ratios):.3f}  "
+          f"max {max(ratios):.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
