@@ -29,7 +29,7 @@ def test_mission_plans_tracks_with_both_controllers_records_and_reports(s5_missi
         assert f"bag:    {run / 'bag'}" in out.stdout
         assert yaml.safe_load((run / "run.yaml").read_text())["controller"] == controller
         bridge = (run / "logs" / "foxglove_bridge.log").read_text()  # --live: the bridge ran beside
-        assert "Foxglove WebSocket server on ws://127.0.0.1:" in bridge and "forwarding /tf " in bridge
+        assert "Foxglove WebSocket server on ws://127.0.0.1:" in bridge and "advertising /tf " in bridge
         assert yaml.safe_load((run / "plan.yaml").read_text())["error_name"] == "SUCCESS"
         with BagReader(run / "bag") as bag:
             topics = bag.topics()

@@ -76,8 +76,11 @@ class Graph:
         self._spinning = True
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
-        wait_for(self.logs["bridge"], "forwarding /tf ")
-        wait_for(self.logs["bridge"], f"forwarding {QUIET} ")
+        wait_for(self.logs["bridge"], "advertising /tf ")
+        wait_for(self.logs["bridge"], f"advertising {QUIET} ")
+        deadline = time.monotonic() + 30  # this listener hears the plant before any client connects
+        while not (self.odom and self.tf) and time.monotonic() < deadline:
+            time.sleep(0.05)
 
     def _start(self, name, exe, *args):
         self.procs[name] = subprocess.Popen(["ros2", "run", "usv_sim_pkg", exe, "--ros-args", *args],
@@ -198,3 +201,21 @@ def test_a_port_in_use_is_refused_with_a_clear_error(ros_context):
         with pytest.raises(ConfigError, match=f"cannot serve on 127.0.0.1:{port}"):
             FoxgloveBridgeNode(context=ros_context, parameter_overrides=[
                 Parameter("port", value=port)])
+
+
+def test_streams_are_subscribed_only_while_a_client_watches(graph):
+    def bridge_subscribers(topic):
+        return graph.node.count_subscribers(topic)  # this process does not subscribe to it
+
+    def settle(topic, want, timeout=10.0):
+        deadline = time.monotonic() + timeout
+        while bridge_subscribers(topic) != want and time.monotonic() < deadline:
+            time.sleep(0.1)
+        return bridge_subscribers(topic)
+
+    assert settle("/usv/disturbance", 0) == 0 and settle("/usv/hull", 1) == 1  # latched: always
+    code, clients, stderr = run_js("ws_client.mjs", graph.url, "--subscribe", "/usv/disturbance",
+                                   "--count", "10", timeout=30)
+    assert code == 0, ([c['errors'] for c in clients], stderr)
+    assert len(clients[0]["messages"]["/usv/disturbance"]) == 10
+    assert settle("/usv/disturbance", 0) == 0  # the client left: so did the subscription

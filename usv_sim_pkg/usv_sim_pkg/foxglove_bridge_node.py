@@ -2,15 +2,18 @@
 
 Every `discovery_period` s (steady clock) the graph is polled, as the recorder does; each new
 topic with a publisher becomes a Foxglove channel with its `ros2msg` schema (the definition text
-the recorder writes into the bag, usv_core.recording.typedefs) and a raw (CDR) subscription whose
-bytes are forwarded as received. Message times are the node clock's: run it with use_sim_time
-(the scenario scripts do) and the messages, the server time it announces on every /clock
+the recorder writes into the bag, usv_core.recording.typedefs). Messages go out as the raw (CDR)
+bytes the subscription received. Message times are the node clock's: run it with use_sim_time
+(the scenario scripts do) and the messages, the server time it announces 10 times a wall second
 (Foxglove's Time capability) and the stamps in them share the sim time base.
 
-QoS: latched topics (every publisher transient-local) are subscribed reliable + transient-local
-and their last message is kept and sent to each client that subscribes later; streams are
-subscribed best-effort, so a slow viewer loses samples rather than slowing the publishers.
-A client that falls `send_buffer` messages behind loses the oldest (foxglove-sdk's backlog).
+Subscriptions: a latched topic (every publisher transient-local) is subscribed at once, reliable
++ transient-local, and its last message is kept and sent to each client that subscribes later.
+A stream is subscribed (best-effort: a slow viewer loses samples rather than slowing the
+publishers) only while a client subscribes to its channel, so an idle bridge, or one whose
+viewer shows a few topics, costs the graph only those. The server calls back on its own thread;
+the subscriptions change on the node's (a guard condition). A client that falls `send_buffer`
+messages behind loses the oldest (foxglove-sdk's backlog).
 
 The server binds 127.0.0.1 unless `host` says otherwise; any other address logs a warning
 naming the interfaces that then accept connections.
@@ -28,13 +31,10 @@ from foxglove.websocket import Capability, ServerListener
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rosgraph_msgs.msg import Clock as ClockMsg
 
 from usv_common.callbacks import guarded
-from usv_common.geometry import time_to_ns
 from usv_common.node_main import run_node
 from usv_common.params import declare_config, refuse_run_time_changes
-from usv_common.qos import CLOCK
 from usv_common.topics import check_topic_names, is_hidden, message_class, subscription_qos
 from usv_core.errors import ConfigError, UsvError
 from usv_core.params import param
@@ -42,6 +42,22 @@ from usv_core.recording.typedefs import MessageDefinitions
 
 NAME = "foxglove_bridge"
 STREAM_DEPTH = 10  # messages a stream subscription queues
+TIME_PERIOD = 0.1  # s (wall) between announcements of the server time
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
+                        reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
+
+
+@dataclasses.dataclass
+class Forwarded:
+    """One advertised topic: its channel and, while someone watches it (always, if latched), its
+    subscription."""
+
+    type_name: str
+    msg_type: type
+    qos: QoSProfile
+    latched: bool
+    channel: foxglove.Channel
+    subscription: object = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,26 +102,28 @@ class FoxgloveBridgeNode(Node):
         warning = exposure_warning(s.host)
         self.definitions = MessageDefinitions()
         self._foxglove = foxglove.Context()  # not `context`: that is the rclpy Context
-        self.channels: dict[str, foxglove.Channel] = {}
-        self.subscribed: dict[str, str] = {}  # topic -> type
+        self.topics: dict[str, Forwarded] = {}
         self.forwarded = 0
         self._skipped: set[str] = set()
+        self._lock = threading.Lock()  # guards the two below (the server's thread writes them)
         self._latched: dict[str, tuple[bytes, int]] = {}  # topic -> (last message, log time ns)
-        self._lock = threading.Lock()
+        self._watchers: dict[str, set[int]] = {}          # topic -> ids of the subscribed clients
+        self._watchers_changed = self.create_guard_condition(self._guarded(self._on_watchers_changed))
         sim_time = self.get_parameter("use_sim_time").value
         try:
             self.server = foxglove.start_server(
-                name="usv", host=s.host, port=s.port, context=self._foxglove, server_listener=_LatchedReplay(self),
+                name="usv", host=s.host, port=s.port, context=self._foxglove, server_listener=_Listener(self),
                 capabilities=[Capability.Time] if sim_time else [], supported_encodings=["cdr"],
                 message_backlog_size=s.send_buffer)
         except Exception as exc:  # noqa: BLE001 - foxglove raises its own error types
             raise ConfigError(f"cannot serve on {s.host}:{s.port}: {exc}") from None
         if warning:
             self.get_logger().warning(warning)
-        if sim_time:
-            self.create_subscription(ClockMsg, "/clock", self._guarded(self._on_clock), CLOCK)
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(s.discovery_period, self._guarded(self._on_discover), clock=wall)
+        if sim_time:
+            self._announced = -1
+            self.create_timer(TIME_PERIOD, self._guarded(self._on_time_tick), clock=wall)
         self.url = f"ws://{s.host if ':' not in s.host else f'[{s.host}]'}:{self.server.port}"
         self.get_logger().info(f"Foxglove WebSocket server on {self.url} "
                                f"({'sim' if sim_time else 'wall'} time; forwarding "
@@ -118,7 +136,7 @@ class FoxgloveBridgeNode(Node):
     # --- discovery ---------------------------------------------------------------------------------
     def _on_discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
-            if topic in self.subscribed or topic in self._skipped or is_hidden(topic):
+            if topic in self.topics or topic in self._skipped or is_hidden(topic):
                 continue
             if self.selected and topic not in self.selected:
                 continue
@@ -143,23 +161,50 @@ class FoxgloveBridgeNode(Node):
             self._skip(topic, f"type {type_name}: {exc}")
             return
         latched = subscription_qos(offered, 1).durability == DurabilityPolicy.TRANSIENT_LOCAL
-        qos = subscription_qos(offered, 1) if latched else QoSProfile(
-            history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH, reliability=ReliabilityPolicy.BEST_EFFORT,
-            durability=DurabilityPolicy.VOLATILE)
         schema = foxglove.Schema(name=type_name, encoding=definition.encoding, data=definition.text.encode())
         channel = foxglove.Channel(topic, schema=schema, message_encoding="cdr", context=self._foxglove,
                                    metadata={"topic_type_hash": definition.rihs01})
-        self.channels[topic] = channel
-        callback = functools.partial(self._on_latched if latched else self._on_message, topic, channel)
-        self.create_subscription(msg_type, topic, self._guarded(callback), qos, raw=True)
-        self.subscribed[topic] = type_name
-        self.get_logger().info(f"forwarding {topic} [{type_name}]{' (latched)' if latched else ''}")
+        f = self.topics[topic] = Forwarded(type_name, msg_type, subscription_qos(offered, 1) if latched
+                                           else STREAM_QOS, latched, channel)
+        if latched:
+            self._subscribe(topic, f)
+        else:
+            self._on_watchers_changed()  # a client may have asked for it already
+        self.get_logger().info(f"advertising {topic} [{type_name}]{' (latched)' if latched else ''}")
+
+    # --- subscriptions: latched always, streams while watched -------------------------------------
+    def _subscribe(self, topic: str, f: Forwarded) -> None:
+        callback = functools.partial(self._on_latched if f.latched else self._on_message, topic, f.channel)
+        f.subscription = self.create_subscription(f.msg_type, topic, self._guarded(callback), f.qos, raw=True)
+
+    def _on_watchers_changed(self) -> None:
+        with self._lock:
+            watched = {topic for topic, clients in self._watchers.items() if clients}
+        for topic, f in self.topics.items():
+            if f.latched:
+                continue
+            if topic in watched and f.subscription is None:
+                self._subscribe(topic, f)
+                self.get_logger().debug(f"subscribed to {topic}")
+            elif topic not in watched and f.subscription is not None:
+                self.destroy_subscription(f.subscription)
+                f.subscription = None
+                self.get_logger().debug(f"unsubscribed from {topic}")
+
+    def watch(self, client_id: int, topic: str, watching: bool) -> None:
+        """A client (un)subscribed (the server's thread): note it, let the node's thread follow."""
+        with self._lock:
+            clients = self._watchers.setdefault(topic, set())
+            if watching:
+                clients.add(client_id)
+            else:
+                clients.discard(client_id)
+        self._watchers_changed.trigger()
 
     # --- data ----------------------------------------------------------------------------------------
     def _on_message(self, topic: str, channel: foxglove.Channel, data: bytes) -> None:
-        if channel.has_sinks():
-            channel.log(data, log_time=self.get_clock().now().nanoseconds)
-            self.forwarded += 1
+        channel.log(data, log_time=self.get_clock().now().nanoseconds)
+        self.forwarded += 1
 
     def _on_latched(self, topic: str, channel: foxglove.Channel, data: bytes) -> None:
         now = self.get_clock().now().nanoseconds
@@ -168,32 +213,42 @@ class FoxgloveBridgeNode(Node):
         channel.log(data, log_time=now)
         self.forwarded += 1
 
-    def _on_clock(self, msg: ClockMsg) -> None:
-        self.server.broadcast_time(time_to_ns(msg.clock))
+    def _on_time_tick(self) -> None:
+        now = self.get_clock().now().nanoseconds
+        if now != self._announced:
+            self.server.broadcast_time(now)
+            self._announced = now
 
     def replay_latched(self, client_id: int, topic: str) -> None:
         """Send a new subscriber of a latched topic its last message (as a ROS subscriber gets it)."""
         with self._lock:
             last = self._latched.get(topic)
         if last is not None:
-            self.channels[topic].log(last[0], log_time=last[1], sink_id=client_id)
+            self.topics[topic].channel.log(last[0], log_time=last[1], sink_id=client_id)
 
     def on_shutdown(self) -> None:
         """Called by run_node on SIGINT / SIGTERM: close the server (clients see it go)."""
         self.server.stop()
 
 
-class _LatchedReplay(ServerListener):
-    """The server's callbacks (on its own thread): a subscription replays a latched topic."""
+class _Listener(ServerListener):
+    """The server's callbacks (on its own thread): who watches what; latched replays."""
 
     def __init__(self, bridge: FoxgloveBridgeNode):
         self._bridge = bridge
 
     def on_subscribe(self, client, channel) -> None:
         try:
+            self._bridge.watch(client.id, channel.topic, True)
             self._bridge.replay_latched(client.id, channel.topic)
         except Exception as exc:  # noqa: BLE001 - never let an error reach the server thread
-            self._bridge.get_logger().error(f"replaying {channel.topic}: {type(exc).__name__}: {exc}")
+            self._bridge.get_logger().error(f"subscription to {channel.topic}: {type(exc).__name__}: {exc}")
+
+    def on_unsubscribe(self, client, channel) -> None:
+        try:
+            self._bridge.watch(client.id, channel.topic, False)
+        except Exception as exc:  # noqa: BLE001 - as above
+            self._bridge.get_logger().error(f"unsubscription from {channel.topic}: {type(exc).__name__}: {exc}")
 
 
 def main(args=None):
