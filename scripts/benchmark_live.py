@@ -42,11 +42,12 @@ def layout_topics() -> list[str]:
     return sorted(topics)
 
 
-def run(args, out: Path, live: bool) -> tuple[float, dict]:
+def run(args, out: Path, live: bool) -> dict:
+    """One run: its real-time factor and, live, what the client received and both sides' cpu s."""
     cmd = [str(ROOT / "scripts" / "run_scenario.sh"), args.scenario, args.controller, "--duration",
            str(args.duration), "--out", str(out), "--no-metrics"] + (["--live-port", "0"] if live else [])
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    client, counts, lines = None, {}, []
+    client, lines = None, []
     for line in proc.stdout:
         lines.append(line)
         m = re.search(r"live view: open Foxglove on (ws://\S+)", line)
@@ -56,11 +57,16 @@ def run(args, out: Path, live: bool) -> tuple[float, dict]:
                                       stdout=subprocess.PIPE, text=True)
     if proc.wait() != 0:
         raise SystemExit("".join(lines[-30:]) + f"\nbenchmark_live.py: {' '.join(cmd)} failed")
+    wall = float(yaml.safe_load((out / "run.yaml").read_text())["wall_seconds"])
+    result = {"rtf": args.duration / wall, "wall": wall}
     if client is not None:
         stdout, _ = client.communicate(timeout=60)
-        counts = json.loads(stdout.splitlines()[0])["counts"] if stdout.strip() else {}
-    wall = float(yaml.safe_load((out / "run.yaml").read_text())["wall_seconds"])
-    return args.duration / wall, counts
+        summary = json.loads(stdout.splitlines()[0]) if stdout.strip() else {}
+        bridge = re.search(r"forwarding (\d+) messages \(([\d.]+) s cpu\)",
+                           (out / "logs" / "foxglove_bridge.log").read_text())
+        result.update(messages=sum(summary.get("counts", {}).values()), topics=len(summary.get("counts", {})),
+                      client_cpu=summary.get("cpuSeconds", 0.0), bridge_cpu=float(bridge.group(2)) if bridge else None)
+    return result
 
 
 def main() -> int:
@@ -76,11 +82,12 @@ def main() -> int:
           f"{args.pairs} pairs (live, plain), load {os.getloadavg()[0]:.2f}; runs in {base}", flush=True)
     ratios = []
     for i in range(args.pairs):
-        rtf_live, counts = run(args, base / f"live-{i}", True)
-        rtf_plain, _ = run(args, base / f"plain-{i}", False)
-        ratios.append(rtf_live / rtf_plain)
-        print(f"  pair {i + 1}: live {rtf_live:6.2f}x  plain {rtf_plain:6.2f}x  ratio {ratios[-1]:.3f}  "
-              f"(client got {sum(counts.values())} messages on {len(counts)} topics; load "
+        live = run(args, base / f"live-{i}", True)
+        plain = run(args, base / f"plain-{i}", False)
+        ratios.append(live["rtf"] / plain["rtf"])
+        print(f"  pair {i + 1}: live {live['rtf']:6.2f}x  plain {plain['rtf']:6.2f}x  ratio {ratios[-1]:.3f}  "
+              f"(client: {live['messages']} messages on {live['topics']} topics, {live['client_cpu']:.1f} s cpu; "
+              f"bridge {live['bridge_cpu']} s cpu; tracking {live['wall']:.1f} s wall; load "
               f"{os.getloadavg()[0]:.2f})", flush=True)
     print(f"  real-time factor live / plain: min {min(ratios):.3f}  median {statistics.median(ratios):.3f}  "
           f"max {max(ratios):.3f}")

@@ -113,6 +113,8 @@ def layout_references() -> tuple[set[str], list[tuple[str, str]]]:
             for p in config["paths"]:
                 topic, _, rest = p["value"].partition(".")
                 paths.append((topic, "." + rest))
+                if p.get("timestampMethod") == "headerStamp":  # plotted over the message's own stamp
+                    paths.append((topic, ".header.stamp.sec"))
         else:
             raise AssertionError(f"{panel_id}: no check for this panel kind")
     return topics | {t for t, _ in paths}, paths
@@ -168,3 +170,5 @@ def test_every_topic_and_message_path_of_the_layout_is_in_the_s5_bag(s5_mission)
         definitions.get(type_name)  # registers it and its dependencies in the type store
         kind = leaf_type(definitions.typestore, type_name, path)
         assert kind in ("float64", "float32", "uint8", "int32", "bool", "string"), (topic, path, kind)
+        if path.startswith(".header."):
+            assert dict(definitions.typestore.fielddefs[type_name][1])["header"][1] == "std_msgs/msg/Header"

@@ -11,8 +11,14 @@ Subscriptions: a latched topic (every publisher transient-local) is subscribed a
 + transient-local, and its last message is kept and sent to each client that subscribes later.
 A stream is subscribed (best-effort: a slow viewer loses samples rather than slowing the
 publishers) only while a client subscribes to its channel, so an idle bridge, or one whose
-viewer shows a few topics, costs the graph only those. The server calls back on its own thread;
-the subscriptions change on the node's (a guard condition). A client that falls `send_buffer`
+viewer shows a few topics, costs the graph only those. Streams are not spun one callback per
+message (rclpy's executor costs some hundred microseconds a callback): their subscriptions
+belong to a second node that no executor waits on, and a `DRAIN_PERIOD` wall timer takes what
+has arrived, so a stream message costs a take and a send. Their message times are the node
+clock at the drain, so live they step by DRAIN_PERIOD of wall time (0.2 s of sim time at 20x
+real time); the header stamps are exact. The node spins on rclpy's EventsExecutor (C++), which
+keeps the timers and the sim clock's /clock subscription cheap. The server calls back on its
+own thread; the node's thread follows the (un)subscriptions every WATCH_PERIOD. A client that falls `send_buffer`
 messages behind loses the oldest (foxglove-sdk's backlog).
 
 The server binds 127.0.0.1 unless `host` says otherwise; any other address logs a warning
@@ -23,6 +29,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import ipaddress
+import resource
 import socket
 import threading
 
@@ -41,7 +48,9 @@ from usv_core.params import param
 from usv_core.recording.typedefs import MessageDefinitions
 
 NAME = "foxglove_bridge"
-STREAM_DEPTH = 10  # messages a stream subscription queues
+STREAM_DEPTH = 100  # messages a stream subscription holds between drains
+DRAIN_PERIOD = 0.01  # s (wall) between takes of the watched streams
+WATCH_PERIOD = 0.05  # s (wall) between checks for (un)subscribed clients
 TIME_PERIOD = 0.1  # s (wall) between announcements of the server time
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
                         reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
@@ -108,7 +117,7 @@ class FoxgloveBridgeNode(Node):
         self._lock = threading.Lock()  # guards the two below (the server's thread writes them)
         self._latched: dict[str, tuple[bytes, int]] = {}  # topic -> (last message, log time ns)
         self._watchers: dict[str, set[int]] = {}          # topic -> ids of the subscribed clients
-        self._watchers_changed = self.create_guard_condition(self._guarded(self._on_watchers_changed))
+        self._watchers_dirty = False
         sim_time = self.get_parameter("use_sim_time").value
         try:
             self.server = foxglove.start_server(
@@ -121,6 +130,9 @@ class FoxgloveBridgeNode(Node):
             self.get_logger().warning(warning)
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(s.discovery_period, self._guarded(self._on_discover), clock=wall)
+        self._streams = Node(f"{NAME}_streams", context=self.context, start_parameter_services=False)
+        self._drain = self.create_timer(DRAIN_PERIOD, self._guarded(self._on_drain), clock=wall, autostart=False)
+        self.create_timer(WATCH_PERIOD, self._guarded(self._on_watch_tick), clock=wall)
         if sim_time:
             self._announced = -1
             self.create_timer(TIME_PERIOD, self._guarded(self._on_time_tick), clock=wall)
@@ -174,11 +186,20 @@ class FoxgloveBridgeNode(Node):
 
     # --- subscriptions: latched always, streams while watched -------------------------------------
     def _subscribe(self, topic: str, f: Forwarded) -> None:
-        callback = functools.partial(self._on_latched if f.latched else self._on_message, topic, f.channel)
-        f.subscription = self.create_subscription(f.msg_type, topic, self._guarded(callback), f.qos, raw=True)
+        if f.latched:
+            f.subscription = self.create_subscription(
+                f.msg_type, topic, self._guarded(functools.partial(self._on_latched, topic, f.channel)),
+                f.qos, raw=True)
+        else:  # taken by _on_drain, never called back
+            f.subscription = self._streams.create_subscription(f.msg_type, topic, _never_called, f.qos, raw=True)
+
+    def _on_watch_tick(self) -> None:
+        if self._watchers_dirty:
+            self._on_watchers_changed()
 
     def _on_watchers_changed(self) -> None:
         with self._lock:
+            self._watchers_dirty = False
             watched = {topic for topic, clients in self._watchers.items() if clients}
         for topic, f in self.topics.items():
             if f.latched:
@@ -187,9 +208,14 @@ class FoxgloveBridgeNode(Node):
                 self._subscribe(topic, f)
                 self.get_logger().debug(f"subscribed to {topic}")
             elif topic not in watched and f.subscription is not None:
-                self.destroy_subscription(f.subscription)
+                self._streams.destroy_subscription(f.subscription)
                 f.subscription = None
                 self.get_logger().debug(f"unsubscribed from {topic}")
+        if any(f.subscription is not None for f in self.topics.values() if not f.latched):
+            if self._drain.is_canceled():
+                self._drain.reset()
+        else:
+            self._drain.cancel()
 
     def watch(self, client_id: int, topic: str, watching: bool) -> None:
         """A client (un)subscribed (the server's thread): note it, let the node's thread follow."""
@@ -199,12 +225,21 @@ class FoxgloveBridgeNode(Node):
                 clients.add(client_id)
             else:
                 clients.discard(client_id)
-        self._watchers_changed.trigger()
+            self._watchers_dirty = True
 
     # --- data ----------------------------------------------------------------------------------------
-    def _on_message(self, topic: str, channel: foxglove.Channel, data: bytes) -> None:
-        channel.log(data, log_time=self.get_clock().now().nanoseconds)
-        self.forwarded += 1
+    def _on_drain(self) -> None:
+        now = self.get_clock().now().nanoseconds
+        for f in self.topics.values():
+            if f.latched or f.subscription is None:
+                continue
+            for _ in range(STREAM_DEPTH):
+                with f.subscription.handle:
+                    taken = f.subscription.handle.take_message(f.msg_type, True)
+                if taken is None:
+                    break
+                f.channel.log(taken[0], log_time=now)
+                self.forwarded += 1
 
     def _on_latched(self, topic: str, channel: foxglove.Channel, data: bytes) -> None:
         now = self.get_clock().now().nanoseconds
@@ -226,9 +261,21 @@ class FoxgloveBridgeNode(Node):
         if last is not None:
             self.topics[topic].channel.log(last[0], log_time=last[1], sink_id=client_id)
 
+    def destroy_node(self) -> None:
+        if hasattr(self, "_streams"):
+            self._streams.destroy_node()
+        super().destroy_node()
+
     def on_shutdown(self) -> None:
         """Called by run_node on SIGINT / SIGTERM: close the server (clients see it go)."""
         self.server.stop()
+        usage = resource.getrusage(resource.RUSAGE_SELF)
+        self.get_logger().info(f"stopped after forwarding {self.forwarded} messages "
+                               f"({usage.ru_utime + usage.ru_stime:.1f} s cpu)")
+
+
+def _never_called(_data) -> None:
+    """The stream subscriptions' callback: their node is never spun (see _on_drain)."""
 
 
 class _Listener(ServerListener):
@@ -252,7 +299,8 @@ class _Listener(ServerListener):
 
 
 def main(args=None):
-    return run_node(lambda: FoxgloveBridgeNode(), NAME, args)
+    from rclpy.experimental.events_executor import EventsExecutor
+    return run_node(lambda: FoxgloveBridgeNode(), NAME, args, executor_factory=EventsExecutor)
 
 
 if __name__ == "__main__":

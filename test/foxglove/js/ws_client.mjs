@@ -125,6 +125,8 @@ const args = parseArgs(process.argv.slice(2));
 const results = [];
 if (args.vanish) await runClient(-1, args, true);
 results.push(...(await Promise.all([...Array(args.clients).keys()].map((i) => runClient(i, args, false)))));
+const cpu = process.cpuUsage();
+for (const r of results) r.cpuSeconds = (cpu.user + cpu.system) / 1e6; // the whole process's
 const text = results.map((r) => toJson(r) + "\n").join("");
 const ok = results.every(
   (r) => r.errors.length === 0 &&
