@@ -23,6 +23,7 @@ EXECUTABLES = [
     ("usv_sim_pkg", "fault_injector"),
     ("usv_sim_pkg", "recorder"),
     ("usv_sim_pkg", "bag_player"),
+    ("usv_sim_pkg", "foxglove_bridge"),
 ]
 
 
@@ -35,6 +36,8 @@ def _extra_args(exe: str, tmp_path) -> list[str]:
             w.add_topic("/x", "std_msgs/msg/String", [qos_dict()])
             w.write("/x", 1, b"\x00\x01\x00\x00\x02\x00\x00\x00a\x00")
         return ["-p", f"bag:={src}", "-p", "loop:=true", "-p", "rate:=0.01"]
+    if exe == "foxglove_bridge":
+        return ["-p", "port:=0"]  # any free port: tests run side by side
     return []
 
 
