@@ -42,7 +42,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from usv_common.callbacks import guarded
 from usv_common.node_main import run_node
 from usv_common.params import declare_config, refuse_run_time_changes
-from usv_common.topics import check_topic_names, is_hidden, message_class, subscription_qos
+from usv_common.topics import TopicDiscovery, check_topic_names, message_class, subscription_qos
 from usv_core.errors import ConfigError, UsvError
 from usv_core.params import param
 from usv_core.recording.typedefs import MessageDefinitions
@@ -113,7 +113,7 @@ class FoxgloveBridgeNode(Node):
         self._foxglove = foxglove.Context()  # not `context`: that is the rclpy Context
         self.topics: dict[str, Forwarded] = {}
         self.forwarded = 0
-        self._skipped: set[str] = set()
+        self.discovery = TopicDiscovery(self, self.selected, "forwarding", self.topics)
         self._lock = threading.Lock()  # guards the two below (the server's thread writes them)
         self._latched: dict[str, tuple[bytes, int]] = {}  # topic -> (last message, log time ns)
         self._watchers: dict[str, set[int]] = {}          # topic -> ids of the subscribed clients
@@ -147,30 +147,15 @@ class FoxgloveBridgeNode(Node):
 
     # --- discovery ---------------------------------------------------------------------------------
     def _on_discover(self) -> None:
-        for topic, types in self.get_topic_names_and_types():
-            if topic in self.topics or topic in self._skipped or is_hidden(topic):
-                continue
-            if self.selected and topic not in self.selected:
-                continue
-            self._try_advertise(topic, types)
+        for topic, type_name, offered in self.discovery.new_topics():
+            self._advertise(topic, type_name, offered)
 
-    def _skip(self, topic: str, reason: str) -> None:
-        self._skipped.add(topic)
-        self.get_logger().warning(f"not forwarding {topic}: {reason}")
-
-    def _try_advertise(self, topic: str, types: list[str]) -> None:
-        if len(types) != 1:
-            self._skip(topic, f"it has {len(types)} types {types}")
-            return
-        type_name = types[0]
-        offered = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
-        if not offered:
-            return  # subscribers only so far: try again when a publisher appears
+    def _advertise(self, topic: str, type_name: str, offered: list[QoSProfile]) -> None:
         try:
             msg_type = message_class(type_name)
             definition = self.definitions.get(type_name)
         except (ImportError, AttributeError, ValueError, UsvError) as exc:
-            self._skip(topic, f"type {type_name}: {exc}")
+            self.discovery.skip(topic, f"type {type_name}: {exc}")
             return
         latched = subscription_qos(offered, 1).durability == DurabilityPolicy.TRANSIENT_LOCAL
         schema = foxglove.Schema(name=type_name, encoding=definition.encoding, data=definition.text.encode())

@@ -18,12 +18,13 @@ from pathlib import Path
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 
 from usv_common.callbacks import guarded
 from usv_common.node_main import run_node
 from usv_common.params import declare_config, refuse_run_time_changes
 from usv_common.qos import bag_qos
-from usv_common.topics import check_topic_names, is_hidden, message_class, subscription_qos
+from usv_common.topics import TopicDiscovery, check_topic_names, message_class, subscription_qos
 from usv_core.errors import UsvError
 from usv_core.params import param
 from usv_core.recording.writer import COMPRESSION, MAX_FLUSH_PERIOD, BagWriter
@@ -69,7 +70,7 @@ class RecorderNode(Node):
         refuse_run_time_changes(self, ["use_sim_time"], "the bag's log times would switch clocks "
                                 "mid-recording")
         self.subscribed: dict[str, str] = {}  # topic -> type
-        self._skipped: set[str] = set()       # topics we cannot record (logged once)
+        self.discovery = TopicDiscovery(self, self.selected, "recording", self.subscribed)
         self.writer = BagWriter(s.output or default_output(), flush_period=s.flush_period,
                                 compression=s.compression)
         try:
@@ -92,36 +93,19 @@ class RecorderNode(Node):
 
     # --- discovery ---------------------------------------------------------------------------------
     def _on_discover(self) -> None:
-        for topic, types in self.get_topic_names_and_types():
-            if topic in self.subscribed or topic in self._skipped:
-                continue
-            if self.selected and topic not in self.selected:
-                continue
-            if is_hidden(topic):
-                continue
-            self._try_subscribe(topic, types)
+        for topic, type_name, offered in self.discovery.new_topics():
+            self._try_subscribe(topic, type_name, offered)
 
-    def _skip(self, topic: str, reason: str) -> None:
-        self._skipped.add(topic)
-        self.get_logger().warning(f"not recording {topic}: {reason}")
-
-    def _try_subscribe(self, topic: str, types: list[str]) -> None:
-        if len(types) != 1:
-            self._skip(topic, f"it has {len(types)} types {types}")
-            return
-        type_name = types[0]
-        offered = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
-        if not offered:
-            return  # subscribers only so far: try again when a publisher appears
+    def _try_subscribe(self, topic: str, type_name: str, offered: list[QoSProfile]) -> None:
         try:
             msg_type = message_class(type_name)
         except (ImportError, AttributeError, ValueError) as exc:
-            self._skip(topic, f"type {type_name} is not importable ({exc})")
+            self.discovery.skip(topic, f"type {type_name} is not importable ({exc})")
             return
         try:
             self.writer.add_topic(topic, type_name, [bag_qos(q) for q in offered])
         except UsvError as exc:
-            self._skip(topic, str(exc))
+            self.discovery.skip(topic, str(exc))
             return
         qos = subscription_qos(offered, self.depth)
         self.create_subscription(msg_type, topic, functools.partial(self._guarded(self._on_message), topic),
