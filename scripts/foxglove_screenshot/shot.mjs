@@ -15,8 +15,9 @@ page.on("pageerror", (e) => console.log("pageerror:", String(e).slice(0, 300)));
 await page.goto(url, { timeout: 180000 });
 await page.waitForTimeout(Number(waitS) * 1000);
 await page.mouse.click(24, 24); // fold the data-source sidebar the app opens with a bag
-const hint = page.getByRole("button", { name: /close/i });
-if (await hint.count()) await hint.first().click().catch(() => {});
+// and close the 3D panel's first-use hint ("Open settings to configure topics and layers.")
+const hint = page.locator('[role="tooltip"] button');
+if (await hint.count()) await hint.first().click({ timeout: 5000 }).catch(() => {});
 await page.waitForTimeout(3000);
 await page.screenshot({ path: out });
 await browser.close();
