@@ -17,7 +17,8 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-NODES = ("map_loader", "planner", "controller", "plant_simulator", "fault_injector", "recorder", "bag_player")
+NODES = ("map_loader", "planner", "controller", "plant_simulator", "fault_injector", "recorder", "bag_player",
+         "foxglove_bridge")
 KINDS = ("messages", "service requests", "parameters at start", "parameters at run time", "drills",
          "properties", "isolation")
 MODULE_NODE = {"test_matrix_map_loader": "map_loader", "test_matrix_planner": "planner",

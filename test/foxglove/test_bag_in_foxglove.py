@@ -71,10 +71,11 @@ def time_fields(msg, where=""):
 def test_one_time_base_no_wall_time_stamps(s5_mission):
     """Every stamp and every log time of the bag is sim time, the latched /map, /map_inflated,
     /usv/reference_path and /planner/tree included (published before the first /clock, they
-    carry 0: "before the run", which is when they were made). Two stamps ROS itself makes are
-    exempt, as in every ROS 2 installation: /rosout's Log.stamp (rcl stamps log records with the
-    system clock) and the /parameter_events event declaring use_sim_time (rclpy publishes it
-    before that very parameter switches the node's clock to sim time)."""
+    carry 0: "before the run", which is when they were made). The two topics ROS itself
+    publishes for every node carry no header and are exempt, as in every ROS 2 installation:
+    /rosout (rcl stamps log records with the system clock) and /parameter_events (rclpy stamps
+    them with the node clock, which is the system clock for the clock source, the plant, and for
+    every node while it declares use_sim_time)."""
     bag = bag_dir(s5_mission, "rbf_ftc")
     wall, seen = [], {}
     with BagReader(bag) as reader:
@@ -82,8 +83,7 @@ def test_one_time_base_no_wall_time_stamps(s5_mission):
             if not 0 <= log_ns < SIM_TIME_LIMIT_NS:
                 wall.append((topic, "log time", log_ns))
             for where, ns in time_fields(msg):
-                if where == ".stamp" and (topic == "/rosout" or (
-                        topic == "/parameter_events" and [p.name for p in msg.new_parameters] == ["use_sim_time"])):
+                if topic in ("/rosout", "/parameter_events") and where == ".stamp":
                     continue
                 seen.setdefault(topic, ns)
                 if not 0 <= ns < SIM_TIME_LIMIT_NS:
