@@ -13,6 +13,8 @@
 #    --live: each run also starts foxglove_bridge; open Foxglove on the printed URL
 #    (ws://127.0.0.1:8765; --live-port P: another port, 0 = any free one) with
 #    config/foxglove/usv.json to watch it.
+#    While a run goes: "controller i/n (name): sim t / T s, real-time factor, ETA" (in place on a
+#    terminal, plain lines otherwise).
 # 3. scripts/report.py on both runs: figures, metrics.json, summary.md.
 # Output: runs/s5-<controller>-<YYYYmmdd-HHMMSS>/ (bag/, logs/, params.yaml, plan.yaml, run.yaml)
 # and runs/s5-report-<YYYYmmdd-HHMMSS>/; with --out DIR: DIR/s5-<controller>/ and DIR/report/.
@@ -30,7 +32,7 @@ while [ $# -gt 0 ]; do
     --controllers) CONTROLLERS=${2:?--controllers needs a list}; shift 2;;
     --live) LIVE=(--live); shift;;
     --live-port) LIVE=(--live-port "${2:?--live-port needs a port}"); shift 2;;
-    -h|--help) sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; exit 0;;
+    -h|--help) sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'; exit 0;;
     *) echo "run_mission.sh: unknown argument '$1' (see --help)" >&2; exit 2;;
   esac
 done
@@ -73,12 +75,14 @@ trap 'on_signal 130' INT
 trap 'on_signal 143' TERM
 
 RUNS=()
+COUNT=$(wc -w <<<"$CONTROLLERS") INDEX=0
 for c in $CONTROLLERS; do
+  INDEX=$((INDEX + 1))
   dir=$(run_dir "$c")
   args=(s5 "$c" --out "$dir" --no-metrics "${LIVE[@]}")
   [ -z "$DURATION" ] || args+=(--duration "$DURATION")
-  echo "run_mission.sh: S5 with the $c controller -> $dir"
-  "$ROOT/scripts/run_scenario.sh" "${args[@]}" &
+  echo "run_mission.sh: controller $INDEX of $COUNT: S5 with the $c controller -> $dir"
+  USV_PROGRESS_LABEL="controller $INDEX/$COUNT ($c): " "$ROOT/scripts/run_scenario.sh" "${args[@]}" &
   CHILD=$!
   code=0; wait "$CHILD" || code=$?
   CHILD=""

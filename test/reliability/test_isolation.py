@@ -1,8 +1,9 @@
-"""Isolation (issue 7 §4): nothing leaves the host, no run hears another.
+"""Isolation: nothing leaves the host, no run hears another.
 
-* every script that starts ROS sets ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST itself, and either
-  holds a ROS_DOMAIN_ID of its own (domain_coordinator, when the caller gives none) or is a client
-  that joins its caller's graph (listed below with the caller that starts it);
+* every script that starts ROS sets ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST itself, selects the
+  loopback transport profile (sources scripts/env.sh, or calls usv_common.transport.select_profile),
+  and either holds a ROS_DOMAIN_ID of its own (domain_coordinator, when the caller gives none) or is
+  a client that joins its caller's graph (listed below with the caller that starts it);
 * every test builds its rclpy contexts on a domain of its own (`rclpy.init(context=...,
   domain_id=...)`), passes `context=` to every node, and `env=` (a fixture's domain) to every
   subprocess that starts ROS;
@@ -21,14 +22,15 @@ import yaml
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
-from conftest import REPO, spin_until
+from conftest import LOOPBACK_PROFILE, REPO, spin_until
+from usv_common import transport
 from usv_common.geometry import time_to_ns
 from usv_core.recording.reader import BagReader
 
 SCRIPTS = REPO / "scripts"
 TESTS = REPO / "test"
 #: Clients that join the graph of the script that starts them (they take its ROS_DOMAIN_ID).
-CLIENTS = {"plan_request.py": "run_scenario.sh"}
+CLIENTS = {"plan_request.py": "run_scenario.sh", "progress.py": "run_scenario.sh"}
 #: Scripts that start a graph: they hold a domain of their own when the caller gives none.
 GRAPH_OWNERS = ("run_scenario.sh", "graph.sh", "benchmark_plant.py", "benchmark_recorder.py")
 #: What starts ROS: Python importing rclpy; a shell script running `ros2 run`, the graph library
@@ -58,6 +60,12 @@ def test_isolation_every_ros_script_restricts_discovery_and_owns_or_joins_a_doma
         text = path.read_text()
         if not re.search(r"ROS_AUTOMATIC_DISCOVERY_RANGE\"?\]?\s*=\s*\"?LOCALHOST", text):
             problems.append(f"{path.name} starts ROS without setting ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST")
+        code = "\n".join(ln for ln in text.splitlines() if not ln.lstrip().startswith("#"))
+        selects = (re.search(r"^\s*transport\.select_profile\(\)", code, re.M) if path.suffix == ".py" else
+                   re.search(r"source \S*(env|graph)\.sh|graph_setup|run_scenario\.sh\" ", code))
+        if not selects:
+            problems.append(f"{path.name} starts ROS without selecting the transport profile "
+                            "(source scripts/env.sh or call usv_common.transport.select_profile())")
         if path.name in CLIENTS:
             caller = CLIENTS[path.name]
             if caller is not None and (path.name not in (SCRIPTS / caller).read_text() or caller not in GRAPH_OWNERS):
@@ -111,6 +119,8 @@ def test_isolation_every_test_uses_its_own_context_and_domain():
 def test_isolation_the_fixture_environment_is_local_and_on_its_domain(ros_env, domain_id):
     assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
     assert ros_env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST" and ros_env["ROS_DOMAIN_ID"] == str(domain_id)
+    for env in (os.environ, ros_env):        # what every test process and subprocess inherits
+        assert env[transport.PROFILE_ENV] == LOOPBACK_PROFILE and transport.exposure(env) is None
 
 
 # --- two scenario runs at once --------------------------------------------------------------------------------

@@ -8,7 +8,8 @@ parameters, nothing else.
   with that odometry's stamp (a republished odometry gets the same command again); realtime: a
   `control_rate` Hz timer on the node clock (sim time) uses the latest odometry.
 * Reference: `reference.source` = line (`reference.line_origin`, `reference.line_heading`) or path
-  (/usv/reference_path, latched).
+  (/usv/reference_path, latched; read from its raw bytes, at most usv_core.limits.MAX_PATH_POSES
+  poses - a longer one is refused before conversion: no reference, zero thrust).
 * Faults: /usv/fault (latched) -> the strategy (mode rbf_ftc only).
 * Publishes /usv/thrust_cmd, /controller/status (usv_interfaces/ControllerStatus) and
   /controller/prediction (nav_msgs/Path, the MPC's predicted horizon).
@@ -34,12 +35,14 @@ from usv_common.callbacks import guarded
 from usv_common.fault_msgs import FaultInput
 from usv_common.geometry import (MessageError, ns_to_time, time_to_ns, unit_quaternion_yaw,
                                  yaw_to_quaternion)
-from usv_common.node_main import run_node
+from usv_common.node_main import EVENTS_EXECUTOR, run_node
 from usv_common.params import declare_config, refuse_run_time_changes, vessel_config_param
+from usv_common.path_cdr import PathMessageError, path_points
 from usv_common.qos import LATCHED, RELIABLE
 from usv_core.control.controller import ControllerConfig, ControlOutput, TrackingController
 from usv_core.control.reference import PolylinePath
 from usv_core.errors import UsvError
+from usv_core.limits import MAX_PATH_POSES
 from usv_core.params import param
 from usv_core.vessel import load_vessel_config
 from usv_interfaces.msg import ControllerStatus, FaultStatus, ThrusterCommand
@@ -113,7 +116,9 @@ class ControllerNode(Node):
         self.create_subscription(Odometry, "/usv/odom", self._guarded(self._on_odom), RELIABLE)
         self.create_subscription(FaultStatus, "/usv/fault", self._guarded(self._on_fault), LATCHED)
         if config.reference.source == "path":
-            self.create_subscription(Path, "/usv/reference_path", self._guarded(self._on_path), LATCHED)
+            # raw: the positions are read from the bytes (usv_common.path_cdr), not from one
+            # rclpy object per pose, and a path over MAX_PATH_POSES is refused before that
+            self.create_subscription(Path, "/usv/reference_path", self._guarded(self._on_path), LATCHED, raw=True)
         else:
             self.core.set_path(config.reference.line())
         # Sim time going back (a bag replayed in a loop, a restarted simulator) starts a new run.
@@ -194,18 +199,22 @@ class ControllerNode(Node):
         last = self._answered[0] if self._answered is not None else 0
         self.fault_input.on_message(msg, last)
 
-    def _on_path(self, msg: Path) -> None:
-        if not msg.poses:
+    def _on_path(self, raw: bytes) -> None:
+        try:
+            frame, points = path_points(raw, MAX_PATH_POSES)
+        except PathMessageError as exc:
+            self.core.clear_path()
+            raise PathMessageError(f"/usv/reference_path refused: {exc} (usv_core.limits.MAX_PATH_POSES = "
+                                   f"{MAX_PATH_POSES}): no reference, zero thrust") from None
+        if not len(points):
             self.core.clear_path()
             self.get_logger().warning("empty /usv/reference_path: no reference, zero thrust")
             return
-        frame = msg.header.frame_id
         if frame not in ("", MAP_FRAME):
             self.core.clear_path()
             self.get_logger().error(f"/usv/reference_path in frame '{frame}', expected '{MAP_FRAME}': "
                                     "no reference, zero thrust")
             return
-        points = [(ps.pose.position.x, ps.pose.position.y) for ps in msg.poses]
         try:
             self.core.set_path(PolylinePath(points))
         except UsvError:
@@ -236,13 +245,15 @@ class ControllerNode(Node):
 
         Only the status is published: in lock-step a command answers an odometry stamp, and the
         plant itself applies zero thrust when no answer comes within its command_timeout; a
-        command stamped "now" could be taken as the answer to an odometry still in our queue."""
+        command stamped "now" could be taken as the answer to an odometry still in our queue.
+        And nothing of the controller's state changes: a wall-clock pause of the plant (a loaded
+        machine) must not change the next answer, or a lock-step run would depend on the load."""
         if self._latest_odom is None:
             return
         age = (self._wall.now().nanoseconds - self._latest_odom[2]) * 1e-9
         if age > self.settings.odom_timeout:
             out = self.core.zero_output(f"no odometry for {age:.1f} s (odom_timeout "
-                                        f"{self.settings.odom_timeout} s)")
+                                        f"{self.settings.odom_timeout} s)", reset=False)
             self._publish(self.get_clock().now().nanoseconds, out, remember=False, command=False)
 
     # --- the control step: typed errors -> status, in one place ------------------------------
@@ -289,7 +300,9 @@ class ControllerNode(Node):
         if not out.ok:
             self.get_logger().warning(f"t = {stamp_ns * 1e-9:.2f} s: {out.message}",
                                       throttle_duration_sec=2.0)
-        if prediction and len(out.prediction):
+        # The horizon as a Path is the step's largest message: built only for a subscriber (a
+        # recorded run has one, the recorder; an unrecorded run skips it)
+        if prediction and len(out.prediction) and self._pred_pub.get_subscription_count():
             self._pred_pub.publish(self._prediction_msg(stamp_ns, out.prediction))
 
     def _prediction_msg(self, stamp_ns: int, states: np.ndarray) -> Path:
@@ -318,7 +331,7 @@ class ControllerNode(Node):
 
 
 def main(args=None):
-    return run_node(lambda: ControllerNode(), NAME, args)
+    return run_node(lambda: ControllerNode(), NAME, args, executor_factory=EVENTS_EXECUTOR)
 
 
 if __name__ == "__main__":

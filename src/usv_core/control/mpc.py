@@ -21,6 +21,8 @@ The cost is a sum of squared weighted residuals (`state_residuals`, `input_resid
 the Gauss-Newton solvers exploit. Solvers (`solver`):
 * "gn_rti" (default): Gauss-Newton real-time iteration (gn_rti.py) - one convex QP per control
   step (`qpsol`, default qrqp) from the previous solution and multipliers shifted by one step;
+* "gn_rti_compiled": the same with its linearisation and cost compiled to C (compiled.py;
+  bit for bit the same results, built once per machine and configuration, ~20 s);
 * "gn_sqp": the same iterated to convergence;
 * "sqp_rti" / "sqp": CasADi sqpmethod + qrqp with the exact Hessian, one iteration / converged;
 * "ipopt".
@@ -41,7 +43,7 @@ from usv_core.control.rbf import N_OUTPUTS, RBFNetwork
 from usv_core.errors import UsvError
 from usv_core.params import check_params, param, section
 
-SOLVERS = ("gn_rti", "gn_sqp", "sqp_rti", "sqp", "ipopt")
+SOLVERS = ("gn_rti", "gn_sqp", "sqp_rti", "sqp", "ipopt", "gn_rti_compiled")
 QP_SOLVERS = ("qrqp", "osqp", "qpoases", "daqp")
 
 
@@ -147,6 +149,8 @@ class TrackingMPC:
         self._w0 = None
         self._lam_g0 = None
         self._lam_x0 = None
+        #: positions of u_0..u_{N-1} in w, stage by stage (the bounds' rows)
+        self._u_rows = np.array([i * (NX + NU) + NX + j for i in range(n) for j in range(NU)])
 
     # --- problem construction --------------------------------------------------------------
     def _build(self, model: NominalModel, network: RBFNetwork | None) -> None:
@@ -209,9 +213,10 @@ class TrackingMPC:
         cost = ca.sumsqr(res)
         self._ng = g.shape[0]
         if cfg.solver.startswith("gn_"):
+            rti = cfg.solver in ("gn_rti", "gn_rti_compiled")
             self._gn = GaussNewtonRTI(w, p, res, g, qpsol=cfg.qpsol,
-                                      max_iter=1 if cfg.solver == "gn_rti" else cfg.max_iter,
-                                      tol=cfg.tol)
+                                      max_iter=1 if rti else cfg.max_iter, tol=cfg.tol,
+                                      compile=cfg.solver == "gn_rti_compiled")
             self._solver = None
         else:
             self._gn = None
@@ -267,9 +272,7 @@ class TrackingMPC:
 
         lbx = np.full(self._nw, -np.inf)
         ubx = np.full(self._nw, np.inf)
-        for i in range(n):
-            k = i * (NX + NU) + NX
-            lbx[k:k + NU], ubx[k:k + NU] = lower, upper
+        lbx[self._u_rows], ubx[self._u_rows] = np.tile(lower, n), np.tile(upper, n)
         w0 = self._initial_guess(state, u_prev, lower, upper)
         lam_x0, lam_g0 = self._shifted_multipliers()
         if self._gn is not None:
