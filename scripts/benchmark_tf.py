@@ -23,7 +23,10 @@ import subprocess
 import sys
 import time
 
+from usv_common import transport
+
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+transport.select_profile()  # loopback transports, the listener too (it inherits the environment)
 
 LISTENER = """
 import rclpy, sys
