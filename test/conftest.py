@@ -87,7 +87,7 @@ MISSION_DURATION = 40
 
 @pytest.fixture(scope="session")
 def s5_mission(tmp_path_factory):
-    """scripts/run_mission.sh --duration 40 --live-port 0 once per session, on a domain of its
+    """scripts/run_mission.sh --duration 40 --live-port 0 once per test run, on a domain of its
     own (the live view on any free port): the mission directory and the finished process. Tests
     read its bags; none may change them."""
     out_dir = tmp_path_factory.mktemp("s5_mission") / "mission"

@@ -1,4 +1,4 @@
-"""A freshly recorded S5 bag (the session's short mission) as Foxglove sees it: every message of
+"""A freshly recorded S5 bag (the test run's short mission) as Foxglove sees it: every message of
 every channel decoded by Foxglove's own libraries, counts equal to metadata.yaml; one time base
 (no wall-time stamps); and every topic and message path of config/foxglove/usv.json present."""
 from __future__ import annotations
