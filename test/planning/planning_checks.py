@@ -8,7 +8,11 @@
 * clearance: every sampled position (every <= 0.25 m of travel) is at least the required
   clearance (hull radius + safety margin) from every occupied cell, each taken as its full
   square, and from the map's border - distances computed exactly with a KD-tree over the
-  occupied cell centres, not with the map's distance transform.
+  occupied cell centres, not with the map's distance transform;
+* thrust (a degraded vessel): at every sampled state the thrusts the vessel's nominal surge / yaw
+  model (SPEC §4 without sway) needs for the trajectory's (v, w) and controls (u1, u2) lie within
+  what the faulty thrusters deliver - computed here from the fault's definition (eq. 28-34), not
+  with the planner's limit derivation.
 """
 from __future__ import annotations
 
@@ -35,8 +39,9 @@ def _rk4(state, u1, u2, duration, h=0.02):
     return s
 
 
-def check_dynamics(traj, start_state, limits, position_tol=2e-3):
-    """Controls within bounds; RK4 re-integration reproduces every knot; states within bounds."""
+def check_dynamics(traj, start_state, limits, position_tol=2e-3, bounds_from=0.0):
+    """Controls within bounds; RK4 re-integration reproduces every knot; states within bounds
+    from `bounds_from` s on (before it: a lead-in from a measured start above v_max)."""
     assert traj.kinodynamic
     ph = traj.phases
     assert np.all(ph[:, 0] > 0)
@@ -53,8 +58,10 @@ def check_dynamics(traj, start_state, limits, position_tol=2e-3):
         s = ref.copy()  # restart from the knot so drift does not accumulate
     times, states = dense_samples(traj)
     v, w = states[:, 3], states[:, 4]
-    assert v.min() >= -BOUND_TOL and v.max() <= limits.v_max + BOUND_TOL, (v.min(), v.max())
-    assert np.abs(w).max() <= limits.w_max + BOUND_TOL, np.abs(w).max()
+    bounded = times >= bounds_from
+    assert v.min() >= -BOUND_TOL and v[bounded].max() <= limits.v_max + BOUND_TOL, (v.min(), v.max())
+    w = w[bounded]
+    assert w.max() <= limits.w_max + BOUND_TOL and w.min() >= limits.w_min - BOUND_TOL, (w.min(), w.max())
     # finite differences agree with the model
     dt = np.diff(times)
     mid = 0.5 * (states[1:] + states[:-1])
@@ -68,7 +75,7 @@ def check_dynamics(traj, start_state, limits, position_tol=2e-3):
     dth = np.diff(np.unwrap(states[:, 2]))[sel] / dt[sel]
     assert np.max(np.abs(dth - mid[sel, 4])) < 5e-3
     assert np.max(np.abs(np.diff(v)[sel] / dt[sel])) <= max(limits.a_max, -limits.a_min) + 1e-6
-    assert np.max(np.abs(np.diff(w)[sel] / dt[sel])) <= max(limits.alpha_max, -limits.alpha_min) + 1e-6
+    assert np.max(np.abs(np.diff(states[:, 4])[sel] / dt[sel])) <= max(limits.alpha_max, -limits.alpha_min) + 1e-6
 
 
 def dense_samples(traj, spacing=0.25):
@@ -138,3 +145,43 @@ def synthetic_map(kind: str = "blocks"):
         occ[0:53, 60:80] = True
         occ[67:120, 60:80] = True
     return OccupancyMap(occupied=occ, resolution=1.0)
+
+
+def delivered_bounds(vessel, faults):
+    """(lower, upper) thrust each thruster delivers (N) with `faults` [(thruster, kind, value)]:
+    proportional lam scales the healthy range, limiting T caps it at +-T (eq. 28, 32)."""
+    lo = np.full(2, vessel.thrusters.min_thrust)
+    hi = np.full(2, vessel.thrusters.max_thrust)
+    for thruster, kind, value in faults:
+        i = {"left": 0, "right": 1}[thruster]
+        if kind == "proportional":
+            lo[i], hi[i] = lo[i] * value, hi[i] * value
+        else:
+            lo[i], hi[i] = max(lo[i], -value), min(hi[i], value)
+    return lo, hi
+
+
+def required_thrust(traj, vessel, skip_until=0.0):
+    """(times, (n, 2) [T_l, T_r] N) the nominal model without sway needs along the trajectory:
+    tau_u = m11 u1 + d11(v) v, tau_r = m33 u2 + d33(w) w at dense samples after `skip_until` s."""
+    p, arm = vessel.nominal_model, vessel.thrusters.arm
+    times, states = dense_samples(traj)
+    keep = times >= skip_until
+    times, states = times[keep], states[keep]
+    k = np.clip(np.searchsorted(traj.knot_times, times, side="right") - 1, 0, len(traj.phases) - 1)
+    u1, u2 = traj.phases[k, 1], traj.phases[k, 2]
+    v, w = states[:, 3], states[:, 4]
+    tau_u = p.m11 * u1 - (p.Xu + p.Xuu * np.abs(v)) * v
+    tau_r = p.m33 * u2 - (p.Nr + p.Nrr * np.abs(w)) * w
+    return times, np.column_stack((0.5 * (tau_u - tau_r / arm), 0.5 * (tau_u + tau_r / arm)))
+
+
+def check_thrust(traj, vessel, faults, skip_until=0.0, tol=1e-6):
+    """Every sample's required thrust within the faulty thrusters' delivered bounds; the worst
+    margin (N, >= 0)."""
+    lo, hi = delivered_bounds(vessel, faults)
+    _, thrust = required_thrust(traj, vessel, skip_until)
+    margin = np.minimum(thrust - lo, hi - thrust)
+    worst = float(margin.min())
+    assert worst >= -tol, f"the trajectory needs {thrust[np.argmin(margin.min(axis=1))]} N, beyond [{lo}, {hi}]"
+    return worst

@@ -16,6 +16,7 @@ from usv_core.planning.base import PlannerSettings, PlanningContext, PlanResult,
 from usv_core.planning.cost import CostWeights  # noqa: F401
 from usv_core.planning.errors import (InvalidRequestError, PlannerStatus, PlanningError,  # noqa: F401
                                       UnknownPlannerError)
+from usv_core.planning.kinodynamic_model import KinodynamicLimits  # noqa: F401
 from usv_core.planning.problem import GoalRegion, ProblemDefinition  # noqa: F401
 from usv_core.planning.termination import Termination, TerminationReason  # noqa: F401
 from usv_core.planning.trajectory import Trajectory  # noqa: F401
@@ -46,10 +47,12 @@ def planner_variants(tree_growth: str = "rrt_star") -> dict[str, tuple[type[Plan
 
 
 def make_planner(name: str, context: PlanningContext, problem: ProblemDefinition,
-                 settings: PlannerSettings | None = None, seed: int = 0) -> Planner:
-    """The planner registered as `name`; raises UnknownPlannerError naming the valid names."""
+                 settings: PlannerSettings | None = None, seed: int = 0,
+                 limits: KinodynamicLimits | None = None) -> Planner:
+    """The planner registered as `name` (with `limits`: the model bounds of a degraded vessel,
+    vessel_limits.degraded_limits); raises UnknownPlannerError naming the valid names."""
     if name not in PLANNER_NAMES:
         raise UnknownPlannerError(f"unknown planner {name!r}; one of: {', '.join(PLANNER_NAMES)}")
     settings = (settings or PlannerSettings()).validate()
     planner, growth, sampler = planner_variants(settings.tree_growth)[name]
-    return planner(context, problem, settings, seed, name=name, growth=growth, sampler=sampler)
+    return planner(context, problem, settings, seed, name=name, growth=growth, sampler=sampler, limits=limits)

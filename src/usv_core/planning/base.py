@@ -13,7 +13,7 @@ from usv_core.maps.occupancy import OccupancyMap
 from usv_core.params import check_params, param, section
 from usv_core.planning.cost import CostWeights, edge_cost
 from usv_core.planning.errors import InvalidRequestError, PlannerStatus
-from usv_core.planning.kinodynamic_model import KinodynamicLimits
+from usv_core.planning.kinodynamic_model import KinodynamicLimits, lead_in
 from usv_core.planning.problem import ProblemDefinition
 from usv_core.planning.state_space import PositionSpace
 from usv_core.planning.steering import SteeringFunction
@@ -110,24 +110,33 @@ class Planner:
     The tree growth (Alg. 1, a TreeGrowth class) and the sampler it draws from are handed in; the
     registry (usv_core.planning.planner_variants) says which each planner name runs. Both are
     built with this planner, whose seeded Generator, context, problem and settings they share.
+
+    `limits`: the model bounds to plan with (default: the vessel's healthy planning limits at the
+    settings' cruise speed; a degraded vessel's come from vessel_limits.degraded_limits). A
+    kinodynamic planner whose start state lies outside the model's vertex set (turning, or faster
+    than v_max) plans from the end of the start's lead-in (kinodynamic_model.lead_in), which the
+    trajectory begins with: `problem` is then that planning problem, `request` the one asked for.
     """
 
     kinodynamic = False
 
     def __init__(self, context: PlanningContext, problem: ProblemDefinition,
                  settings: PlannerSettings | None = None, seed: int = 0, *, name: str,
-                 growth: type[TreeGrowth], sampler: type):
+                 growth: type[TreeGrowth], sampler: type, limits: KinodynamicLimits | None = None):
         if isinstance(seed, bool) or int(seed) != seed or seed < 0:
             raise InvalidRequestError(f"seed must be an integer >= 0, got {seed!r}")
         self.name = name
         self.context = context
-        self.problem = problem
         self.settings = (settings or PlannerSettings()).validate()
         self.seed = int(seed)
         self.rng = np.random.default_rng(self.seed)
         self.validity = context.validity
         self.space = context.space
-        self.limits = KinodynamicLimits.from_planning(context.vessel.planning, self.settings.cruise_speed)
+        self.limits = limits or KinodynamicLimits.from_planning(context.vessel.planning,
+                                                                self.settings.cruise_speed)
+        self.request = problem
+        self.lead_in = lead_in(problem.start_state, self.limits) if self.kinodynamic else []
+        self.problem = problem.starting_from(self.trajectory([]).knot_states[-1]) if self.lead_in else problem
         self.steering = SteeringFunction(self.limits)
         self.weights = self.settings.weights
         self.goal = problem.goal
@@ -135,6 +144,13 @@ class Planner:
         self.growth = growth(self, self.sampler)
 
     # --- the OMPL-shaped entry point --------------------------------------------------------------
+    def trajectory(self, edges_phases) -> Trajectory:
+        """The kinodynamic trajectory of the edges' phases from the requested start (through its
+        lead-in, when there is one)."""
+        phases = ([self.lead_in] if self.lead_in else []) + list(edges_phases)
+        return Trajectory.from_phases(self.request.start_state, phases, self.limits.v_max, self.limits.w_max,
+                                      self.limits.w_min)
+
     def solve(self, termination: Termination) -> PlanResult:
         termination.start()
         t0 = time.perf_counter()
@@ -163,11 +179,10 @@ class Planner:
         if not self.kinodynamic:
             traj = Trajectory.from_polyline(start[None, :2], self.limits.cruise_speed, float(start[2]))
         elif v0 == 0.0 or not self.settings.stop_at_goal:
-            traj = Trajectory.from_phases(start, [], self.limits.v_max, self.limits.w_max)
+            traj = self.trajectory([])
         else:
             brake = -self.limits.a_min
-            traj = Trajectory.from_phases(start, [[(v0 / brake, -brake, 0.0)]], self.limits.v_max,
-                                          self.limits.w_max)
+            traj = self.trajectory([[(v0 / brake, -brake, 0.0)]])
             end = traj.knot_states[-1]
             if not (self.validity.segment_valid(start[:2], end[:2]) and self.goal.contains([end[:2]])[0]):
                 return None
@@ -200,7 +215,7 @@ class Planner:
         return PlanResult(status=status, message=message, planner=self.name, seed=self.seed, **kw)
 
     def _check_start_goal(self) -> PlanResult | None:
-        sx, sy = self.problem.start[:2]
+        sx, sy = self.request.start[:2]
         gx, gy = self.goal.x, self.goal.y
         clearance = self.validity.required_clearance
         for what, (x, y), outside, occupied in (
@@ -211,6 +226,15 @@ class Planner:
             if not self.validity.valid([(x, y)])[0]:
                 return self._result(occupied, f"{what} ({x:.2f}, {y:.2f}) m is in an obstacle or closer than "
                                               f"{clearance:.2f} m (hull radius + safety margin) to one")
+        if self.lead_in:
+            lead = self.trajectory([])
+            _, states = lead.sample(self.validity.check_step / max(float(lead.knot_states[:, 3].max()), 1e-3))
+            if not self.validity.valid(states[:, :2]).all():
+                x, y = self.problem.start[:2]
+                return self._result(PlannerStatus.START_OCCUPIED,
+                                    f"the start's lead-in to ({x:.2f}, {y:.2f}) m (yaw rate to 0, speed to "
+                                    f"{self.limits.v_max:.2f} m/s) comes closer than {clearance:.2f} m to an "
+                                    "obstacle")
         return None
 
     # --- helpers shared by the planners ---------------------------------------------------------------

@@ -21,6 +21,7 @@ class PlannerStatus(enum.Enum):
     INVALID_REQUEST = "invalid request"        # malformed problem, setting or budget (NaN, negative...)
     UNKNOWN_PLANNER = "unknown planner"        # not one of the registered planner names
     NO_MAP = "no map"                          # no map known yet to plan on
+    UNCONTROLLABLE = "vessel uncontrollable"   # the vessel's faults leave no limits to plan with
 
     @property
     def solved(self) -> bool:

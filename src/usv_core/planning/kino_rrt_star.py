@@ -28,7 +28,6 @@ from usv_core.planning.cost import cost_lower_bound, path_cost
 from usv_core.planning.errors import PlannerStatus
 from usv_core.planning.steering import EdgeBatch
 from usv_core.planning.termination import Termination, TerminationReason
-from usv_core.planning.trajectory import Trajectory
 from usv_core.planning.tree import KinoTree
 
 
@@ -129,8 +128,7 @@ class KinoRRTStar(Planner):
                                 f"{len(self.growth.goal_vertices)} vertices reached the goal region but none "
                                 "can stop there without a collision", termination=reason, **display)
         edges, path_idx = solution
-        traj = Trajectory.from_phases(self.problem.start_state, [self.steering.phases(e, 0) for e in edges],
-                                      self.limits.v_max, self.limits.w_max)
+        traj = self.trajectory([self.steering.phases(e, 0) for e in edges])
         cost = path_cost(traj.waypoints, traj.edge_durations, self.weights)
         end = traj.knot_states[-1]
         return self._result(PlannerStatus.EXACT_SOLUTION, f"{len(edges)} kinodynamic edges",

@@ -48,7 +48,6 @@ from usv_core.planning.errors import PlannerStatus
 from usv_core.planning.rrt_star_smart import path_optimization
 from usv_core.planning.steering import EdgeBatch
 from usv_core.planning.termination import Termination, TerminationReason
-from usv_core.planning.trajectory import Trajectory
 
 
 class RewireFailure(Exception):
@@ -85,8 +84,7 @@ class KinoRRTStarSmart(Planner):
             return self._result(PlannerStatus.NO_SOLUTION, f"rewire_edges failed: {exc}", termination=reason,
                                 geometric_path=beacons, **display)
         times["rewire_edges"] = time.perf_counter() - t2
-        traj = Trajectory.from_phases(self.problem.start_state, [self.steering.phases(e, 0) for e in edges],
-                                      self.limits.v_max, self.limits.w_max)
+        traj = self.trajectory([self.steering.phases(e, 0) for e in edges])
         cost = path_cost(traj.waypoints, traj.edge_durations, self.weights)
         end = traj.knot_states[-1]
         return self._result(PlannerStatus.EXACT_SOLUTION,

@@ -3,7 +3,10 @@
 State X = [x, y, theta, v, w] (m, m, rad, m/s, rad/s), controls u = [u1, u2] (m/s^2, rad/s^2):
 
     x' = v cos(theta),  y' = v sin(theta),  theta' = w,  v' = u1,  w' = u2
-    a_min <= u1 <= a_max,  alpha_min <= u2 <= alpha_max,  0 <= v <= v_max,  |w| <= w_max
+    a_min <= u1 <= a_max,  alpha_min <= u2 <= alpha_max,  0 <= v <= v_max,  w_min <= w <= w_max
+
+A healthy vessel's bounds are symmetric (w_min = -w_max, alpha_min = -alpha_max; vessel.yaml's
+planning block); a degraded vessel's (vessel_limits.py) may differ per turning direction.
 
 Trajectories are piecewise-constant controls ("phases"). A phase with u1 = 0 (constant speed)
 or with u2 = w = 0 (straight line) integrates in closed form (Fresnel integrals for the clothoid
@@ -30,19 +33,22 @@ class KinodynamicLimits:
     """Bounds of the planning model, plus the cruise speed the planners steer at."""
 
     v_max: float      # m/s
-    w_max: float      # rad/s
+    w_max: float      # rad/s, yaw-rate bound of left (counter-clockwise) turns
     a_min: float      # m/s^2 (< 0)
     a_max: float      # m/s^2 (> 0)
     alpha_min: float  # rad/s^2 (< 0)
     alpha_max: float  # rad/s^2 (> 0)
     cruise_speed: float  # m/s, 0 < cruise_speed <= v_max
+    w_min: float | None = None  # rad/s (< 0), yaw-rate bound of right turns; None = -w_max
 
     def __post_init__(self):
+        if self.w_min is None:
+            object.__setattr__(self, "w_min", -self.w_max)
         for name in ("v_max", "w_max", "a_max", "alpha_max", "cruise_speed"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ConfigError(f"planning limit '{name}' must be a finite number > 0, got {value}")
-        for name in ("a_min", "alpha_min"):
+        for name in ("a_min", "alpha_min", "w_min"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value < 0):
                 raise ConfigError(f"planning limit '{name}' must be a finite number < 0, got {value}")
@@ -57,9 +63,34 @@ class KinodynamicLimits:
                    cruise_speed=float(cruise_speed) if cruise_speed else limits.v_max)
 
     @property
-    def alpha_turn(self) -> float:
-        """Angular acceleration magnitude (rad/s^2) used for both ramps of a turn (symmetric)."""
-        return min(self.alpha_max, -self.alpha_min)
+    def symmetric(self) -> bool:
+        """Both turning directions have the same bounds (a healthy vessel)."""
+        return self.w_min == -self.w_max and self.alpha_min == -self.alpha_max
+
+    def turn_bounds(self, direction: float) -> tuple[float, float, float]:
+        """(peak yaw rate rad/s, ramp-up rate, ramp-down rate rad/s^2) of a turn to the left
+        (direction > 0) or right (< 0): a left turn ramps up at alpha_max and down at -alpha_min,
+        a right turn the other way round."""
+        if direction > 0:
+            return self.w_max, self.alpha_max, -self.alpha_min
+        return -self.w_min, -self.alpha_min, self.alpha_max
+
+
+def lead_in(state, limits: KinodynamicLimits) -> list[tuple[float, float, float]]:
+    """The controls [(duration s, u1, u2), ...] that bring a measured start state into the
+    model's vertex set (w = 0, v <= v_max): the yaw rate ramped to 0 at constant speed at the
+    bound that reduces it (alpha_min for a left turn, alpha_max for a right one), then, straight
+    ahead, the speed brought down to v_max at a_min (a degraded vessel may be under way faster
+    than it can now sustain). [] when the state is already in it."""
+    w, v = float(state[W]), float(state[V])
+    phases = []
+    if w > 0.0:
+        phases.append((w / -limits.alpha_min, 0.0, limits.alpha_min))
+    elif w < 0.0:
+        phases.append((-w / limits.alpha_max, 0.0, limits.alpha_max))
+    if v > limits.v_max:
+        phases.append(((v - limits.v_max) / -limits.a_min, limits.a_min, 0.0))
+    return phases
 
 
 def propagate(state, control, duration: float, max_step: float = 0.1) -> tuple[float, ...]:

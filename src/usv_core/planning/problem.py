@@ -31,19 +31,23 @@ class GoalRegion:
 
 @dataclasses.dataclass(frozen=True)
 class ProblemDefinition:
-    """Start state [x, y, theta, v, w=0] (m, m, rad, m/s) and a goal region."""
+    """Start state [x, y, theta, v, w] (m, m, rad, m/s, rad/s) and a goal region."""
 
     start: tuple[float, float, float, float]   # x, y, theta, v
     goal: GoalRegion
+    start_yaw_rate: float = 0.0                # rad/s, w at the start (counter-clockwise positive)
 
     @classmethod
     def create(cls, start_xy, start_yaw: float, start_speed: float, goal_xy, goal_radius: float,
-               limits: KinodynamicLimits) -> "ProblemDefinition":
-        """Validated problem; raises InvalidRequestError naming the bad field."""
+               limits: KinodynamicLimits, start_yaw_rate: float = 0.0) -> "ProblemDefinition":
+        """Validated problem; raises InvalidRequestError naming the bad field. `limits` bound the
+        start speed (the vessel's own: a degraded vessel's planner may be handed a start above
+        its reduced v_max, which the trajectory's lead-in brings down)."""
         sx, sy = _finite_pair("start position", start_xy)
         gx, gy = _finite_pair("goal position", goal_xy)
         yaw = _finite("start yaw", start_yaw)
         speed = _finite("start speed", start_speed)
+        yaw_rate = _finite("start yaw rate", start_yaw_rate)
         if speed < 0.0:
             raise InvalidRequestError(f"start speed must be >= 0 m/s (no reverse), got {speed}")
         if speed > limits.v_max:
@@ -52,12 +56,17 @@ class ProblemDefinition:
         if radius <= 0.0:
             raise InvalidRequestError(f"goal radius must be > 0 m, got {radius}")
         yaw = math.atan2(math.sin(yaw), math.cos(yaw))
-        return cls(start=(sx, sy, yaw, speed), goal=GoalRegion(gx, gy, radius))
+        return cls(start=(sx, sy, yaw, speed), goal=GoalRegion(gx, gy, radius), start_yaw_rate=yaw_rate)
 
     @property
     def start_state(self) -> np.ndarray:
-        """[x, y, theta, v, w] with w = 0."""
-        return np.array([*self.start, 0.0])
+        """[x, y, theta, v, w]."""
+        return np.array([*self.start, self.start_yaw_rate])
+
+    def starting_from(self, state) -> "ProblemDefinition":
+        """The same goal from the state [x, y, theta, v, w=0] (the end of a lead-in)."""
+        x, y, th, v, _ = (float(c) for c in state)
+        return dataclasses.replace(self, start=(x, y, th, v), start_yaw_rate=0.0)
 
 
 def _finite(name: str, value) -> float:

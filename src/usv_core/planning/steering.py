@@ -7,8 +7,12 @@ speed v1) is three pieces, each built from bang-zero-bang controls so that every
 holds exactly, by construction:
 
 1. turn 1 at the constant speed v0 (u1 = 0) by a signed heading change d1: the yaw rate ramps
-   at +-alpha to a peak w_p = min(w_max, sqrt(alpha |d1|)), holds, and ramps back to 0
-   (clothoid - circular arc - clothoid; a turn on the spot when v0 = 0);
+   up at a_up to a peak w_p = min(w_cap, sqrt(a_eff |d1|)), holds, and ramps back to 0 at a_dn
+   (clothoid - circular arc - clothoid; a turn on the spot when v0 = 0). A left turn has
+   w_cap = w_max, a_up = alpha_max, a_dn = -alpha_min; a right turn w_cap = -w_min,
+   a_up = -alpha_min, a_dn = alpha_max (KinodynamicLimits.turn_bounds), and a_eff =
+   2 a_up a_dn / (a_up + a_dn) makes the two ramps' heading changes add up to |d1|. For a healthy
+   vessel both directions are alike and a_up = a_dn = a_eff = alpha;
 2. a straight of length L (u2 = w = 0) whose speed goes v0 -> v_m -> v1 at a_max / a_min, v_m the
    cruise speed (or the peak/valley speed when the straight is too short to reach it);
 3. turn 2 at the constant speed v1 by d2 (only when a target heading is asked for).
@@ -33,6 +37,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import typing
 
 import numpy as np
 from scipy.special import fresnel
@@ -81,9 +86,9 @@ class SteeringFunction:
     def __init__(self, limits: KinodynamicLimits, newton_iterations: int = 12,
                  tolerance: float = 1e-7):
         self.limits = limits
-        self.alpha = limits.alpha_turn          # rad/s^2
-        self.w_max = limits.w_max               # rad/s
-        self.k = math.sqrt(math.pi / self.alpha)  # s, Fresnel scale
+        self.symmetric = limits.symmetric       # both turning directions alike (a healthy vessel)
+        self._left = _TurnBounds.of(*limits.turn_bounds(1.0))
+        self._right = self._left if self.symmetric else _TurnBounds.of(*limits.turn_bounds(-1.0))
         self.a_up = limits.a_max                # m/s^2
         self.a_down = -limits.a_min             # m/s^2 (> 0)
         self.cruise = limits.cruise_speed       # m/s
@@ -91,12 +96,24 @@ class SteeringFunction:
         self.tolerance = tolerance              # m, residual of the boundary condition
         self.calls = 0                          # TPBVPs solved (one per start/target pair)
         # Tabulated unit-speed turn shape for the Newton iterations (a final Newton step and the
-        # returned solution use the closed form, so the table only affects the convergence speed).
+        # returned solution use the closed form, so the table only affects the convergence speed);
+        # one table per turning direction (unsigned: the sign is applied on lookup).
         self._tab_h = TWO_PI / (_TABLE_SIZE - 2)
         grid = np.arange(_TABLE_SIZE) * self._tab_h
         self._table = np.column_stack(self.turn_shape(grid)[:4])
+        self._table_right = self._table
+        if not self.symmetric:
+            dx, dy, ddx, ddy, _ = self.turn_shape(-grid)
+            self._table_right = np.column_stack((dx, -dy, -ddx, ddy))
 
     # --- turn primitive ------------------------------------------------------------------------
+    def _bounds(self, sgn) -> "_TurnBounds":
+        """The turn bounds per element of sgn (+1 left, -1 right): the one set when symmetric."""
+        if self.symmetric:
+            return self._left
+        left = sgn > 0
+        return _TurnBounds(*(np.where(left, a, b) for a, b in zip(self._left, self._right)))
+
     def turn_shape(self, delta):
         """Unit-speed displacement of a turn by signed `delta` (rad), its derivative, its time.
 
@@ -106,24 +123,25 @@ class SteeringFunction:
         delta = np.asarray(delta, dtype=float)
         sgn = np.where(delta < 0.0, -1.0, 1.0)
         m = np.abs(delta)
-        a, k = self.alpha, self.k
-        wp = np.where(m >= self.w_max * self.w_max / a, self.w_max, np.sqrt(a * m))
-        tr = wp / a
-        thr = 0.5 * wp * tr
+        b = self._bounds(sgn)
+        wp = np.where(m >= b.w_cap * b.w_cap / b.a_eff, b.w_cap, np.sqrt(b.a_eff * m))
+        tr_up, tr_dn = wp / b.a_up, wp / b.a_dn
+        thr_up, thr_dn = 0.5 * wp * tr_up, 0.5 * wp * tr_dn
         with np.errstate(divide="ignore"):
             inv_wp = np.where(wp > 0.0, 1.0 / np.where(wp > 0.0, wp, 1.0), 0.0)
-        t_hold = np.maximum(m - 2.0 * thr, 0.0) * inv_wp
-        fs, fc = fresnel(tr / k)
-        s_thr, c_thr = np.sin(thr), np.cos(thr)
-        s_mt, c_mt = np.sin(m - thr), np.cos(m - thr)
+        t_hold = np.maximum(m - (thr_up + thr_dn), 0.0) * inv_wp
+        fs_up, fc_up = fresnel(tr_up / b.k_up)
+        fs_dn, fc_dn = (fs_up, fc_up) if self.symmetric else fresnel(tr_dn / b.k_dn)
+        s_thr, c_thr = np.sin(thr_up), np.cos(thr_up)
+        s_mt, c_mt = np.sin(m - thr_dn), np.cos(m - thr_dn)
         cm, sm = np.cos(m), np.sin(m)
-        p3x = k * (cm * fc + sm * fs)
-        p3y = k * (sm * fc - cm * fs)
-        dx = k * fc + (s_mt - s_thr) * inv_wp + p3x
-        dy = k * fs + (c_thr - c_mt) * inv_wp + p3y
+        p3x = b.k_dn * (cm * fc_dn + sm * fs_dn)
+        p3y = b.k_dn * (sm * fc_dn - cm * fs_dn)
+        dx = b.k_up * fc_up + (s_mt - s_thr) * inv_wp + p3x
+        dy = b.k_up * fs_up + (c_thr - c_mt) * inv_wp + p3y
         ddx = c_mt * inv_wp - p3y
         ddy = s_mt * inv_wp + p3x
-        return dx, sgn * dy, sgn * ddx, ddy, 2.0 * tr + t_hold
+        return dx, sgn * dy, sgn * ddx, ddy, tr_up + tr_dn + t_hold
 
     def _turn_shape_table(self, delta):
         """turn_shape's (dx, dy, ddx, ddy) by linear interpolation in a table (Newton iterates)."""
@@ -132,17 +150,22 @@ class SteeringFunction:
         i = u.astype(np.intp)
         f = (u - i)[:, None]
         vals = self._table[i] * (1.0 - f) + self._table[i + 1] * f
+        if not self.symmetric:
+            right = self._table_right[i] * (1.0 - f) + self._table_right[i + 1] * f
+            vals = np.where((sgn < 0.0)[:, None], right, vals)
         return vals[:, 0], sgn * vals[:, 1], sgn * vals[:, 2], vals[:, 3]
 
-    def turn_profile(self, delta_abs):
-        """(w_peak, t_ramp, t_hold) of a turn by |delta| (rad/s, s, s)."""
-        m = np.asarray(delta_abs, dtype=float)
-        wp = np.where(m >= self.w_max * self.w_max / self.alpha, self.w_max, np.sqrt(self.alpha * m))
-        wp = np.minimum(wp, self.w_max)
-        tr = wp / self.alpha
+    def turn_profile(self, delta):
+        """(w_peak, t_ramp_up, t_hold, t_ramp_down) of a turn by signed `delta` (rad/s, s, s, s)."""
+        delta = np.asarray(delta, dtype=float)
+        m = np.abs(delta)
+        b = self._bounds(np.where(delta < 0.0, -1.0, 1.0))
+        wp = np.where(m >= b.w_cap * b.w_cap / b.a_eff, b.w_cap, np.sqrt(b.a_eff * m))
+        wp = np.minimum(wp, b.w_cap)
+        tr_up, tr_dn = wp / b.a_up, wp / b.a_dn
         safe = np.where(wp > 0.0, wp, 1.0)
-        t_hold = np.where(wp > 0.0, np.maximum(m - wp * tr, 0.0) / safe, 0.0)
-        return wp, tr, t_hold
+        t_hold = np.where(wp > 0.0, np.maximum(m - 0.5 * wp * (tr_up + tr_dn), 0.0) / safe, 0.0)
+        return wp, tr_up, t_hold, tr_dn
 
     # --- speed profile on the straight -----------------------------------------------------------
     def straight_profile(self, length, va, vb):
@@ -300,10 +323,10 @@ class SteeringFunction:
     def edge_points(self, edges: EdgeBatch, step: float):
         """Points every <= `step` m along each edge: (points (N, 2), owner (N,) edge index)."""
         n = len(edges)
-        w1, tr1, th1 = self.turn_profile(np.abs(edges.d1))
-        w2, tr2, th2 = self.turn_profile(np.abs(edges.d2))
-        T1 = 2 * tr1 + th1
-        T2 = 2 * tr2 + th2
+        _, up1, hold1, dn1 = self.turn_profile(edges.d1)
+        _, up2, hold2, dn2 = self.turn_profile(edges.d2)
+        T1 = up1 + dn1 + hold1
+        T2 = up2 + dn2 + hold2
         n1 = np.where(edges.v0 * T1 > 0, np.ceil(edges.v0 * T1 / step).astype(np.int64) + 1, 1)
         ns = np.ceil(edges.length / step).astype(np.int64) + 1
         n2 = np.where(edges.v1 * T2 > 0, np.ceil(edges.v1 * T2 / step).astype(np.int64), 0)
@@ -339,22 +362,22 @@ class SteeringFunction:
         """World positions at time tau (s) into turns by signed delta at speed v from (x0, y0, th0)."""
         sgn = np.where(delta < 0.0, -1.0, 1.0)
         m = np.abs(delta)
-        wp, tr, t_hold = self.turn_profile(m)
-        a, k = self.alpha, self.k
-        thr = 0.5 * wp * tr
+        b = self._bounds(sgn)
+        wp, tr_up, t_hold, tr_dn = self.turn_profile(delta)
+        thr = 0.5 * wp * tr_up
         safe_wp = np.where(wp > 0.0, wp, 1.0)
         # phase A: ramp up
-        ta = np.minimum(tau, tr)
-        fs, fc = fresnel(ta / k)
-        lx, ly = k * fc, k * fs
+        ta = np.minimum(tau, tr_up)
+        fs, fc = fresnel(ta / b.k_up)
+        lx, ly = b.k_up * fc, b.k_up * fs
         # phase B: hold (arc)
-        tb = np.clip(tau - tr, 0.0, t_hold)
+        tb = np.clip(tau - tr_up, 0.0, t_hold)
         hb = thr + wp * tb
         lx = lx + np.where(wp > 0, (np.sin(hb) - np.sin(thr)) / safe_wp, 0.0)
         ly = ly + np.where(wp > 0, (np.cos(thr) - np.cos(hb)) / safe_wp, 0.0)
-        # phase C: ramp down (clothoid from heading m - thr at yaw rate wp)
-        tc = np.clip(tau - tr - t_hold, 0.0, tr)
-        cx, cy = _clothoid_displacement(m - thr, wp, -a, tc)
+        # phase C: ramp down (clothoid from heading m - thr_dn at yaw rate wp)
+        tc = np.clip(tau - tr_up - t_hold, 0.0, tr_dn)
+        cx, cy = _clothoid_displacement(m - 0.5 * wp * tr_dn, wp, -b.a_dn, tc)
         lx = lx + np.where(tc > 0, cx, 0.0)
         ly = ly + np.where(tc > 0, cy, 0.0)
         ly = sgn * ly
@@ -382,12 +405,29 @@ class SteeringFunction:
         if delta == 0.0:
             return []
         sgn = 1.0 if delta > 0 else -1.0
-        wp, tr, t_hold = (float(x) for x in self.turn_profile(abs(delta)))
-        out = [(tr, 0.0, sgn * self.alpha)]
+        b = self._bounds(sgn)
+        _, tr_up, t_hold, tr_dn = (float(x) for x in self.turn_profile(delta))
+        out = [(tr_up, 0.0, sgn * float(b.a_up))]
         if t_hold > 0:
             out.append((t_hold, 0.0, 0.0))
-        out.append((tr, 0.0, -sgn * self.alpha))
+        out.append((tr_dn, 0.0, -sgn * float(b.a_dn)))
         return out
+
+
+class _TurnBounds(typing.NamedTuple):
+    """One turning direction's bounds (scalars, or arrays per turn) and what follows from them."""
+
+    w_cap: float   # rad/s, peak yaw rate
+    a_up: float    # rad/s^2, ramp-up rate
+    a_dn: float    # rad/s^2, ramp-down rate
+    a_eff: float   # rad/s^2, a_up = a_dn = a_eff when symmetric
+    k_up: float    # s, Fresnel scale of the ramp-up, sqrt(pi / a_up)
+    k_dn: float    # s, of the ramp-down
+
+    @classmethod
+    def of(cls, w_cap: float, a_up: float, a_dn: float) -> "_TurnBounds":
+        a_eff = a_up if a_up == a_dn else 2.0 * a_up * a_dn / (a_up + a_dn)
+        return cls(w_cap, a_up, a_dn, a_eff, math.sqrt(math.pi / a_up), math.sqrt(math.pi / a_dn))
 
 
 def _wrap_dir(x, direction):

@@ -26,17 +26,20 @@ class Trajectory:
     waypoint_times: np.ndarray  # (k,) s
     kinodynamic: bool         # True: integrated controls within the model bounds
     v_max: float = math.inf   # m/s, speed bound (sampled speeds are snapped onto it within 1e-9)
-    w_max: float = math.inf   # rad/s, yaw-rate bound (likewise)
+    w_max: float = math.inf   # rad/s, yaw-rate bound of left turns (likewise)
+    w_min: float = -math.inf  # rad/s, of right turns (likewise)
 
     # --- construction ------------------------------------------------------------------------------
     @classmethod
     def from_phases(cls, start_state, edges_phases: list[list[tuple[float, float, float]]],
-                    v_max: float, w_max: float) -> "Trajectory":
+                    v_max: float, w_max: float, w_min: float | None = None) -> "Trajectory":
         """Integrate the phases of consecutive edges from `start_state` (exact closed forms).
 
-        The controls keep v in [0, v_max] and |w| <= w_max exactly; floating-point rounding of the
-        closed forms (~1e-15) is snapped back onto the bounds so that samples satisfy them too.
+        The controls keep v in [0, v_max] and w in [w_min, w_max] (w_min None: -w_max) exactly;
+        floating-point rounding of the closed forms (~1e-15) is snapped back onto the bounds so
+        that samples satisfy them too.
         """
+        w_min = -w_max if w_min is None else w_min
         state = np.asarray(start_state, dtype=float).copy()
         times, states, phases = [0.0], [state.copy()], []
         waypoints, waypoint_times = [state.copy()], [0.0]
@@ -49,7 +52,7 @@ class Trajectory:
                 if abs(state[W]) < 1e-12:       # end of a turn: the yaw rate returns to 0 exactly
                     state[W] = 0.0
                 state[V] = _snap(np.array([state[V]]), 0.0, v_max)[0]
-                state[W] = _snap(np.array([state[W]]), -w_max, w_max)[0]
+                state[W] = _snap(np.array([state[W]]), w_min, w_max)[0]
                 t += duration
                 times.append(t)
                 states.append(state.copy())
@@ -57,7 +60,8 @@ class Trajectory:
             waypoints.append(state.copy())
             waypoint_times.append(t)
         return cls(np.array(times), np.array(states), np.array(phases, dtype=float).reshape(-1, 3),
-                   np.array(waypoints), np.array(waypoint_times), True, float(v_max), float(w_max))
+                   np.array(waypoints), np.array(waypoint_times), True, float(v_max), float(w_max),
+                   float(w_min))
 
     @classmethod
     def from_polyline(cls, points, speed: float, start_heading: float) -> "Trajectory":
@@ -113,7 +117,7 @@ class Trajectory:
             _, u1, u2 = self.phases[phase]
             out[sel] = integrate_phase(self.knot_states[phase], u1, u2, t[sel] - self.knot_times[phase])
         out[:, V] = _snap(out[:, V], 0.0, self.v_max)
-        out[:, W] = _snap(out[:, W], -self.w_max, self.w_max)
+        out[:, W] = _snap(out[:, W], self.w_min, self.w_max)
         return out
 
     def sample(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
