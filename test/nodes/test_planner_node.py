@@ -197,7 +197,7 @@ def test_unreachable_goal_and_timeout(harness):
 def test_catch_all_answers_unknown_and_keeps_serving(blocks, monkeypatch):
     def broken(*_a, **_k):
         raise RuntimeError("boom")
-    monkeypatch.setattr(planner_node, "make_planner", broken)
+    monkeypatch.setattr(planner_node, "solve_request", broken)
     resp = blocks.call(plan_request())
     assert resp.error_code == R.UNKNOWN and "boom" in resp.error_msg
     monkeypatch.undo()

@@ -3,7 +3,11 @@
 A thin wrapper of usv_core.planning: it converts the request and parameters into a problem, a
 planner and a termination condition, and the result into the response, /usv/reference_path
 (nav_msgs/Path, latched; pose stamps = planned times from the start) and /planner/tree
-(visualization_msgs/MarkerArray: tree, beacons, trajectory).
+(visualization_msgs/MarkerArray: tree, beacons, trajectory). The request's vessel condition (its
+`faults`, and the start's speed and yaw rate) sets the kinodynamic limits the planner uses:
+usv_core.planning.vessel_limits derives them from the vessel model (healthy: vessel.yaml's).
+Where the mission_manager hands plans to the controller, the planner's /usv/reference_path is
+remapped to /planner/path so that only one node feeds the controller.
 
 Concurrency: the service runs in a reentrant callback group on a multi-threaded executor, so
 while one request plans, a second one is answered at once with BUSY and /map updates are still
@@ -18,7 +22,6 @@ and answers UNKNOWN; no exception leaves a callback.
 from __future__ import annotations
 
 import dataclasses
-import math
 import threading
 
 from geometry_msgs.msg import Point, PoseStamped
@@ -35,13 +38,16 @@ from usv_common.node_main import run_node
 from usv_common.params import declare_config, vessel_config_param
 from usv_common.qos import LATCHED
 from usv_core.errors import UsvError
+from usv_core.faults import FaultError, fault_state_of
 from usv_core.maps.occupancy import MapError
 from usv_core.params import param
-from usv_core.planning import (PLANNER_NAMES, InvalidRequestError, PlannerSettings, PlannerStatus,
-                               PlanningContext, PlanningError, PlanResult, ProblemDefinition,
-                               Termination, make_planner)
+from usv_core.planning import (InvalidRequestError, PlannerSettings, PlannerStatus, PlanningContext,
+                               PlanningError, PlanResult)
 from usv_core.planning.kinodynamic_model import KinodynamicLimits
+from usv_core.planning.request import (PlannedRequest, PlanRequest, PlanRequestDefaults, sampled_path,
+                                       solve_request)
 from usv_core.vessel import load_vessel_config
+from usv_interfaces.msg import PlanningLimits
 from usv_interfaces.srv import PlanPath
 
 NAME = "planner"
@@ -61,44 +67,29 @@ _ERROR_CODES = {
     PlannerStatus.ABORT: R.CANCELED,
     PlannerStatus.UNKNOWN_PLANNER: R.UNKNOWN_PLANNER,
     PlannerStatus.INVALID_REQUEST: R.INVALID_REQUEST,
+    PlannerStatus.UNCONTROLLABLE: R.UNCONTROLLABLE,
 }
 
 
 @dataclasses.dataclass(frozen=True)
 class PlannerNodeSettings:
-    """The node's own parameters (the planners' are PlannerSettings')."""
+    """The node's own parameters (the planners' are PlannerSettings', a request's defaults and caps
+    PlanRequestDefaults')."""
 
-    default_planner: str = param("kino_rrt_star_smart", "Planner when the request names none",
-                                 choices=PLANNER_NAMES)
-    default_max_iterations: int = param(5000, "Samples K when the request gives 0", lo=1,
-                                        hi=10_000_000)
-    max_iterations_cap: int = param(200_000, "Node-side cap on a request's max_iterations (larger "
-                                    "values are reduced to it)", lo=1, hi=100_000_000)
-    default_time_limit: float = param(10.0, "Planning time limit when the request gives 0", unit="s",
-                                      lo=0.01, hi=3600.0)
-    max_time_limit: float = param(60.0, "Node-side cap on a request's time_limit", unit="s", lo=0.01,
-                                  hi=3600.0)
-    default_goal_radius: float = param(10.0, "Goal region radius when the request gives 0", unit="m",
-                                       lo=0.01, hi=1e4)
-    default_seed: int = param(1, "RNG seed when the request gives 0 (recorded in the response)",
-                              lo=0, hi=2**32 - 1)
-    check_step: float = param(0.0, "Collision-check spacing along motions (0 = half a map cell)",
-                              unit="m", lo=0.0, hi=100.0)
-    path_sample_period: float = param(0.5, "Time between the poses of the returned trajectory",
-                                      unit="s", lo=0.01, hi=60.0)
     tree_marker_max_edges: int = param(20_000, "Tree edges drawn on /planner/tree at most", lo=0,
                                        hi=10_000_000)
     vessel_config: str = vessel_config_param("its planning limits and hull clearance")
 
 
 #: Everything the node declares: (config class, parameter-name prefix).
-PARAMETERS = ((PlannerSettings, ""), (PlannerNodeSettings, ""))
+PARAMETERS = ((PlannerSettings, ""), (PlanRequestDefaults, ""), (PlannerNodeSettings, ""))
 
 
 class PlannerNode(Node):
     def __init__(self, **kwargs):
         super().__init__(NAME, **kwargs)
         self.planner_settings = declare_config(self, PlannerSettings).validate()
+        self.defaults = d = declare_config(self, PlanRequestDefaults)
         self.settings = s = declare_config(self, PlannerNodeSettings)
         self.vessel = load_vessel_config(s.vessel_config or None)
         # refuse a cruise_speed above the vessel's v_max now, not at the first request
@@ -113,12 +104,12 @@ class PlannerNode(Node):
                                  callback_group=MutuallyExclusiveCallbackGroup())
         self.create_service(PlanPath, "/plan_path", self._on_plan_path,
                             callback_group=ReentrantCallbackGroup())
-        self.get_logger().info(f"waiting for /map; default planner {s.default_planner}")
+        self.get_logger().info(f"waiting for /map; default planner {d.default_planner}")
 
     # --- callbacks ------------------------------------------------------------------------------------
     def _on_map(self, msg: OccupancyGrid) -> None:
         try:
-            context = PlanningContext(grid_to_map(msg), self.vessel, self.settings.check_step or None)
+            context = PlanningContext(grid_to_map(msg), self.vessel, self.defaults.check_step or None)
         except (MapError, UsvError) as exc:
             self.get_logger().error(f"/map refused, keeping the previous map: {exc}")
             return
@@ -163,7 +154,9 @@ class PlannerNode(Node):
     # --- request -> problem -> result ----------------------------------------------------------------------
     def _answer(self, request: PlanPath.Request, response: PlanPath.Response) -> tuple[PlannerStatus, str]:
         """Plan `request`; fill `response` (its path only on success); (status, message)."""
-        result, notes = self._solve(request)
+        planned = self._solve(request)
+        result, notes = planned.result, planned.notes
+        response.limits = limits_message(planned.limits)
         response.seed = result.seed
         response.planning_time = result.planning_time
         response.iterations = result.iterations
@@ -180,7 +173,7 @@ class PlannerNode(Node):
             f"{result.tpbvp_calls} TPBVPs" + (f" ({message})" if message else ""))
         return result.status, message
 
-    def _solve(self, request: PlanPath.Request) -> tuple[PlanResult, list[str]]:
+    def _solve(self, request: PlanPath.Request) -> PlannedRequest:
         context = self._planning
         if context is None:
             raise PlanningError(PlannerStatus.NO_MAP, "no /map received yet")
@@ -193,33 +186,21 @@ class PlannerNode(Node):
             start_yaw = unit_quaternion_yaw(request.start.pose.orientation, "start orientation")
         except MessageError as exc:
             raise InvalidRequestError(str(exc)) from None
-        s = self.settings
-        radius = request.goal_radius if request.goal_radius != 0.0 else s.default_goal_radius
-        problem = ProblemDefinition.create(
-            (request.start.pose.position.x, request.start.pose.position.y), start_yaw,
-            request.start_speed, (request.goal.pose.position.x, request.goal.pose.position.y), radius,
-            context.limits)
-        notes = []
-        iterations = request.max_iterations or s.default_max_iterations
-        if iterations > s.max_iterations_cap:
-            notes.append(f"max_iterations {iterations} capped to {s.max_iterations_cap}")
-            iterations = s.max_iterations_cap
-        time_limit = request.time_limit if request.time_limit != 0.0 else s.default_time_limit
-        if not (math.isfinite(time_limit) and time_limit > 0.0):
-            raise InvalidRequestError(f"time_limit must be a finite number of seconds > 0, got {time_limit}")
-        if time_limit > s.max_time_limit:
-            notes.append(f"time_limit {time_limit:g} s capped to {s.max_time_limit:g} s")
-            time_limit = s.max_time_limit
-        name = request.planner or s.default_planner
-        planner = make_planner(name, context, problem, self.planner_settings, request.seed or s.default_seed)
-        if not planner.kinodynamic:
-            notes.append(f"{name} is geometric: the trajectory is its polyline at cruise speed, "
-                         "not kinodynamically feasible")
-        return planner.solve(Termination(iterations, time_limit, cancel=self._cancel)), notes
+        try:
+            faults = fault_state_of([(f.thruster, f.kind, f.effectiveness, f.max_thrust) for f in request.faults],
+                                    self.vessel.thrusters)
+        except FaultError as exc:
+            raise InvalidRequestError(f"faults ({exc.field}): {exc}") from None
+        start, goal = request.start.pose.position, request.goal.pose.position
+        req = PlanRequest(start=(start.x, start.y, start_yaw), goal=(goal.x, goal.y),
+                          start_speed=request.start_speed, start_yaw_rate=request.start_yaw_rate,
+                          goal_radius=request.goal_radius, planner=request.planner,
+                          max_iterations=request.max_iterations, time_limit=request.time_limit,
+                          seed=request.seed, faults=faults)
+        return solve_request(context, req, self.planner_settings, self.defaults, self.vessel, self._cancel)
 
     def _fill(self, response: PlanPath.Response, result: PlanResult) -> None:
-        traj = result.trajectory
-        times, states = traj.sample(self.settings.path_sample_period)
+        times, states = sampled_path(result, self.defaults)
         frame = self._planning.map.frame_id
         path = Path()
         path.header.frame_id = frame
@@ -264,11 +245,17 @@ class PlannerNode(Node):
             beacons.points = [Point(x=float(x), y=float(y)) for x, y in result.beacons]
             markers.markers.append(beacons)
         if result.trajectory is not None:
-            _, states = result.trajectory.sample(max(self.settings.path_sample_period, 1.0))
+            _, states = result.trajectory.sample(max(self.defaults.path_sample_period, 1.0))
             line = marker("trajectory", Marker.LINE_STRIP, 0.8, (0.9, 0.1, 0.1, 1.0))
             line.points = [Point(x=float(s[0]), y=float(s[1])) for s in states]
             markers.markers.append(line)
         self._tree_pub.publish(markers)
+
+
+def limits_message(limits: KinodynamicLimits) -> PlanningLimits:
+    return PlanningLimits(v_max=limits.v_max, a_min=limits.a_min, a_max=limits.a_max, w_min=limits.w_min,
+                          w_max=limits.w_max, alpha_min=limits.alpha_min, alpha_max=limits.alpha_max,
+                          cruise_speed=limits.cruise_speed)
 
 
 def main(args=None):
