@@ -180,3 +180,37 @@ def test_solver_failure_uses_the_shifted_plan_then_zero_thrust():
 def test_invalid_configuration_is_refused(change, match):
     with pytest.raises(ControllerError, match=match):
         dataclasses.replace(ControllerConfig(), **change).validate()
+
+
+def test_a_replanned_path_is_a_clean_switch():
+    """A new path replacing the tracked one mid-curve, continuing the route from the vessel's
+    projection: the command changes across the switch no more than it does from step to step
+    before it, and the MPC keeps its warm start (the first path started it afresh)."""
+    s = np.linspace(0.0, 300.0, 601)
+    curve = np.column_stack((s, 10.0 * np.sin(s / 40.0)))
+    c = TrackingController(VESSEL, ControllerConfig(mode="rbf_ftc"))
+    c.set_path(PolylinePath(curve))
+    plant = PlantSimulator(VESSEL, initial_state=(0.0, 0.0, math.atan(0.25), 0.8, 0.0, 0.0))
+    cmds = []
+    for k in range(800):
+        x = plant.state
+        if k == 600:
+            assert c.mpc._w0 is not None
+            old = c._reference.path
+            s_proj = old.project(x[:2]).s
+            c.set_path(PolylinePath(np.vstack([old.point(np.array([s_proj]))[0], curve[old._s > s_proj]])))
+            assert c.mpc._w0 is not None          # not reset
+        out = c.compute(plant.time, x)
+        assert out.ok, out.message
+        cmds.append(out.thrust)
+        plant.step(out.thrust, 0.1)
+    step = np.abs(np.diff(np.array(cmds), axis=0)).max(axis=1)   # N, largest thruster change per step
+    assert step[599] <= step[400:599].max()
+    assert step[600:650].max() <= 1.5 * step[400:599].max()
+
+
+def test_a_path_planned_slower_than_the_cruise_speed_is_tracked_at_its_speed():
+    c = TrackingController(VESSEL, ControllerConfig(mode="rbf_ftc"))
+    c.set_path(PolylinePath([(0.0, 0.0), (400.0, 0.0)], max_speed=0.5))
+    log = run_closed_loop(c, PlantSimulator(VESSEL, initial_state=(0.0, 0.0, 0.0, 0.5, 0.0, 0.0)), 120.0)
+    assert np.mean(log.state[300:, 3]) == pytest.approx(0.5, abs=0.02)

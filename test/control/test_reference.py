@@ -89,3 +89,30 @@ def test_wrap_angle_range():
 def test_invalid_references_are_refused(make, match):
     with pytest.raises(ReferencePathError, match=match):
         make()
+
+
+def test_planned_top_speed_of_a_timed_path():
+    from usv_core.control.reference import planned_top_speed
+    pts = [(0.0, 0.0), (1.0, 0.0), (3.0, 0.0)]
+    assert planned_top_speed(pts, [0.0, 2.0, 4.0]) == pytest.approx(1.0)
+    assert planned_top_speed(pts, [0.0, 0.0, 0.0]) == math.inf      # no timing
+    assert planned_top_speed(pts, [0.0, 2.0, 1.0]) == math.inf      # not increasing: no timing
+    with pytest.raises(ReferencePathError, match="top speed"):
+        PolylinePath(pts, max_speed=0.0)
+
+
+def test_reference_switches_due_waiting_and_given_up():
+    from usv_core.control.reference_switch import ReferenceSwitches
+    sw = ReferenceSwitches()
+    sw.announce(500, "fault change")
+    assert sw.expects(500) and sw.waiting(400) is None and sw.waiting(500) == 500
+    assert sw.due(600) == (False, None)
+    sw.arrive(500, "path A")
+    assert not sw.expects(500) and sw.waiting(600) is None
+    assert sw.due(400) == (False, None) and sw.due(500) == (True, "path A") and sw.due(900) == (False, None)
+    sw.announce(700)
+    sw.announce(800, "corridor exit")
+    sw.arrive(800, None)          # a path refused: no reference from 800 on
+    assert sw.waiting(900) == 700
+    assert sw.give_up(700) == "" and sw.waiting(900) is None
+    assert sw.due(900) == (True, None)

@@ -340,3 +340,83 @@ def test_min_subscribers_holds_the_answers_until_every_output_is_listened_to(har
     finally:
         h.executor.remove_node(listener)
         listener.destroy_node()
+
+
+# --- reference switches announced ahead (/usv/reference_switch) ------------------------------------------
+def _path(xs, y=0.0, stamp_ns=0, speed=None):
+    """A path along y = const through xs; pose stamps at `speed` m/s (None: all zero = no timing)."""
+    path = Path()
+    path.header.frame_id = "map"
+    path.header.stamp.sec, path.header.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
+    for x in xs:
+        ps = PoseStamped()
+        ps.pose.position.x, ps.pose.position.y = float(x), float(y)
+        if speed is not None:
+            t_ns = int(round((x - xs[0]) / speed * 1e9))
+            ps.header.stamp.sec, ps.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+        path.poses.append(ps)
+    return path
+
+
+def _announce(h, switch_ns, reason="fault change"):
+    from usv_interfaces.msg import ReferenceSwitch
+    if not hasattr(h, "switch_pub"):
+        h.switch_pub = h.peer.create_publisher(ReferenceSwitch, "/usv/reference_switch", RELIABLE)
+        assert h.spin_until(lambda: h.switch_pub.get_subscription_count() > 0)
+    msg = ReferenceSwitch(reason=reason)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(switch_ns), 1_000_000_000)
+    h.switch_pub.publish(msg)
+    assert h.spin_until(lambda: h.ctrl.switches.expects(switch_ns))
+
+
+SWITCHING = {"reference.source": "path", "use_sim_time": True, "odom_timeout": 0.2, "switch_timeout": 0.6}
+
+
+@pytest.mark.parametrize("harness", [SWITCHING], indirect=True)
+def test_an_announced_switch_waits_for_its_path_and_takes_it_at_its_step(harness):
+    h = harness
+    h.path_pub.publish(_path(np.linspace(0.0, 40.0, 41)))
+    assert h.spin_until(lambda: h.ctrl.core.has_path)
+    for k in range(1, 4):
+        h.odom(k * 100_000_000, (0.08 * k, 0.0, 0.0, 0.8, 0.0, 0.0))
+        assert h.answered(k)
+    _announce(h, 500_000_000)
+    h.odom(400_000_000, (0.32, 0.0, 0.0, 0.8, 0.0, 0.0))      # before the switch: the old path
+    assert h.answered(4) and h.ctrl.core.path_length() == pytest.approx(40.0)
+    h.odom(500_000_000, (0.4, 0.0, 0.0, 0.8, 0.0, 0.0))       # at the switch: held, no answer
+    assert not h.spin_until(lambda: len(h.cmds) > 4, timeout=0.4)
+    h.path_pub.publish(_path(np.linspace(0.4, 20.4, 21), y=0.5, stamp_ns=500_000_000, speed=0.5))
+    assert h.answered(5)                                      # answered once the path came
+    assert stamps(h.cmds)[-1] == 500_000_000 and h.status[-1].ok
+    assert h.ctrl.core.path_length() == pytest.approx(20.0)
+    assert h.status[-1].cross_track_error == pytest.approx(-0.5)
+    assert h.ctrl.core._reference.path.max_speed == pytest.approx(0.5)   # tracked no faster than planned
+
+
+@pytest.mark.parametrize("harness", [SWITCHING], indirect=True)
+def test_a_switch_whose_path_does_not_come_is_given_up_after_switch_timeout(harness):
+    h = harness
+    h.path_pub.publish(_path(np.linspace(0.0, 40.0, 41)))
+    assert h.spin_until(lambda: h.ctrl.core.has_path)
+    _announce(h, 200_000_000, "corridor exit")
+    h.odom(100_000_000)
+    assert h.answered(1)
+    h.odom(200_000_000, (0.08, 0.0, 0.0, 0.8, 0.0, 0.0))
+    assert not h.spin_until(lambda: len(h.cmds) > 1, timeout=0.3)
+    assert h.answered(2)                                       # given up: the current path goes on
+    assert stamps(h.cmds)[-1] == 200_000_000 and h.status[-1].ok
+    assert h.ctrl.core.path_length() == pytest.approx(40.0) and h.ctrl.switches.waiting(10**12) is None
+
+
+@pytest.mark.parametrize("harness", [SWITCHING], indirect=True)
+def test_a_path_announced_for_a_later_step_waits_until_then(harness):
+    h = harness
+    h.path_pub.publish(_path(np.linspace(0.0, 40.0, 41)))
+    assert h.spin_until(lambda: h.ctrl.core.has_path)
+    _announce(h, 300_000_000)
+    h.path_pub.publish(_path(np.linspace(0.0, 10.0, 11), stamp_ns=300_000_000))
+    assert h.spin_until(lambda: not h.ctrl.switches.expects(300_000_000))
+    h.odom(200_000_000)
+    assert h.answered(1) and h.ctrl.core.path_length() == pytest.approx(40.0)
+    h.odom(300_000_000, (0.08, 0.0, 0.0, 0.8, 0.0, 0.0))
+    assert h.answered(2) and h.ctrl.core.path_length() == pytest.approx(10.0)

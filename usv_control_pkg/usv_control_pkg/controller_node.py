@@ -8,7 +8,12 @@ parameters, nothing else.
   with that odometry's stamp (a republished odometry gets the same command again); realtime: a
   `control_rate` Hz timer on the node clock (sim time) uses the latest odometry.
 * Reference: `reference.source` = line (`reference.line_origin`, `reference.line_heading`) or path
-  (/usv/reference_path, latched).
+  (/usv/reference_path, latched; tracked no faster than its pose stamps' planned top speed). A
+  path replacing the tracked one is a clean switch (the MPC keeps its warm start). A switch
+  announced on /usv/reference_switch (usv_interfaces/ReferenceSwitch, stamp t_s) takes the path
+  stamped t_s at the first step at or after t_s; in lock-step the controller answers no odometry
+  from t_s on until that path has arrived (at most `switch_timeout` wall s), so a replanned
+  reference starts at the same step however long the planner took (usv_core.control.reference_switch).
 * Faults: /usv/fault (latched) -> the strategy (mode rbf_ftc only).
 * Publishes /usv/thrust_cmd, /controller/status (usv_interfaces/ControllerStatus) and
   /controller/prediction (nav_msgs/Path, the MPC's predicted horizon).
@@ -38,11 +43,12 @@ from usv_common.node_main import run_node
 from usv_common.params import declare_config, refuse_run_time_changes, vessel_config_param
 from usv_common.qos import LATCHED, RELIABLE
 from usv_core.control.controller import ControllerConfig, ControlOutput, TrackingController
-from usv_core.control.reference import PolylinePath
+from usv_core.control.reference import PolylinePath, planned_top_speed
+from usv_core.control.reference_switch import ReferenceSwitches
 from usv_core.errors import UsvError
 from usv_core.params import param
 from usv_core.vessel import load_vessel_config
-from usv_interfaces.msg import ControllerStatus, FaultStatus, ThrusterCommand
+from usv_interfaces.msg import ControllerStatus, FaultStatus, ReferenceSwitch, ThrusterCommand
 
 NAME = "controller"
 MAP_FRAME, BASE_FRAME = "map", "base_link"
@@ -79,6 +85,9 @@ class ControllerNodeSettings:
     wait_for_reference: bool = param(False, "Lock-step: answer odometry only once a reference is "
                                      "set (the plant republishes its first odometry meanwhile), so "
                                      "a run starts on the path, not with zero-thrust steps")
+    switch_timeout: float = param(30.0, "Lock-step: longest wait at an announced reference switch "
+                                  "for its path (then the current path is kept)", unit="s", lo=0.1,
+                                  hi=3600.0)
 
 
 #: Everything the node declares: (config class, parameter-name prefix).
@@ -103,6 +112,8 @@ class ControllerNode(Node):
         self.mode = config.mode
         self._latest_odom = None        # (stamp ns, state, wall ns received, why refused or '')
         self._answered = None           # (stamp ns, ControlOutput) of the last answered odometry
+        self.switches = ReferenceSwitches()  # announced reference switches and their paths
+        self._held = None               # (stamp ns, state, why refused, wall ns) waiting at a switch
         self.steps = 0
         self._outputs_ready = s.min_subscribers == 0
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -114,6 +125,8 @@ class ControllerNode(Node):
         self.create_subscription(FaultStatus, "/usv/fault", self._guarded(self._on_fault), LATCHED)
         if config.reference.source == "path":
             self.create_subscription(Path, "/usv/reference_path", self._guarded(self._on_path), LATCHED)
+            self.create_subscription(ReferenceSwitch, "/usv/reference_switch", self._guarded(self._on_switch),
+                                     RELIABLE)
         else:
             self.core.set_path(config.reference.line())
         # Sim time going back (a bag replayed in a loop, a restarted simulator) starts a new run.
@@ -163,7 +176,32 @@ class ControllerNode(Node):
                     f"stale odometry: stamp {stamp * 1e-9:.3f} s is older than the last answered "
                     f"{last_stamp * 1e-9:.3f} s", reset=False), remember=False)
                 return
+        if not self._hold(stamp, state, refused):
+            self._answer(stamp, state, refused)
+
+    def _answer(self, stamp: int, state, refused: str) -> None:
         self._publish(stamp, self.core.zero_output(refused) if refused else self._control_step(stamp, state))
+
+    def _hold(self, stamp: int, state, refused: str) -> bool:
+        """Lock-step: apply the reference due at this step; True (the odometry kept unanswered)
+        while a switch announced at or before it still waits for its path."""
+        self._apply_due(stamp)
+        waiting = self.switches.waiting(stamp)
+        if waiting is None:
+            self._held = None
+            return False
+        if self._held is None or self._held[0] != stamp:
+            self._held = (stamp, state, refused, self._wall.now().nanoseconds)
+            self.get_logger().info(f"t = {stamp * 1e-9:.2f} s: waiting for the reference announced for "
+                                   f"t = {waiting * 1e-9:.2f} s")
+        return True
+
+    def _release_held(self) -> None:
+        """Answer the odometry kept at a switch, unless it must still wait."""
+        if self._held is not None:
+            stamp, state, refused, _ = self._held
+            if not self._hold(stamp, state, refused):
+                self._answer(stamp, state, refused)
 
     def _on_time_jump(self, jump) -> None:
         """The node clock went back by -jump.delta: forget the last answer and restart the core, so
@@ -194,29 +232,66 @@ class ControllerNode(Node):
         last = self._answered[0] if self._answered is not None else 0
         self.fault_input.on_message(msg, last)
 
+    def _on_switch(self, msg: ReferenceSwitch) -> None:
+        switch_ns = time_to_ns(msg.header.stamp)
+        last = self._answered[0] if self._answered is not None else 0
+        if switch_ns <= last:
+            self.get_logger().warning(f"reference switch for t = {switch_ns * 1e-9:.2f} s announced at t = "
+                                      f"{last * 1e-9:.2f} s: its path applies when it arrives (step not reproducible)")
+        self.switches.announce(switch_ns, msg.reason)
+
     def _on_path(self, msg: Path) -> None:
-        if not msg.poses:
-            self.core.clear_path()
-            self.get_logger().warning("empty /usv/reference_path: no reference, zero thrust")
+        switch_ns = time_to_ns(msg.header.stamp)
+        path = self._path_of(msg)
+        if self.switches.expects(switch_ns):
+            self.switches.arrive(switch_ns, path)
+            self.get_logger().info(f"reference for t = {switch_ns * 1e-9:.2f} s arrived")
+            if self.settings.timing == "lockstep":
+                self._release_held()
             return
+        self._apply(path)
+
+    def _path_of(self, msg: Path) -> PolylinePath | None:
+        """The path of a /usv/reference_path message, or None (logged: no reference, zero thrust)."""
+        if not msg.poses:
+            self.get_logger().warning("empty /usv/reference_path: no reference, zero thrust")
+            return None
         frame = msg.header.frame_id
         if frame not in ("", MAP_FRAME):
-            self.core.clear_path()
             self.get_logger().error(f"/usv/reference_path in frame '{frame}', expected '{MAP_FRAME}': "
                                     "no reference, zero thrust")
-            return
+            return None
         points = [(ps.pose.position.x, ps.pose.position.y) for ps in msg.poses]
         try:
-            self.core.set_path(PolylinePath(points))
-        except UsvError:
+            return PolylinePath(points, planned_top_speed(points, [time_to_ns(ps.header.stamp) * 1e-9
+                                                                   for ps in msg.poses]))
+        except UsvError as exc:
+            self.get_logger().error(f"/usv/reference_path refused: {exc}; no reference, zero thrust")
+            return None
+
+    def _apply(self, path: PolylinePath | None) -> None:
+        if path is None:
             self.core.clear_path()
-            raise
-        self.get_logger().info(f"tracking a {len(points)}-pose path, {self.core.path_length():.1f} m")
+            return
+        switching = self.core.has_path
+        self.core.set_path(path)
+        self.get_logger().info(f"{'switched to' if switching else 'tracking'} a {len(path.points)}-point path, "
+                               f"{self.core.path_length():.1f} m"
+                               + (f", at most {path.max_speed:.3f} m/s" if math.isfinite(path.max_speed) else ""))
+
+    def _apply_due(self, t_ns: int) -> None:
+        due, path = self.switches.due(t_ns)
+        if due:
+            self._apply(path)
 
     # --- timers ------------------------------------------------------------------------------
     def _on_control_tick(self) -> None:
         """Real-time mode: one step with the latest odometry (zero thrust if none or stale)."""
         now_ns = self.get_clock().now().nanoseconds
+        self._apply_due(now_ns)
+        if self.switches.waiting(now_ns) is not None:
+            self.get_logger().warning("an announced reference has not arrived: tracking the current one",
+                                      throttle_duration_sec=2.0)
         if self._latest_odom is None:
             out = self.core.zero_output("no odometry received yet")
         else:
@@ -237,6 +312,16 @@ class ControllerNode(Node):
         Only the status is published: in lock-step a command answers an odometry stamp, and the
         plant itself applies zero thrust when no answer comes within its command_timeout; a
         command stamped "now" could be taken as the answer to an odometry still in our queue."""
+        if self._held is not None:
+            waited = (self._wall.now().nanoseconds - self._held[3]) * 1e-9
+            waiting = self.switches.waiting(self._held[0])
+            if waiting is not None and waited > self.settings.switch_timeout:
+                reason = self.switches.give_up(waiting)
+                self.get_logger().error(f"the reference announced for t = {waiting * 1e-9:.2f} s ({reason or 'no reason'})"
+                                        f" did not arrive within {self.settings.switch_timeout:g} s: tracking "
+                                        "the current one")
+                self._release_held()
+            return
         if self._latest_odom is None:
             return
         age = (self._wall.now().nanoseconds - self._latest_odom[2]) * 1e-9

@@ -123,9 +123,16 @@ class TrackingController:
 
     # --- inputs ----------------------------------------------------------------------------
     def set_path(self, path) -> None:
-        """Track `path` (a reference.StraightLine or PolylinePath) from now on."""
+        """Track `path` (a reference.StraightLine or PolylinePath) from now on.
+
+        Replacing the path being tracked (a replanned one) is a clean switch: the reference
+        projects the vessel onto the new path, but the MPC keeps its warm start (the previous
+        solution shifted by a step, and its multipliers) and the last command, so the next
+        command continues from this one; only a first path starts the MPC afresh."""
+        switching = self._reference is not None
         self._reference = ReferenceGenerator(path, self.config.reference)
-        self.mpc.reset()
+        if not switching:
+            self.mpc.reset()
 
     def clear_path(self) -> None:
         """No reference from now on (every step answers zero thrust)."""

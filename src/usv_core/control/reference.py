@@ -11,8 +11,10 @@ step `ReferenceGenerator.horizon(state, N, dt)`:
 3. reports the signed cross-track error (positive = vessel left of the path), the heading error
    (vessel yaw minus path tangent, wrapped) and whether the goal is reached.
 
-Speed profile: the cruise speed (default 0.8 m/s, SPEC §7), reduced near the end of a finite path
-so the vessel stops there: v_ref(s) = min(v_cruise, sqrt(2 a_stop (L - s))).
+Speed profile: the cruise speed (default 0.8 m/s, SPEC §7), capped by the path's own top speed
+(`max_speed`: a path planned for a degraded vessel is tracked no faster than it was planned) and
+reduced near the end of a finite path so the vessel stops there:
+v_ref(s) = min(v_cruise, v_path, sqrt(2 a_stop (L - s))).
 Look-ahead: the MPC (mpc.py, `mpc.look_ahead`) steers the heading towards the line-of-sight (LOS)
 direction psi_t + atan(-e_ct / look_ahead) (Fossen's LOS guidance), so a vessel far off the path
 turns towards it at a bounded angle instead of only feeling the short horizon's position error.
@@ -49,6 +51,7 @@ class StraightLine:
     """The infinite line through `origin` with direction `heading` (rad); s = 0 at the origin."""
 
     length = math.inf
+    max_speed = math.inf
 
     def __init__(self, origin, heading: float):
         origin = np.asarray(origin, dtype=float).reshape(-1)
@@ -82,9 +85,10 @@ class StraightLine:
 
 
 class PolylinePath:
-    """A path through the points (n, 2) (m), linear between them; s = arc length from the first."""
+    """A path through the points (n, 2) (m), linear between them; s = arc length from the first.
+    `max_speed` (m/s): the top speed it was planned for (inf: none given)."""
 
-    def __init__(self, points):
+    def __init__(self, points, max_speed: float = math.inf):
         pts = np.asarray(points, dtype=float)
         if pts.ndim != 2 or pts.shape[1] != 2:
             raise ReferencePathError(f"path points must be an (n, 2) array, got shape {pts.shape}")
@@ -99,6 +103,9 @@ class PolylinePath:
         pts = pts[keep]
         if len(pts) < 2:
             raise ReferencePathError("a path needs at least two distinct points")
+        if not max_speed > 0.0:
+            raise ReferencePathError(f"a path's top speed must be > 0 m/s, got {max_speed}")
+        self.max_speed = float(max_speed)
         self.points = pts
         seg = np.diff(pts, axis=0)
         self._seg_len = np.hypot(seg[:, 0], seg[:, 1])
@@ -194,7 +201,7 @@ class ReferenceGenerator:
     def speed_profile(self, s):
         """v_ref(s) (m/s): cruise speed, braking to a stop at the end of a finite path."""
         s = np.asarray(s, float)
-        v = np.full(s.shape, self.config.cruise_speed)
+        v = np.full(s.shape, min(self.config.cruise_speed, self.path.max_speed))
         if math.isfinite(self.path.length):
             remaining = np.maximum(self.path.length - s, 0.0)
             v = np.minimum(v, np.sqrt(2.0 * self.config.stop_decel * remaining))
@@ -222,3 +229,14 @@ class ReferenceGenerator:
             xy=pts, tangent=tangent, speed=self.speed_profile(s), progress=proj.s,
             cross_track=proj.cross_track, heading_error=float(wrap_angle(psi - proj.tangent)),
             goal_reached=self._goal_reached)
+
+
+def planned_top_speed(points, times) -> float:
+    """The top speed (m/s) of a path planned through `points` (n, 2) at `times` (n,) s: the
+    largest chord length / time step; inf when the times do not increase (a path without timing)."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    t = np.asarray(times, dtype=float).reshape(-1)
+    dt = np.diff(t)
+    if len(dt) == 0 or not np.all(dt > 0.0):
+        return math.inf
+    return float(np.max(np.hypot(*np.diff(pts, axis=0).T) / dt))
