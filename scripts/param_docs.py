@@ -27,6 +27,7 @@ NODES = {
     "fault_injector": "usv_sim_pkg.fault_injector_node",
     "recorder": "usv_sim_pkg.recorder_node",
     "bag_player": "usv_sim_pkg.bag_player_node",
+    "mission_manager": "usv_planner_pkg.mission_manager_node",
 }
 BEGIN, END = "<!-- parameters -->", "<!-- /parameters -->"
 

@@ -14,12 +14,13 @@ setup(
     zip_safe=True,
     maintainer='USV stack maintainers',
     maintainer_email='maintainers@usv-stack.org',
-    description='Map / ECDIS loader and kinodynamic RRT*-smart planner nodes.',
+    description='Map / ECDIS loader, kinodynamic RRT*-smart planner and mission manager nodes.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'map_loader = usv_planner_pkg.map_loader_node:main',
             'planner = usv_planner_pkg.planner_node:main',
+            'mission_manager = usv_planner_pkg.mission_manager_node:main',
         ],
     },
 )

@@ -87,3 +87,11 @@ def paper_disturbance(t: float) -> np.ndarray:
         0.6 * math.sin(0.1 * t),
         0.9 * math.sin(1.1 * t) * math.cos(0.3 * t),
     ])
+
+
+def odometry_yaw(psi: float) -> float:
+    """psi (rad) as an odometry message carries it: through its quaternion (z = sin psi/2,
+    w = cos psi/2) read back with atan2, as every node reads the plant's yaw - so a core loop
+    hands its controller and mission manager what the graph's nodes see, to the last bit."""
+    z, w = math.sin(0.5 * psi), math.cos(0.5 * psi)
+    return math.atan2(2.0 * (w * z + 0.0 * 0.0), w * w + 0.0 * 0.0 - 0.0 * 0.0 - z * z)

@@ -20,10 +20,13 @@ import yaml
 
 from usv_core.control.closed_loop import ClosedLoopLog, run_closed_loop
 from usv_core.control.controller import ControllerConfig, TrackingController
+from usv_core.control.reference import PolylinePath
 from usv_core.errors import ConfigError
 from usv_core.fault_schedule import FaultInjectorConfig
+from usv_core.mission_manager import LoopMission, MissionConfig, MissionManager, MissionReference
 from usv_core.params import load_config, param_fields
 from usv_core.plant import PlantConfig
+from usv_core.scenario_plan import ScenarioPlanner, plan_request_of
 from usv_core.vessel import VesselConfig, load_vessel_config
 
 
@@ -104,22 +107,45 @@ class ScenarioFile:
 def run_core(spec: ScenarioFile, mode: str | None = None, duration: float | None = None, *,
              vessel: VesselConfig | None = None, path=None, occupancy=None) -> ClosedLoopLog:
     """Run `spec` in the core loop with the controller `mode` (default: the file's) for `duration`
-    s (default: the scenario's). `path`: the reference of a path-following scenario (a
-    PolylinePath); `occupancy`: the chart the plant checks the hull against."""
+    s (default: the scenario's; 0 there = from the plan, as scripts/run_scenario.sh computes it).
+
+    A path-following scenario plans in the process (usv_core.scenario_plan, the `planner` and
+    `map_loader` sections): with a `mission_manager` section the mission manager runs in the
+    loop (the first plan, replanning), else its `plan_request` is planned once and tracked; the
+    plant checks the hull against that chart. `path` (a PolylinePath) and `occupancy` replace
+    them. The log's `references` are the tracked paths with their switch times."""
     vessel = vessel or load_vessel_config()
     config = spec.config(ControllerConfig, "controller", **({"mode": mode} if mode else {}))
     plant_config = spec.config(PlantConfig, "plant_simulator")
     faults = spec.config(FaultInjectorConfig, "fault_injector")
     duration = spec.duration if duration is None else float(duration)
-    if not duration > 0:
-        raise ConfigError(f"scenario {spec.name}: the core loop needs a duration > 0 s, got {duration}")
     controller = TrackingController(vessel, config)
+    mission, references = None, []
+    planner = ScenarioPlanner(spec, vessel) if "map_loader" in spec.raw or "planner" in spec.raw else None
     if config.reference.source == "line":
         controller.set_path(config.reference.line())
-    elif path is None:
-        raise ConfigError(f"scenario {spec.name}: the controller follows a path; give the core loop one")
-    else:
+    elif path is not None:
         controller.set_path(path)
+    elif "mission_manager" in spec.raw and planner is not None:
+        mission = LoopMission(MissionManager(spec.config(MissionConfig, "mission_manager"), vessel), planner)
+    elif "plan_request" in spec.raw and planner is not None:
+        plan = planner(plan_request_of(spec))
+        if not plan.ok:
+            raise ConfigError(f"scenario {spec.name}: its plan_request failed: {plan.status}: {plan.message}")
+        references = [MissionReference(0, plan.points, plan.times, "plan_request")]
+        controller.set_path(PolylinePath(plan.points, references[0].max_speed))
+        if duration == 0.0:
+            margin = float(spec.section("scenario").get("duration_margin", 60.0))
+            duration = round(plan.path_length / config.reference.cruise_speed + margin, 1)
+    else:
+        raise ConfigError(f"scenario {spec.name}: the controller follows a path; the file needs a "
+                          "mission_manager or plan_request section (and map_loader / planner), or give one")
+    if not duration > 0:
+        raise ConfigError(f"scenario {spec.name}: the core loop needs a duration > 0 s, got {duration}")
+    if occupancy is None and planner is not None and "map_loader" in spec.raw:
+        occupancy = planner.chart
     plant = plant_config.simulator(vessel, occupancy=occupancy)
-    return run_closed_loop(controller, plant, duration, plant_config.control_period,
-                           faults.injector(vessel.thrusters))
+    log = run_closed_loop(controller, plant, duration, plant_config.control_period,
+                          faults.injector(vessel.thrusters), mission=mission)
+    log.references = log.references or references
+    return log

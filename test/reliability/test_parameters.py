@@ -37,7 +37,7 @@ NODE_MODULES = {
     "map_loader": "usv_planner_pkg.map_loader_node", "planner": "usv_planner_pkg.planner_node",
     "controller": "usv_control_pkg.controller_node", "plant_simulator": "usv_sim_pkg.plant_simulator_node",
     "fault_injector": "usv_sim_pkg.fault_injector_node", "recorder": "usv_sim_pkg.recorder_node",
-    "bag_player": "usv_sim_pkg.bag_player_node",
+    "bag_player": "usv_sim_pkg.bag_player_node", "mission_manager": "usv_planner_pkg.mission_manager_node",
 }
 
 
@@ -78,6 +78,7 @@ SEMANTIC = {
     ("recorder", "topics"): ([""], "topics"),
     ("bag_player", "bag"): ("", "'bag' is required"),
     ("bag_player", "topics"): (["/not-in-the-bag"], "/not-in-the-bag"),
+    ("mission_manager", "vessel_config"): ("/nonexistent/vessel.yaml", "vessel"),
 }
 #: Nodes that refuse a run-time change of use_sim_time (their clock must not switch mid-run).
 CLOCK_FIXED = {"recorder", "controller"}
@@ -112,6 +113,7 @@ def build(node: str, ctx, files, overrides: dict):
     """Construct the node `node` with the base parameters it needs plus `overrides`."""
     from usv_control_pkg.controller_node import ControllerNode
     from usv_planner_pkg.map_loader_node import MapLoaderNode
+    from usv_planner_pkg.mission_manager_node import MissionManagerNode
     from usv_planner_pkg.planner_node import PlannerNode
     from usv_sim_pkg.bag_player_node import BagPlayerNode
     from usv_sim_pkg.fault_injector_node import FaultInjectorNode
@@ -123,7 +125,7 @@ def build(node: str, ctx, files, overrides: dict):
             "bag_player": {"bag": str(files["bag"])}}.get(node, {})
     classes = {"map_loader": MapLoaderNode, "planner": PlannerNode, "controller": ControllerNode,
                "plant_simulator": PlantSimulatorNode, "fault_injector": FaultInjectorNode,
-               "recorder": RecorderNode, "bag_player": BagPlayerNode}
+               "recorder": RecorderNode, "bag_player": BagPlayerNode, "mission_manager": MissionManagerNode}
     params = []
     for name, value in {**base, **overrides}.items():
         if isinstance(value, list) and not value:

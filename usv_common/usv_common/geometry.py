@@ -1,8 +1,10 @@
-"""Small message <-> number conversions shared by the nodes (REP-103 yaw, ROS time) and the
+"""Small message <-> number conversions shared by the nodes (REP-103 yaw, ROS time, odometry) and the
 checks of the fields they read."""
 from __future__ import annotations
 
 import math
+
+import numpy as np
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Quaternion
@@ -12,6 +14,7 @@ from usv_core.errors import UsvError
 #: A quaternion whose norm differs from 1 by more than this is not a rotation (tf2 refuses such
 #: transforms with the same tolerance).
 QUATERNION_TOLERANCE = 0.01
+MAP_FRAME, BASE_FRAME = "map", "base_link"
 
 
 class MessageError(UsvError, ValueError):
@@ -61,3 +64,16 @@ def time_to_seconds(stamp: Time) -> float:
 
 def time_to_ns(stamp: Time) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def odometry_state(msg) -> np.ndarray:
+    """[X, Y, psi, u, v, r] of an odometry in `map` / `base_link` (empty frames are taken as
+    those); MessageError naming a wrong frame or an orientation that is not a unit quaternion.
+    (Finiteness and plausibility of the numbers are the core's checks.)"""
+    if msg.header.frame_id not in ("", MAP_FRAME):
+        raise MessageError(f"frame '{msg.header.frame_id}' is not '{MAP_FRAME}'")
+    if msg.child_frame_id not in ("", BASE_FRAME):
+        raise MessageError(f"child frame '{msg.child_frame_id}' is not '{BASE_FRAME}'")
+    psi = unit_quaternion_yaw(msg.pose.pose.orientation, "orientation")
+    return np.array([msg.pose.pose.position.x, msg.pose.pose.position.y, psi,
+                     msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.angular.z])

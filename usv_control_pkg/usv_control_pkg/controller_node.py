@@ -37,8 +37,7 @@ from rclpy.node import Node
 
 from usv_common.callbacks import guarded
 from usv_common.fault_msgs import FaultInput
-from usv_common.geometry import (MessageError, ns_to_time, time_to_ns, unit_quaternion_yaw,
-                                 yaw_to_quaternion)
+from usv_common.geometry import MessageError, ns_to_time, odometry_state, time_to_ns, yaw_to_quaternion
 from usv_common.node_main import run_node
 from usv_common.params import declare_config, refuse_run_time_changes, vessel_config_param
 from usv_common.qos import LATCHED, RELIABLE
@@ -53,19 +52,6 @@ from usv_interfaces.msg import ControllerStatus, FaultStatus, ReferenceSwitch, T
 NAME = "controller"
 MAP_FRAME, BASE_FRAME = "map", "base_link"
 
-
-
-def odometry_state(msg: Odometry) -> np.ndarray:
-    """[X, Y, psi, u, v, r] of an odometry in `map` / `base_link` (empty frames are taken as
-    those); MessageError naming a wrong frame or an orientation that is not a unit quaternion.
-    (Finiteness and plausibility of the numbers are the core's checks.)"""
-    if msg.header.frame_id not in ("", MAP_FRAME):
-        raise MessageError(f"frame '{msg.header.frame_id}' is not '{MAP_FRAME}'")
-    if msg.child_frame_id not in ("", BASE_FRAME):
-        raise MessageError(f"child frame '{msg.child_frame_id}' is not '{BASE_FRAME}'")
-    psi = unit_quaternion_yaw(msg.pose.pose.orientation, "orientation")
-    return np.array([msg.pose.pose.position.x, msg.pose.pose.position.y, psi,
-                     msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.angular.z])
 
 
 @dataclasses.dataclass(frozen=True)

@@ -36,6 +36,7 @@ from usv_common.geometry import MessageError, seconds_to_time, unit_quaternion_y
 from usv_common.map_msgs import grid_to_map
 from usv_common.node_main import run_node
 from usv_common.params import declare_config, vessel_config_param
+from usv_common.planning_msgs import limits_message
 from usv_common.qos import LATCHED
 from usv_core.errors import UsvError
 from usv_core.faults import FaultError, fault_state_of
@@ -47,7 +48,6 @@ from usv_core.planning.kinodynamic_model import KinodynamicLimits
 from usv_core.planning.request import (PlannedRequest, PlanRequest, PlanRequestDefaults, sampled_path,
                                        solve_request)
 from usv_core.vessel import load_vessel_config
-from usv_interfaces.msg import PlanningLimits
 from usv_interfaces.srv import PlanPath
 
 NAME = "planner"
@@ -250,12 +250,6 @@ class PlannerNode(Node):
             line.points = [Point(x=float(s[0]), y=float(s[1])) for s in states]
             markers.markers.append(line)
         self._tree_pub.publish(markers)
-
-
-def limits_message(limits: KinodynamicLimits) -> PlanningLimits:
-    return PlanningLimits(v_max=limits.v_max, a_min=limits.a_min, a_max=limits.a_max, w_min=limits.w_min,
-                          w_max=limits.w_max, alpha_min=limits.alpha_min, alpha_max=limits.alpha_max,
-                          cruise_speed=limits.cruise_speed)
 
 
 def main(args=None):

@@ -7,6 +7,12 @@ t_k (as the plant_simulator and controller nodes do on /usv/fault), the controll
 state x_k, the plant holds the command for one control period, and the injector, which the graph
 runs on the odometry of t_k, decides on x_k and announces a change for t_k + activation delay.
 So a core run and a graph run of the same spec put a fault at the same control period.
+
+With a mission (usv_core.mission_manager.LoopMission) the loop also runs the mission manager as
+the graph does: it hears the odometry of t_k before the controller answers it (the first plan and
+a reference due at t_k are applied to that step), the controller's status of t_k after, and the
+fault announcements as they are made; its plans take no sim time (the graph's controller waits at
+an announced switch for its path).
 """
 from __future__ import annotations
 
@@ -16,7 +22,9 @@ from typing import Callable
 import numpy as np
 
 from usv_core.control.controller import ControlOutput, TrackingController
+from usv_core.control.reference import PolylinePath
 from usv_core.fault_schedule import FaultInjector
+from usv_core.dynamics import odometry_yaw
 from usv_core.faults import FaultState, FaultTimeline
 from usv_core.plant import CollisionReport, PlantSimulator
 
@@ -33,12 +41,14 @@ class ClosedLoopLog:
     announcements: list[tuple[int, FaultState]]  # (activation ns, faults) as /usv/fault would carry
     t_end: float                   # s, after the last period
     final_state: np.ndarray        # (6,) at t_end
+    references: list = dataclasses.field(default_factory=list)  # a mission's MissionReferences, in order
 
 
 def run_closed_loop(controller: TrackingController, plant: PlantSimulator, duration: float,
                     control_period: float = 0.1, injector: FaultInjector | None = None,
-                    stop: Callable[[float, np.ndarray], bool] | None = None) -> ClosedLoopLog:
-    """Run `duration` s of sim time with the faults of `injector`; `stop(t, state)` may end it early."""
+                    stop: Callable[[float, np.ndarray], bool] | None = None, mission=None) -> ClosedLoopLog:
+    """Run `duration` s of sim time with the faults of `injector` (and the references of
+    `mission`); `stop(t, state)` may end it early."""
     steps = int(round(duration / control_period))
     timeline = FaultTimeline()
     announcements = [(0, FaultState())]   # the injector's start-up status: healthy
@@ -52,7 +62,13 @@ def run_closed_loop(controller: TrackingController, plant: PlantSimulator, durat
             controller.set_faults(faults)
         if fault_time is None and faults.faults:
             fault_time = t
-        out = controller.compute(t, x)
+        if mission is not None:
+            ref = mission.before_step(t_ns, x)
+            if ref is not None:
+                controller.set_path(PolylinePath(ref.points, ref.max_speed))
+        out = controller.compute(t, _as_odometry(x))
+        if mission is not None:
+            mission.after_step(t_ns, out.cross_track, out.goal_reached)
         res = plant.step(out.thrust, control_period)
         if injector is not None:
             before = injector.state
@@ -60,6 +76,8 @@ def run_closed_loop(controller: TrackingController, plant: PlantSimulator, durat
             if injector.state != before:
                 announcements.append(injector.announcement(t_ns))
                 timeline.announce(*announcements[-1])
+                if mission is not None:
+                    mission.on_faults(*announcements[-1])
         ts.append(t)
         xs.append(x)
         us.append(out.thrust)
@@ -69,4 +87,12 @@ def run_closed_loop(controller: TrackingController, plant: PlantSimulator, durat
         if stop is not None and stop(t, x):
             break
     return ClosedLoopLog(np.array(ts), np.array(xs), np.array(us), np.array(ds), outs, fault_time,
-                         cols, announcements, plant.time, plant.state)
+                         cols, announcements, plant.time, plant.state,
+                         list(mission.references) if mission is not None else [])
+
+
+def _as_odometry(state: np.ndarray) -> np.ndarray:
+    """The state as the controller hears it on /usv/odom: the yaw through the odometry's quaternion."""
+    x = state.copy()
+    x[2] = odometry_yaw(float(x[2]))
+    return x

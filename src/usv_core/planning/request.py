@@ -17,7 +17,7 @@ import threading
 import numpy as np
 
 from usv_core.faults import FaultState
-from usv_core.params import param
+from usv_core.params import check_params, param
 from usv_core.planning import PLANNER_NAMES, make_planner
 from usv_core.planning.base import PlannerSettings, PlanningContext, PlanResult
 from usv_core.planning.errors import InvalidRequestError
@@ -51,6 +51,10 @@ class PlanRequestDefaults:
                               unit="m", lo=0.0, hi=100.0)
     path_sample_period: float = param(0.5, "Time between the poses of the returned trajectory",
                                       unit="s", lo=0.01, hi=60.0)
+
+    def validate(self) -> "PlanRequestDefaults":
+        check_params(self, InvalidRequestError)
+        return self
 
 
 @dataclasses.dataclass(frozen=True)

@@ -18,6 +18,7 @@ import numpy as np
 import yaml
 
 from usv_core.control.reference import PolylinePath, StraightLine
+from usv_core.dynamics import odometry_yaw
 from usv_core.faults import FaultKind, FaultState, Thruster, ThrusterFault
 from usv_core.maps.occupancy import OccupancyMap
 from usv_core.metrics import path_errors
@@ -89,6 +90,9 @@ class RunData:
     path_xy: np.ndarray | None   # (m, 2) the last /usv/reference_path's positions
     path_t: np.ndarray | None    # (m,) its planned times (s)
     chart: OccupancyMap | None   # the first /map
+    references: list = dataclasses.field(default_factory=list)  # (from s, (m, 2) xy) of every
+    # /usv/reference_path: the first tracked from the start, later ones (a mission manager's
+    # replans, stamped with their switch time) from their stamp
     _errors: tuple | None = dataclasses.field(default=None, repr=False)
 
     # --- what the run was ------------------------------------------------------------------------
@@ -129,13 +133,27 @@ class RunData:
         return np.minimum(i, len(self.odom) - 1)
 
     def path_errors(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(cross-track (m), yaw deviation (rad), progress (m)) per odometry sample, computed once."""
+        """(cross-track (m), yaw deviation (rad), progress (m)) per odometry sample, computed once,
+        each against the reference tracked at its time."""
         if self._errors is None:
-            self._errors = path_errors(self.odom[:, 1:3], self.odom[:, 3], self.reference_path())
+            if len(self.references) < 2 or self.section("controller").get("reference", {}).get("source") == "line":
+                self._errors = path_errors(self.odom[:, 1:3], self.odom[:, 3], self.reference_path())
+            else:
+                t = self.odom[:, 0]
+                starts = [-math.inf] + [f for f, _ in self.references[1:]]
+                parts = []
+                for j, (_, xy) in enumerate(self.references):
+                    end = starts[j + 1] if j + 1 < len(starts) else math.inf
+                    sel = (t >= starts[j] - 1e-9) & (t < end - 1e-9)
+                    parts.append(path_errors(self.odom[sel, 1:3], self.odom[sel, 3], PolylinePath(xy)))
+                self._errors = tuple(np.concatenate([p[k] for p in parts]) for k in range(3))
         return self._errors
 
     def goal(self) -> tuple[np.ndarray, float] | None:
         """(goal xy (m), goal radius (m)) of the plan, if the run planned."""
+        mission = self.section("mission_manager")
+        if (not self.plan or "goal" not in self.plan) and "goal" in mission:
+            return np.asarray(mission["goal"], float), float(mission.get("goal_radius", 10.0))
         if not self.plan or "goal" not in self.plan:
             return None
         radius = float(self.plan.get("goal_radius") or 0.0) or float(
@@ -170,7 +188,7 @@ def load_run(run_dir: str | Path) -> RunData:
     params = _read_yaml(run_dir / "params.yaml", True)
     plan = _read_yaml(run_dir / "plan.yaml", False)
     rows: dict[str, list] = {t: [] for t in TOPICS}
-    faults, path_xy, path_t, chart = [], None, None, None
+    faults, path_xy, path_t, chart, references = [], None, None, None, []
     try:
         with BagReader(run_dir / "bag") as bag:
             recorded = bag.topics()
@@ -194,6 +212,7 @@ def load_run(run_dir: str | Path) -> RunData:
                 elif topic == "/usv/reference_path" and msg.poses:
                     path_xy = np.array([(ps.pose.position.x, ps.pose.position.y) for ps in msg.poses])
                     path_t = np.array([stamp_s(ps.header.stamp) for ps in msg.poses])
+                    references.append((stamp_s(msg.header.stamp), path_xy))
                 elif topic == "/map" and chart is None:
                     info = msg.info
                     chart = OccupancyMap.from_grid_values(
@@ -208,7 +227,7 @@ def load_run(run_dir: str | Path) -> RunData:
         actual=_first_per_stamp(rows["/usv/thrust_actual"], 3),
         collision=_first_per_stamp(rows["/usv/collision"], 4),
         status=_first_per_stamp(rows["/controller/status"], 6),
-        faults=faults, path_xy=path_xy, path_t=path_t, chart=chart)
+        faults=faults, path_xy=path_xy, path_t=path_t, chart=chart, references=references)
 
 
 def core_run_data(log, spec, mode: str, *, plan: dict | None = None, path_xy=None, path_t=None,
@@ -222,7 +241,7 @@ def core_run_data(log, spec, mode: str, *, plan: dict | None = None, path_xy=Non
     t = np.round(np.append(log.t, log.t_end) * 1e9).astype(np.int64) / 1e9
     steps = t[:-1]
     states = np.vstack([log.state, log.final_state])
-    yaw = np.array([_odometry_yaw(psi) for psi in states[:, 2]])
+    yaw = np.array([odometry_yaw(psi) for psi in states[:, 2]])
     odom = np.column_stack([t, states[:, 0], states[:, 1], yaw, states[:, 3:6]])
     cmd = np.column_stack([steps, log.command]) if len(steps) else np.zeros((0, 3))
     actual = np.column_stack([steps, log.delivered]) if len(steps) else np.zeros((0, 3))
@@ -231,13 +250,10 @@ def core_run_data(log, spec, mode: str, *, plan: dict | None = None, path_xy=Non
     status = np.array([(tk, o.solve_time, float(o.fallback), float(o.ok), float(o.goal_reached),
                         o.nn_residual) for tk, o in zip(steps, log.outputs)]).reshape(-1, 6)
     faults = [FaultEvent(ns / 1e9, state) for ns, state in log.announcements]
+    references = [(r.switch_ns / 1e9, np.asarray(r.points)) for r in log.references]
+    if path_xy is None and log.references:
+        path_xy, path_t = np.asarray(log.references[-1].points), np.asarray(log.references[-1].times)
     return RunData(run_dir=Path(run_dir), manifest={"scenario": spec.name, "controller": mode},
                    params=spec.raw, plan=plan, odom=odom, cmd=cmd, actual=actual, collision=collision,
-                   status=status, faults=faults, path_xy=path_xy, path_t=path_t, chart=chart)
-
-
-def _odometry_yaw(psi: float) -> float:
-    """psi as the plant's odometry carries it: through its quaternion (usv_common.geometry's
-    yaw_to_quaternion), read back by quaternion_yaw."""
-    z, w = math.sin(0.5 * psi), math.cos(0.5 * psi)
-    return math.atan2(2.0 * (w * z + 0.0 * 0.0), w * w + 0.0 * 0.0 - 0.0 * 0.0 - z * z)
+                   status=status, faults=faults, path_xy=path_xy, path_t=path_t, chart=chart,
+                   references=references)
