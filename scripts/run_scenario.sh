@@ -6,7 +6,8 @@
 #   <scenario>    a parameter file config/<scenario>.yaml (s2, s3, s4, s5, ...), or the path of one
 #                 (<dir>/<name>.yaml: the scenario is called <name>): one section per
 #                 node, plus a `scenario` section (duration, settle_time) this script and the
-#                 metrics read, and for S2/S5 a `plan_request` section (scripts/plan_request.py)
+#                 metrics read, and for S2/S5 a `plan_request` section (scripts/plan_request.py);
+#                 with a `mission_manager` section (S6) that node makes the plans instead
 #   <controller>  traditional | ftc | rbf | rbf_ftc  (the controller's `mode`); for a planning-only
 #                 scenario (no plant_simulator section, e.g. s2) the planner instead:
 #                 kino_rrt_star_smart | kino_rrt_star | rrt_star_smart | rrt_star
@@ -17,7 +18,9 @@
 # Processes, each started with `ros2 run` and torn down on exit, Ctrl-C or any failure:
 #   recorder (bag in DIR/bag); map_loader and planner when the file has sections for them, then
 #   one /plan_path request (scripts/plan_request.py; result in DIR/plan.yaml, the path latched on
-#   /usv/reference_path in the bag); fault_injector (if the file has a section for it),
+#   /usv/reference_path in the bag) - or, with a mission_manager section, the mission_manager
+#   (the planner's output remapped to /planner/path; it plans from the first odometry, replans,
+#   and feeds /usv/reference_path); fault_injector (if the file has a section for it),
 #   plant_simulator (lock-step, exits at max_sim_time), controller. Logs in DIR/logs/, the
 #   parameter file and a manifest in DIR.
 # At the end, scripts/scenario_metrics.py prints the tracking metrics of the bag.
@@ -62,9 +65,13 @@ EOF
 has_node() { case ",$NODES," in *",$1,"*) return 0;; *) return 1;; esac; }
 TRACKING=0; has_node plant_simulator && TRACKING=1
 PLANNING=0; has_node plan_request && PLANNING=1
+MISSION=0; has_node mission_manager && MISSION=1
 if [ "$TRACKING" = 1 ]; then
   case $CONTROLLER in traditional|ftc|rbf|rbf_ftc) ;; *)
     echo "run_scenario.sh: controller must be traditional, ftc, rbf or rbf_ftc, got '$CONTROLLER'" >&2; exit 2;; esac
+  if [ "$MISSION" = 1 ] && { ! has_node map_loader || ! has_node planner; }; then
+    echo "run_scenario.sh: $CONFIG has a mission_manager but no map_loader and planner sections" >&2; exit 2
+  fi
 elif [ "$PLANNING" = 1 ]; then
   case $CONTROLLER in kino_rrt_star_smart|kino_rrt_star|rrt_star_smart|rrt_star) ;; *)
     echo "run_scenario.sh: $SCENARIO plans only; the second argument is the planner (kino_rrt_star_smart," \
@@ -76,9 +83,9 @@ else
 fi
 DURATION=${DURATION:-$DEFAULT_DURATION}
 # as a float (ROS refuses an integer for a double parameter); 0 = from the plan (planning scenarios)
-DURATION=$(python -c "import sys; d = float(sys.argv[1]); assert d > 0 or (d == 0 and sys.argv[2] == '1'); print(d)" \
-  "$DURATION" "$PLANNING" 2>/dev/null) || {
-  echo "run_scenario.sh: duration must be a number > 0 s (--duration or scenario.duration; 0 only with a plan_request)" >&2; exit 2; }
+DURATION=$(python -c "import sys; d = float(sys.argv[1]); assert d > 0 or (d == 0 and sys.argv[2] == '1' and sys.argv[3] == '0'); print(d)" \
+  "$DURATION" "$PLANNING" "$MISSION" 2>/dev/null) || {
+  echo "run_scenario.sh: duration must be a number > 0 s (--duration or scenario.duration; 0 only with a plan_request, not with a mission_manager)" >&2; exit 2; }
 
 STAMP=$(date +%Y%m%d-%H%M%S)
 RUN=${OUT:-$ROOT/runs/$SCENARIO-$CONTROLLER-$STAMP}
@@ -115,8 +122,15 @@ fi
 start recorder usv_sim_pkg recorder -p "output:=$RUN/bag"
 graph_wait_log recorder "recording all topics|recording \[" 60
 if has_node map_loader; then start map_loader usv_planner_pkg map_loader; graph_wait_log map_loader "/map: " 120; fi
-if has_node planner; then start planner usv_planner_pkg planner; fi
-if [ "$PLANNING" = 1 ]; then
+if has_node planner; then
+  if [ "$MISSION" = 1 ]; then start planner usv_planner_pkg planner -r /usv/reference_path:=/planner/path
+  else start planner usv_planner_pkg planner; fi
+fi
+if [ "$MISSION" = 1 ]; then
+  graph_wait_log planner "/map: " 120           # the planner has converted the chart
+  start mission_manager usv_planner_pkg mission_manager
+  graph_wait_log mission_manager "goal \\(" 60
+elif [ "$PLANNING" = 1 ]; then
   graph_wait_log planner "/map: " 120           # the planner has converted the chart
   PLAN_ARGS=(--params "$RUN/params.yaml" --out "$RUN/plan.yaml")
   [ "$TRACKING" = 1 ] || PLAN_ARGS+=(--planner "$CONTROLLER")

@@ -123,6 +123,7 @@ class PlanOutcome:
     points: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 2)))
     times: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))     # s, planned
     speeds: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))    # m/s, planned
+    yaw_rates: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))  # rad/s, planned
     limits: KinodynamicLimits | None = None
     planning_time: float = 0.0  # s, wall
     unavailable: bool = False   # the planner did not come up / answer in time
@@ -372,6 +373,14 @@ def _ns_rounded(times) -> np.ndarray:
     return np.array([int(round(float(t) * 1e9)) * 1e-9 for t in times])
 
 
+def odometry_view(state) -> np.ndarray:
+    """The plant's state [x, y, psi, u, v, r] as an odometry message carries it (psi through the
+    quaternion: dynamics.odometry_yaw)."""
+    x = np.array(state, dtype=float)
+    x[2] = odometry_yaw(float(x[2]))
+    return x
+
+
 class LoopMission:
     """The mission manager in the core loop (usv_core.control.closed_loop), with the planner a
     function `plan(PlanRequest) -> PlanOutcome`: the graph's step semantics, planning taking no
@@ -397,9 +406,7 @@ class LoopMission:
 
     def before_step(self, t_ns: int, state):
         """Feed the odometry of t_ns; the reference due at this step, or None (no change)."""
-        x = np.asarray(state, dtype=float).copy()
-        x[2] = odometry_yaw(x[2])
-        self._run(self.manager.on_odometry(t_ns, x))
+        self._run(self.manager.on_odometry(t_ns, odometry_view(state)))
         due = [r for r in self._queued if r.switch_ns <= t_ns]
         if not due:
             return None

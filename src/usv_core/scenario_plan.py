@@ -96,8 +96,8 @@ class ScenarioPlanner:
         times, states = sampled_path(result, self.defaults)
         times = np.array([int(round(float(t) * 1e9)) * 1e-9 for t in times])   # as pose stamps carry them
         points = np.ascontiguousarray(states[:, :2])
-        speeds = np.ascontiguousarray(states[:, 3])
-        for a in (times, points, speeds):
+        speeds, yaw_rates = np.ascontiguousarray(states[:, 3]), np.ascontiguousarray(states[:, 4])
+        for a in (times, points, speeds, yaw_rates):
             a.setflags(write=False)
         return PlanOutcome(True, 0, result.status.name, "; ".join(planned.notes), points, times, speeds,
-                           planned.limits, result.planning_time, path_length=float(result.path_length))
+                           yaw_rates, planned.limits, result.planning_time, path_length=float(result.path_length))

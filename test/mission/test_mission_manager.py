@@ -37,7 +37,7 @@ HEALTHY_LIMITS = KinodynamicLimits.from_planning(VESSEL.planning)
 def ok_outcome(n=5, speeds=None, limits=HEALTHY_LIMITS):
     pts = np.column_stack((np.arange(n) * 1.0, np.zeros(n)))
     return PlanOutcome(True, 0, "EXACT_SOLUTION", "", pts, np.arange(n) * 1.0,
-                       np.ones(n) * 0.5 if speeds is None else np.asarray(speeds), limits, 0.2)
+                       np.ones(n) * 0.5 if speeds is None else np.asarray(speeds), np.zeros(n), limits, 0.2)
 
 
 def failed(code=6, status="NO_SOLUTION"):
@@ -171,8 +171,8 @@ def test_the_mission_in_the_core_loop_replans_for_the_degraded_vessel(chart):
         if not r.solved:
             return PlanOutcome(False, -1, r.status.name, r.message)
         times, states = sampled_path(r, defaults)
-        return PlanOutcome(True, 0, r.status.name, "", states[:, :2], times, states[:, 3], planned.limits,
-                           r.planning_time)
+        return PlanOutcome(True, 0, r.status.name, "", states[:, :2], times, states[:, 3], states[:, 4],
+                           planned.limits, r.planning_time)
 
     manager = MissionManager(MissionConfig(goal=(150.0, 110.0), max_iterations=1500, seed=3, replan_delay=1.0),
                              VESSEL)

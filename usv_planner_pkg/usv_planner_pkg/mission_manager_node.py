@@ -227,7 +227,8 @@ def outcome_of(response: PlanPath.Response) -> PlanOutcome:
     return PlanOutcome(ok, int(response.error_code), code_name(response.error_code), response.error_msg,
                        np.array([(p.pose.position.x, p.pose.position.y) for p in poses]).reshape(-1, 2),
                        np.array([time_to_ns(p.header.stamp) * 1e-9 for p in poses]),
-                       np.asarray(response.speeds, dtype=float) if ok else np.zeros(0), limits,
+                       np.asarray(response.speeds, dtype=float) if ok else np.zeros(0),
+                       np.asarray(response.yaw_rates, dtype=float) if ok else np.zeros(0), limits,
                        float(response.planning_time), path_length=float(response.path_length))
 
 

@@ -16,7 +16,8 @@ import subprocess
 from pathlib import Path
 from typing import Any
 
-from usv_core.campaign.spec import CampaignError, CampaignSpec, RunSpec
+from usv_core.campaign.onset import base_plan, obstacle_side, onset_distance
+from usv_core.campaign.spec import SIDE_RULES, CampaignError, CampaignSpec, RunSpec
 from usv_core.report.evaluation import evaluate_run
 from usv_core.report.rundata import core_run_data, load_run
 from usv_core.scenario_file import ScenarioFile, run_core
@@ -27,8 +28,9 @@ WALL_CLOCK_METRICS = ("run", "solve_time_mean_ms", "solve_time_p50_ms", "solve_t
                       "solve_time_p99_ms", "solve_time_max_ms")
 
 
-def run_values(run: RunSpec) -> dict[str, Any]:
-    """The scenario parameters ('<section>.<parameter>': value) the run's factors set."""
+def run_values(run: RunSpec, placed: tuple[float, str] | None = None) -> dict[str, Any]:
+    """The scenario parameters ('<section>.<parameter>': value) the run's factors set. `placed`:
+    (trigger distance m, side) of an onset placed on the plan by a rule (usv_core.campaign.onset)."""
     v = run.values
     out: dict[str, Any] = {}
     if "controller" in v:
@@ -37,13 +39,15 @@ def run_values(run: RunSpec) -> dict[str, Any]:
         fault = str(v["fault"]).strip()
         if fault == "none":
             out["fault_injector.schedule"] = []
-        else:
-            onset = v["onset"]
-            if isinstance(onset, str):
-                raise CampaignError(f"run {run.run_id}: onset rule '{onset}' needs the plan of a "
+        elif isinstance(v["onset"], str) or v.get("side") in SIDE_RULES:
+            if placed is None:
+                raise CampaignError(f"run {run.run_id}: onset rule '{v['onset']}' needs the plan of a "
                                     "path scenario")
+            distance, side = placed
+            out["fault_injector.schedule"] = [f"{side} {fault} distance>={distance!r}"]
+        else:
             out["fault_injector.schedule"] = [f"{v['side']} {fault} {run.values['onset_variable']}>="
-                                              f"{float(onset)!r}"]
+                                              f"{float(v['onset'])!r}"]
     for name in ("disturbance_phase", "disturbance_scale"):
         if name in v:
             out[f"plant_simulator.{name}"] = float(v[name])
@@ -58,8 +62,17 @@ def run_values(run: RunSpec) -> dict[str, Any]:
 
 
 def scenario_of(spec: CampaignSpec, run: RunSpec) -> ScenarioFile:
-    """The base scenario with the run's factor values."""
-    return ScenarioFile.load(spec.base).with_values(run_values(run))
+    """The base scenario with the run's factor values; an onset rule placed on the plan of the
+    scenario with the other values (usv_core.campaign.onset)."""
+    base = ScenarioFile.load(spec.base)
+    v = run.values
+    if "fault" in v and str(v["fault"]).strip() != "none" and isinstance(v.get("onset"), str):
+        unplaced = {k: val for k, val in run_values(run, (0.0, "left")).items() if k != "fault_injector.schedule"}
+        plan, chart = base_plan(base.with_values(unplaced), load_vessel_config())
+        distance, pose = onset_distance(v["onset"], float(v["onset_lead"]), plan, chart)
+        side = obstacle_side(plan, chart, pose) if v["side"] in SIDE_RULES else v["side"]
+        return base.with_values(run_values(run, (distance, side)))
+    return base.with_values(run_values(run))
 
 
 def execute_core(spec: CampaignSpec, run: RunSpec) -> dict[str, Any]:

@@ -22,7 +22,9 @@ runs of a paired design.
 A factor is a list of levels (crossed into cells: every combination is a cell), or a
 distribution drawn once per replicate: {uniform: [lo, hi]} or {choice: [...]}; `onset` also takes
 {variable: t|x|y|distance, levels: [...]} and the plan rules {rule: min_clearance|tightest_turn,
-lead: D} (path scenarios; the trigger is the travelled distance of the plan's point minus D m).
+lead: D} (path scenarios; the trigger is the travelled distance of the plan's point minus D m; D a
+number or {uniform: [lo, hi]} drawn per replicate), and `side` the rule {rule: toward_obstacle}
+(the side of the nearest obstacle at that point): usv_core.campaign.onset.
 
 Expansion: cell c (the level factors other than `paired`, in the order written) and replicate r
 get the seed SeedSequence([master_seed, c, r]); the replicate's random factors are drawn from it
@@ -46,6 +48,7 @@ from usv_core.vessel import ThrusterParams, load_vessel_config
 
 EXECUTIONS = ("core", "graph")
 ONSET_RULES = ("min_clearance", "tightest_turn")
+SIDE_RULES = ("toward_obstacle",)
 SIDES = ("left", "right")
 #: Factors with a meaning of their own, and the scenario parameter each one sets.
 NAMED_FACTORS = {
@@ -76,8 +79,9 @@ class Factor:
     uniform: tuple[float, float] | None = None
     choice: tuple = ()
     variable: str = ""          # onset: t | x | y | distance
-    rule: str = ""              # onset: min_clearance | tightest_turn
+    rule: str = ""              # onset: min_clearance | tightest_turn; side: toward_obstacle
     lead: float = 0.0           # onset rule: m before the plan's point
+    lead_uniform: tuple[float, float] | None = None   # onset rule: the lead drawn per replicate
 
     @property
     def crossed(self) -> bool:
@@ -137,11 +141,17 @@ class CampaignSpec:
             for r in range(self.replicates):
                 seed = int(np.random.SeedSequence([self.master_seed, c, r]).generate_state(1)[0])
                 rng = np.random.default_rng(seed)
-                drawn = {f.name: f.draw(rng) for f in self.factors
-                         if not f.crossed and (f.uniform is not None or f.choice)}
+                drawn = {}
+                for f in self.factors:
+                    if not f.crossed and (f.uniform is not None or f.choice):
+                        drawn[f.name] = f.draw(rng)
+                    elif f.rule and f.lead_uniform is not None:
+                        drawn[f"{f.name}_lead"] = float(rng.uniform(*f.lead_uniform))
                 fixed = {f.name: f.rule for f in self.factors if f.rule}
                 fixed.update({"onset_variable": f.variable for f in self.factors
                               if f.name == "onset" and f.variable})
+                fixed.update({f"{f.name}_lead": f.lead for f in self.factors
+                              if f.name == "onset" and f.rule and f.lead_uniform is None})
                 for level in (paired.levels if paired is not None else (None,)):
                     values = {**cell, **drawn, **fixed}
                     if level is not None:
@@ -170,14 +180,25 @@ def _factor(name: str, raw, thrusters: ThrusterParams) -> Factor:
         _check_levels(name, levels, field, thrusters)
         return Factor(name, levels=levels)
     _require(isinstance(raw, dict), field, f"must be a list of levels or a mapping, got {raw!r}")
-    allowed = {"uniform", "choice"} | ({"variable", "levels", "rule", "lead"} if name == "onset" else set())
+    allowed = {"uniform", "choice"} | ({"variable", "levels", "rule", "lead"} if name == "onset" else set()) \
+        | ({"rule"} if name == "side" else set())
     unknown = sorted(set(raw) - allowed)
     _require(not unknown, field, f"unknown key(s) {unknown} (known: {sorted(allowed)})")
+    if name == "side" and "rule" in raw:
+        _require(raw["rule"] in SIDE_RULES, f"{field}.rule", f"must be one of {list(SIDE_RULES)}, got {raw['rule']!r}")
+        return Factor(name, rule=raw["rule"])
     if name == "onset":
         if "rule" in raw:
             _require(raw["rule"] in ONSET_RULES, f"{field}.rule", f"must be one of {list(ONSET_RULES)}, "
                      f"got {raw['rule']!r}")
-            lead = _number(raw.get("lead", 0.0), f"{field}.lead")
+            lead = raw.get("lead", 0.0)
+            if isinstance(lead, dict):
+                _require(set(lead) == {"uniform"} and isinstance(lead["uniform"], list) and len(lead["uniform"]) == 2,
+                         f"{field}.lead", f"must be a number or {{uniform: [lo, hi]}}, got {lead!r}")
+                lo, hi = (_number(v, f"{field}.lead.uniform") for v in lead["uniform"])
+                _require(0 <= lo <= hi, f"{field}.lead.uniform", f"must be 0 <= lo <= hi m, got [{lo}, {hi}]")
+                return Factor(name, rule=raw["rule"], lead_uniform=(lo, hi))
+            lead = _number(lead, f"{field}.lead")
             _require(lead >= 0, f"{field}.lead", f"must be >= 0 m, got {lead}")
             return Factor(name, rule=raw["rule"], lead=lead)
         variable = raw.get("variable")
@@ -272,6 +293,10 @@ def spec_from_dict(c: dict, name: str, root: Path) -> CampaignSpec:
     names = {f.name for f in factors}
     _require(not ({"side", "onset"} & names) or "fault" in names, "factors",
              "side and onset describe the fault: give the fault factor too")
+    side_rule = next((f for f in factors if f.name == "side" and f.rule), None)
+    onset_rule = next((f for f in factors if f.name == "onset" and f.rule), None)
+    _require(side_rule is None or onset_rule is not None, "factors.side",
+             f"the side rule {side_rule.rule if side_rule else ''} needs an onset rule (a point on the plan)")
     if "fault" in names:
         _require("onset" in names, "factors.onset", "a fault needs its onset (trigger)")
         _require("side" in names, "factors.side", "a fault needs its side (left | right)")
