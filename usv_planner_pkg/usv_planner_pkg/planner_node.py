@@ -27,6 +27,7 @@ import threading
 from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import OccupancyGrid, Path
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import ColorRGBA
@@ -100,6 +101,12 @@ class PlannerNode(Node):
         self._cancel = threading.Event()
         self._path_pub = self.create_publisher(Path, "/usv/reference_path", LATCHED)
         self._tree_pub = self.create_publisher(MarkerArray, "/planner/tree", LATCHED)
+        # /planner/tree is built after the response has gone (its thousands of Point messages take
+        # ~0.1 s per 2000 tree edges; a replanning client should not wait for them)
+        self._tree_pending: PlanResult | None = None   # the latest result, guarded by _tree_lock
+        self._tree_lock = threading.Lock()
+        self.create_timer(0.05, self._on_tree_timer, callback_group=MutuallyExclusiveCallbackGroup(),
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_subscription(OccupancyGrid, "/map", self._on_map, LATCHED,
                                  callback_group=MutuallyExclusiveCallbackGroup())
         self.create_service(PlanPath, "/plan_path", self._on_plan_path,
@@ -161,7 +168,8 @@ class PlannerNode(Node):
         response.planning_time = result.planning_time
         response.iterations = result.iterations
         response.tpbvp_calls = result.tpbvp_calls
-        self._publish_tree(result)
+        with self._tree_lock:
+            self._tree_pending = result
         if not result.solved:
             return result.status, result.message
         self._fill(response, result)
@@ -217,6 +225,12 @@ class PlannerNode(Node):
         response.yaw_rates = [float(w) for w in states[:, 4]]
         response.path_length = float(result.path_length)
         response.path_cost = float(result.path_cost)
+
+    def _on_tree_timer(self) -> None:
+        with self._tree_lock:
+            result, self._tree_pending = self._tree_pending, None
+        if result is not None:
+            self._publish_tree(result)
 
     def _publish_tree(self, result: PlanResult) -> None:
         frame = self._planning.map.frame_id if self._planning else "map"
