@@ -13,9 +13,11 @@ tau_wr] enters additively.
 """
 from __future__ import annotations
 
+import functools
 import math
 from typing import Callable
 
+import casadi as ca
 import numpy as np
 
 from usv_core.vessel import HydroParams, ThrusterParams
@@ -29,23 +31,24 @@ def thrust_to_tau(thrust, thrusters: ThrusterParams) -> np.ndarray:
     return np.array([t_l + t_r, thrusters.arm * (t_r - t_l)])
 
 
+def _derivative_terms(psi, u, v, r, tau_u, tau_r, tau_w, p: HydroParams, cos, sin, fabs):
+    """The six terms of dx/dt; cos / sin / fabs from math for numbers, from casadi for symbols."""
+    d11 = -(p.Xu + p.Xuu * fabs(u))
+    d22 = -(p.Yv + p.Yvv * fabs(v))
+    d33 = -(p.Nr + p.Nrr * fabs(r))
+    c, s = cos(psi), sin(psi)
+    return (u * c - v * s,
+            u * s + v * c,
+            r,
+            (tau_u - d11 * u + p.m22 * v * r + tau_w[0]) / p.m11,
+            (-d22 * v - p.m11 * u * r + tau_w[1]) / p.m22,
+            (tau_r - d33 * r + (p.m11 - p.m22) * u * v + tau_w[2]) / p.m33)
+
+
 def state_derivative(state, tau, params: HydroParams, tau_w=(0.0, 0.0, 0.0)) -> np.ndarray:
     """dx/dt of the 3-DOF model for body forces tau = [tau_u, tau_r] and disturbance tau_w."""
     _, _, psi, u, v, r = state
-    tau_u, tau_r = tau
-    p = params
-    d11 = -(p.Xu + p.Xuu * abs(u))
-    d22 = -(p.Yv + p.Yvv * abs(v))
-    d33 = -(p.Nr + p.Nrr * abs(r))
-    c, s = math.cos(psi), math.sin(psi)
-    return np.array([
-        u * c - v * s,
-        u * s + v * c,
-        r,
-        (tau_u - d11 * u + p.m22 * v * r + tau_w[0]) / p.m11,
-        (-d22 * v - p.m11 * u * r + tau_w[1]) / p.m22,
-        (tau_r - d33 * r + (p.m11 - p.m22) * u * v + tau_w[2]) / p.m33,
-    ])
+    return np.array(_derivative_terms(psi, u, v, r, tau[0], tau[1], tau_w, params, math.cos, math.sin, abs))
 
 
 def rk4_step(state, tau, params: HydroParams, dt: float, tau_w=(0.0, 0.0, 0.0)) -> np.ndarray:
@@ -72,6 +75,37 @@ def rk4_step_disturbed(state, tau, params: HydroParams, dt: float, t: float,
     return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
+@functools.lru_cache(maxsize=32)
+def rk4_period(params: HydroParams, substeps: int, disturbed: bool) -> ca.Function:
+    """`substeps` steps of `rk4_step_disturbed` as one CasADi (SX) function, for the plant's period:
+
+        [x (6), tau (2), t0 (s), h (s), scale, phase (s)]
+            -> [x after the steps (6), X, Y after each step (2 substeps)]
+
+    with the paper's disturbance scale * tau_w(t + phase) (or zero). The same operations in the same order as the numpy
+    functions (checked bit for bit by test_dynamics), evaluated by CasADi's virtual machine at a
+    fraction of the cost of the per-stage Python and small numpy arrays."""
+    arg = ca.SX.sym("arg", 12)
+    x, tau_u, tau_r, t0, h = [arg[i] for i in range(6)], arg[6], arg[7], arg[8], arg[9]
+    scale, phase = arg[10], arg[11]
+
+    def f(x, t):
+        w = (tuple(scale * w for w in _disturbance_terms(t + phase, ca.cos, ca.sin)) if disturbed
+             else (0.0, 0.0, 0.0))
+        return _derivative_terms(x[2], x[3], x[4], x[5], tau_u, tau_r, w, params, ca.cos, ca.sin, ca.fabs)
+
+    positions = []
+    for i in range(substeps):
+        t = t0 + i * h
+        k1 = f(x, t)
+        k2 = f([a + 0.5 * h * b for a, b in zip(x, k1)], t + 0.5 * h)
+        k3 = f([a + 0.5 * h * b for a, b in zip(x, k2)], t + 0.5 * h)
+        k4 = f([a + h * b for a, b in zip(x, k3)], t + h)
+        x = [a + (h / 6.0) * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
+        positions += x[:2]
+    return ca.Function("rk4_period", [arg], [ca.vertcat(*x, *positions)])
+
+
 def steady_surge_speed(total_thrust: float, params: HydroParams) -> float:
     """Forward speed u > 0 where -(Xu + Xuu u) u = T (straight course, no disturbance)."""
     a, b = -params.Xuu, -params.Xu  # a u^2 + b u - T = 0
@@ -80,13 +114,15 @@ def steady_surge_speed(total_thrust: float, params: HydroParams) -> float:
     return (-b + math.sqrt(b * b + 4.0 * a * total_thrust)) / (2.0 * a)
 
 
+def _disturbance_terms(t, cos, sin):
+    return (3.0 * cos(0.5 * t) * cos(t) + 1.5 * cos(0.5 * t) * sin(0.5 * t),
+            0.6 * sin(0.1 * t),
+            0.9 * sin(1.1 * t) * cos(0.3 * t))
+
+
 def paper_disturbance(t: float) -> np.ndarray:
     """The paper's disturbance tau_w(t) in base_link (N, N, N m), t in seconds (SPEC §4)."""
-    return np.array([
-        3.0 * math.cos(0.5 * t) * math.cos(t) + 1.5 * math.cos(0.5 * t) * math.sin(0.5 * t),
-        0.6 * math.sin(0.1 * t),
-        0.9 * math.sin(1.1 * t) * math.cos(0.3 * t),
-    ])
+    return np.array(_disturbance_terms(t, math.cos, math.sin))
 
 
 def odometry_yaw(psi: float) -> float:

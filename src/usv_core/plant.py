@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from usv_core.dynamics import STATE_NAMES, paper_disturbance, rk4_step_disturbed, thrust_to_tau
+from usv_core.dynamics import STATE_NAMES, paper_disturbance, rk4_period, thrust_to_tau
 from usv_core.errors import ConfigError, UsvError
 from usv_core.faults import FaultState
 from usv_core.maps.occupancy import OccupancyMap
@@ -226,11 +226,10 @@ class PlantSimulator:
         h = period / n
         t0_ns = self._time_ns
         t0 = t0_ns * 1e-9
-        x = self._state
-        positions = np.empty((n, 2))
-        for i in range(n):
-            x = rk4_step_disturbed(x, tau, self._vessel.real_plant, h, t0 + i * h, self.disturbance)
-            positions[i] = x[:2]
+        period_fun = rk4_period(self._vessel.real_plant, n, self.disturbance_enabled)
+        out = np.array(period_fun(np.concatenate((self._state, tau, (t0, h, self.disturbance_scale,
+                                                                      self.disturbance_phase)))).elements())
+        x, positions = out[:6], out[6:].reshape(n, 2)
         if not np.all(np.isfinite(x)):
             raise UsvError(f"plant integration diverged at t = {t0 + period:.3f} s: state {x.tolist()}")
         start_state = self._state

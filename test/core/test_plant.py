@@ -33,6 +33,19 @@ def test_proportional_fault_scales_the_faulty_thruster_and_turns_the_vessel_cloc
     assert plant.state[5] < 0.0  # weaker right thruster: yaw to starboard (negative r, REP-103)
 
 
+@pytest.mark.parametrize("command, delivered", [
+    ([150.0, 150.0], [100.0, 50.0]),     # saturated at 100 N first, then halved: 50 N (not 75)
+    ([-80.0, -80.0], [-50.0, -25.0]),    # saturated at -50 N first, then halved: -25 N (not -40)
+    ([60.0, 60.0], [60.0, 30.0]),        # inside the healthy bounds: the order does not matter
+])
+def test_proportional_fault_acts_on_the_healthy_saturated_thrust(command, delivered):
+    """Delivered = lambda * clip(command, healthy bounds) (SPEC §6): a proportional fault loses a
+    fraction of what the thruster can deliver; commands beyond the healthy maximum show the order."""
+    plant = PlantSimulator(VESSEL, disturbance_enabled=False)
+    plant.set_faults(FaultState().with_fault(ThrusterFault(Thruster.RIGHT, FaultKind.PROPORTIONAL, effectiveness=0.5)))
+    np.testing.assert_allclose(plant.step(command, 0.1).delivered, delivered)
+
+
 def test_limiting_fault_caps_the_faulty_thruster():
     plant = PlantSimulator(VESSEL)
     plant.set_faults(FaultState().with_fault(ThrusterFault(Thruster.RIGHT, FaultKind.LIMITING, max_thrust=50.0)))
@@ -153,3 +166,20 @@ def test_the_map_border_counts_as_an_obstacle():
 def test_no_map_means_no_collision_report():
     plant = PlantSimulator(VESSEL)
     assert plant.step([0, 0], 0.1).collision is None and plant.collision_now() is None
+
+
+def test_disturbance_amplitude_and_phase_factors_act_on_the_plant():
+    """scale * tau_w(t + phase): scale 0 is the undisturbed plant; a phase shift of the
+    disturbance's common period (2 pi / 0.1 s) changes nothing; another phase changes the motion."""
+    def run(**kw):
+        plant = PlantSimulator(VESSEL, [0.0, 0.0, 0.0, 0.5, 0.0, 0.0], **kw)
+        for _ in range(50):
+            plant.step([30.0, 30.0], 0.1)
+        return plant.state
+    off = run(disturbance_enabled=False)
+    np.testing.assert_allclose(run(disturbance_scale=0.0), off, rtol=0, atol=1e-12)
+    base = run()
+    np.testing.assert_allclose(run(disturbance_phase=2 * math.pi / 0.1), base, rtol=0, atol=1e-9)
+    assert np.abs(run(disturbance_phase=10.0) - base).max() > 1e-3
+    assert np.abs(run(disturbance_scale=2.0) - base).max() > 1e-3
+    assert np.abs(run(disturbance_scale=2.0)[3] - off[3]) > np.abs(base[3] - off[3])

@@ -1,4 +1,4 @@
-"""Bad-input matrix of the map_loader (issue 7 §1): /load_map requests naming bad charts.
+"""Bad-input matrix of the map_loader: /load_map requests naming bad charts.
 
 Every numeric key of a Nav2 map YAML with NaN, inf and a huge value, malformed and hostile YAML,
 bad images (corrupt, truncated, zero-size), truncated and corrupt S-57 cells, ENC URL options
@@ -156,6 +156,8 @@ CASES = [
     ("url.name-too-long", lambda c: str(c.root / ("x" * 5000 + ".yaml")), R.MAP_DOES_NOT_EXIST, "does not exist"),
     ("url.benchmark-seed=-1", lambda c: "benchmark:-1", R.INVALID_URL, "seed"),
     ("url.benchmark-seed=non-ascii-digit", lambda c: "benchmark:\u00b2", R.INVALID_URL, "seed"),
+    ("url.benchmark-family-unknown", lambda c: "benchmark:forest:3", R.INVALID_URL, "family 'forest'"),
+    ("url.benchmark-family-seed-missing", lambda c: "benchmark:maze:", R.INVALID_URL, "seed"),
     ("url.scenario-unknown", lambda c: "scenario:atlantis", R.MAP_DOES_NOT_EXIST, "atlantis"),
 ]
 

@@ -8,12 +8,14 @@ parameters, nothing else.
   with that odometry's stamp (a republished odometry gets the same command again); realtime: a
   `control_rate` Hz timer on the node clock (sim time) uses the latest odometry.
 * Reference: `reference.source` = line (`reference.line_origin`, `reference.line_heading`) or path
-  (/usv/reference_path, latched; tracked no faster than its pose stamps' planned top speed). A
-  path replacing the tracked one is a clean switch (the MPC keeps its warm start). A switch
-  announced on /usv/reference_switch (usv_interfaces/ReferenceSwitch, stamp t_s) takes the path
-  stamped t_s at the first step at or after t_s; in lock-step the controller answers no odometry
-  from t_s on until that path has arrived (at most `switch_timeout` wall s), so a replanned
-  reference starts at the same step however long the planner took (usv_core.control.reference_switch).
+  (/usv/reference_path, latched; read from its raw bytes, at most usv_core.limits.MAX_PATH_POSES
+  poses - a longer one is refused before conversion: no reference, zero thrust; tracked no faster
+  than its pose stamps' planned top speed). A path replacing the tracked one is a clean switch
+  (the MPC keeps its warm start). A switch announced on /usv/reference_switch
+  (usv_interfaces/ReferenceSwitch, stamp t_s) takes the path stamped t_s at the first step at or
+  after t_s; in lock-step the controller answers no odometry from t_s on until that path has
+  arrived (at most `switch_timeout` wall s), so a replanned reference starts at the same step
+  however long the planner took (usv_core.control.reference_switch).
 * Faults: /usv/fault (latched) -> the strategy (mode rbf_ftc only).
 * Publishes /usv/thrust_cmd, /controller/status (usv_interfaces/ControllerStatus) and
   /controller/prediction (nav_msgs/Path, the MPC's predicted horizon).
@@ -38,13 +40,15 @@ from rclpy.node import Node
 from usv_common.callbacks import guarded
 from usv_common.fault_msgs import FaultInput
 from usv_common.geometry import MessageError, ns_to_time, odometry_state, time_to_ns, yaw_to_quaternion
-from usv_common.node_main import run_node
+from usv_common.node_main import EVENTS_EXECUTOR, run_node
 from usv_common.params import declare_config, refuse_run_time_changes, vessel_config_param
+from usv_common.path_cdr import PathArrays, PathMessageError, path_points
 from usv_common.qos import LATCHED, RELIABLE
 from usv_core.control.controller import ControllerConfig, ControlOutput, TrackingController
 from usv_core.control.reference import PolylinePath, planned_top_speed
 from usv_core.control.reference_switch import ReferenceSwitches
 from usv_core.errors import UsvError
+from usv_core.limits import MAX_PATH_POSES
 from usv_core.params import param
 from usv_core.vessel import load_vessel_config
 from usv_interfaces.msg import ControllerStatus, FaultStatus, ReferenceSwitch, ThrusterCommand
@@ -110,7 +114,9 @@ class ControllerNode(Node):
         self.create_subscription(Odometry, "/usv/odom", self._guarded(self._on_odom), RELIABLE)
         self.create_subscription(FaultStatus, "/usv/fault", self._guarded(self._on_fault), LATCHED)
         if config.reference.source == "path":
-            self.create_subscription(Path, "/usv/reference_path", self._guarded(self._on_path), LATCHED)
+            # raw: the positions are read from the bytes (usv_common.path_cdr), not from one
+            # rclpy object per pose, and a path over MAX_PATH_POSES is refused before that
+            self.create_subscription(Path, "/usv/reference_path", self._guarded(self._on_path), LATCHED, raw=True)
             self.create_subscription(ReferenceSwitch, "/usv/reference_switch", self._guarded(self._on_switch),
                                      RELIABLE)
         else:
@@ -226,9 +232,15 @@ class ControllerNode(Node):
                                       f"{last * 1e-9:.2f} s: its path applies when it arrives (step not reproducible)")
         self.switches.announce(switch_ns, msg.reason)
 
-    def _on_path(self, msg: Path) -> None:
-        switch_ns = time_to_ns(msg.header.stamp)
-        path = self._path_of(msg)
+    def _on_path(self, raw: bytes) -> None:
+        try:
+            arrays = path_points(raw, MAX_PATH_POSES)
+        except PathMessageError as exc:
+            self.core.clear_path()
+            raise PathMessageError(f"/usv/reference_path refused: {exc} (usv_core.limits.MAX_PATH_POSES = "
+                                   f"{MAX_PATH_POSES}): no reference, zero thrust") from None
+        switch_ns = arrays.stamp_ns
+        path = self._path_of(arrays)
         if self.switches.expects(switch_ns):
             self.switches.arrive(switch_ns, path)
             self.get_logger().info(f"reference for t = {switch_ns * 1e-9:.2f} s arrived")
@@ -237,20 +249,19 @@ class ControllerNode(Node):
             return
         self._apply(path)
 
-    def _path_of(self, msg: Path) -> PolylinePath | None:
+    def _path_of(self, arrays: PathArrays) -> PolylinePath | None:
         """The path of a /usv/reference_path message, or None (logged: no reference, zero thrust)."""
-        if not msg.poses:
+        if not len(arrays.points):
             self.get_logger().warning("empty /usv/reference_path: no reference, zero thrust")
             return None
-        frame = msg.header.frame_id
+        frame = arrays.frame
         if frame not in ("", MAP_FRAME):
             self.get_logger().error(f"/usv/reference_path in frame '{frame}', expected '{MAP_FRAME}': "
                                     "no reference, zero thrust")
             return None
-        points = [(ps.pose.position.x, ps.pose.position.y) for ps in msg.poses]
+        points = arrays.points
         try:
-            return PolylinePath(points, planned_top_speed(points, [time_to_ns(ps.header.stamp) * 1e-9
-                                                                   for ps in msg.poses]))
+            return PolylinePath(points, planned_top_speed(points, arrays.stamps_ns * 1e-9))
         except UsvError as exc:
             self.get_logger().error(f"/usv/reference_path refused: {exc}; no reference, zero thrust")
             return None
@@ -297,7 +308,9 @@ class ControllerNode(Node):
 
         Only the status is published: in lock-step a command answers an odometry stamp, and the
         plant itself applies zero thrust when no answer comes within its command_timeout; a
-        command stamped "now" could be taken as the answer to an odometry still in our queue."""
+        command stamped "now" could be taken as the answer to an odometry still in our queue.
+        And nothing of the controller's state changes: a wall-clock pause of the plant (a loaded
+        machine) must not change the next answer, or a lock-step run would depend on the load."""
         if self._held is not None:
             waited = (self._wall.now().nanoseconds - self._held[3]) * 1e-9
             waiting = self.switches.waiting(self._held[0])
@@ -313,7 +326,7 @@ class ControllerNode(Node):
         age = (self._wall.now().nanoseconds - self._latest_odom[2]) * 1e-9
         if age > self.settings.odom_timeout:
             out = self.core.zero_output(f"no odometry for {age:.1f} s (odom_timeout "
-                                        f"{self.settings.odom_timeout} s)")
+                                        f"{self.settings.odom_timeout} s)", reset=False)
             self._publish(self.get_clock().now().nanoseconds, out, remember=False, command=False)
 
     # --- the control step: typed errors -> status, in one place ------------------------------
@@ -360,7 +373,9 @@ class ControllerNode(Node):
         if not out.ok:
             self.get_logger().warning(f"t = {stamp_ns * 1e-9:.2f} s: {out.message}",
                                       throttle_duration_sec=2.0)
-        if prediction and len(out.prediction):
+        # The horizon as a Path is the step's largest message: built only for a subscriber (a
+        # recorded run has one, the recorder; an unrecorded run skips it)
+        if prediction and len(out.prediction) and self._pred_pub.get_subscription_count():
             self._pred_pub.publish(self._prediction_msg(stamp_ns, out.prediction))
 
     def _prediction_msg(self, stamp_ns: int, states: np.ndarray) -> Path:
@@ -389,7 +404,7 @@ class ControllerNode(Node):
 
 
 def main(args=None):
-    return run_node(lambda: ControllerNode(), NAME, args)
+    return run_node(lambda: ControllerNode(), NAME, args, executor_factory=EVENTS_EXECUTOR)
 
 
 if __name__ == "__main__":
