@@ -22,7 +22,10 @@ import sys
 import time
 from pathlib import Path
 
+from usv_common import transport
+
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+transport.select_profile()  # loopback transports (unless the caller opted into the network)
 
 ROOT = Path(__file__).resolve().parents[1]
 FAULTS = {"A: left proportional 0.25": (0, 1, 0.25), "B: right limiting 30 N": (1, 2, 30.0)}

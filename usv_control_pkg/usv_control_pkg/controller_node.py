@@ -272,9 +272,9 @@ class ControllerNode(Node):
             return
         switching = self.core.has_path
         self.core.set_path(path)
-        self.get_logger().info(f"{'switched to' if switching else 'tracking'} a {len(path.points)}-point path, "
-                               f"{self.core.path_length():.1f} m"
-                               + (f", at most {path.max_speed:.3f} m/s" if math.isfinite(path.max_speed) else ""))
+        self.get_logger().info(f"tracking a {len(path.points)}-pose path, {self.core.path_length():.1f} m"
+                               + (f", at most {path.max_speed:.3f} m/s" if math.isfinite(path.max_speed) else "")
+                               + (" (switched from the previous one)" if switching else ""))
 
     def _apply_due(self, t_ns: int) -> None:
         due, path = self.switches.due(t_ns)
