@@ -28,6 +28,7 @@ NODES = {
     "recorder": "usv_sim_pkg.recorder_node",
     "bag_player": "usv_sim_pkg.bag_player_node",
     "foxglove_bridge": "usv_sim_pkg.foxglove_bridge_node",
+    "mission_manager": "usv_planner_pkg.mission_manager_node",
 }
 BEGIN, END = "<!-- parameters -->", "<!-- /parameters -->"
 

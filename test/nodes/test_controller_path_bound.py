@@ -38,11 +38,14 @@ MAX_STALL_S = 5.0
 
 
 def _rclpy_path(xy, frames=("map",)) -> Path:
+    """A Path in frames[0] stamped 12.5 s, pose i in frames[i % len] stamped i * 0.7 s."""
     p = Path()
     p.header.frame_id = frames[0]
+    p.header.stamp.sec, p.header.stamp.nanosec = 12, 500_000_000
     for i, (x, y) in enumerate(xy):
         ps = PoseStamped()
         ps.header.frame_id = frames[i % len(frames)]
+        ps.header.stamp.sec, ps.header.stamp.nanosec = divmod(i * 700_000_000, 1_000_000_000)
         ps.pose.position.x, ps.pose.position.y = float(x), float(y)
         ps.pose.orientation.w = 1.0
         p.poses.append(ps)
@@ -54,8 +57,9 @@ def _rclpy_path(xy, frames=("map",)) -> Path:
                          ids=["map", "empty", "two-frames", "three-frames"])
 def test_path_cdr_reads_what_rclpy_writes(n, frames):
     xy = np.random.default_rng(n).normal(size=(n, 2)) * 1e3
-    frame, points = path_points(serialize_message(_rclpy_path(xy, frames)), max_poses=10)
+    frame, stamp_ns, points, stamps_ns = path_points(serialize_message(_rclpy_path(xy, frames)), max_poses=10)
     assert frame == frames[0] and np.array_equal(points, xy.reshape(-1, 2))
+    assert stamp_ns == 12_500_000_000 and stamps_ns.tolist() == [i * 700_000_000 for i in range(n)]
 
 
 def test_path_cdr_the_test_publisher_writes_a_path_rclpy_reads():

@@ -38,6 +38,7 @@ NODE_MODULES = {
     "controller": "usv_control_pkg.controller_node", "plant_simulator": "usv_sim_pkg.plant_simulator_node",
     "fault_injector": "usv_sim_pkg.fault_injector_node", "recorder": "usv_sim_pkg.recorder_node",
     "bag_player": "usv_sim_pkg.bag_player_node", "foxglove_bridge": "usv_sim_pkg.foxglove_bridge_node",
+    "mission_manager": "usv_planner_pkg.mission_manager_node",
 }
 
 
@@ -79,6 +80,7 @@ SEMANTIC = {
     ("bag_player", "bag"): ("", "'bag' is required"),
     ("bag_player", "topics"): (["/not-in-the-bag"], "/not-in-the-bag"),
     ("foxglove_bridge", "topics"): ([""], "topics"),
+    ("mission_manager", "vessel_config"): ("/nonexistent/vessel.yaml", "vessel"),
 }
 #: Nodes that refuse a run-time change of use_sim_time (their clock must not switch mid-run).
 CLOCK_FIXED = {"recorder", "controller", "foxglove_bridge"}
@@ -113,6 +115,7 @@ def build(node: str, ctx, files, overrides: dict):
     """Construct the node `node` with the base parameters it needs plus `overrides`."""
     from usv_control_pkg.controller_node import ControllerNode
     from usv_planner_pkg.map_loader_node import MapLoaderNode
+    from usv_planner_pkg.mission_manager_node import MissionManagerNode
     from usv_planner_pkg.planner_node import PlannerNode
     from usv_sim_pkg.bag_player_node import BagPlayerNode
     from usv_sim_pkg.fault_injector_node import FaultInjectorNode
@@ -126,7 +129,8 @@ def build(node: str, ctx, files, overrides: dict):
             "foxglove_bridge": {"port": 0}}.get(node, {})  # any free port: tests run side by side
     classes = {"map_loader": MapLoaderNode, "planner": PlannerNode, "controller": ControllerNode,
                "plant_simulator": PlantSimulatorNode, "fault_injector": FaultInjectorNode,
-               "recorder": RecorderNode, "bag_player": BagPlayerNode, "foxglove_bridge": FoxgloveBridgeNode}
+               "recorder": RecorderNode, "bag_player": BagPlayerNode, "foxglove_bridge": FoxgloveBridgeNode,
+               "mission_manager": MissionManagerNode}
     params = []
     for name, value in {**base, **overrides}.items():
         if isinstance(value, list) and not value:

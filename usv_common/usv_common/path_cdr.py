@@ -1,5 +1,5 @@
-"""nav_msgs/Path as received raw (serialized CDR) -> the frame and an (n, 2) array of positions,
-without rclpy building a Python object per pose.
+"""nav_msgs/Path as received raw (serialized CDR) -> its frame and stamp, an (n, 2) array of
+positions and the (n,) pose stamps, without rclpy building a Python object per pose.
 
 rclpy's deserialisation of a Path costs ~30 us per pose (a 300,000-pose path held a controller's
 executor for more than 8 s); reading the positions straight out of the bytes with numpy costs
@@ -17,6 +17,7 @@ otherwise they are walked one by one.
 from __future__ import annotations
 
 import struct
+from typing import NamedTuple
 
 import numpy as np
 
@@ -33,8 +34,15 @@ def _align(offset: int, n: int) -> int:
     return (offset + n - 1) // n * n
 
 
-def path_points(raw: bytes, max_poses: int) -> tuple[str, np.ndarray]:
-    """(header.frame_id, positions (n, 2) in m) of the serialized nav_msgs/Path `raw`.
+class PathArrays(NamedTuple):
+    frame: str             # header.frame_id
+    stamp_ns: int          # header.stamp, ns
+    points: np.ndarray     # (n, 2) pose positions, m
+    stamps_ns: np.ndarray  # (n,) int64 pose header stamps, ns
+
+
+def path_points(raw: bytes, max_poses: int) -> PathArrays:
+    """The frame, stamp, positions and pose stamps of the serialized nav_msgs/Path `raw`.
 
     PathMessageError if it has more than `max_poses` poses (checked before anything else is read),
     an encapsulation other than plain CDR, or bytes that do not add up to a Path.
@@ -54,18 +62,22 @@ def path_points(raw: bytes, max_poses: int) -> tuple[str, np.ndarray]:
     try:
         offset = string_end(8)                                 # after header.stamp: header.frame_id
         frame = bytes(body[12:offset - 1]).decode("utf-8", "replace")
+        sec, nanosec = struct.unpack_from(order + "iI", body, 0)
         offset = _align(offset, 4)
         count = u32.unpack_from(body, offset)[0]
         offset += 4
         if count > max_poses:
             raise PathMessageError(f"a path of {count} poses is longer than the {max_poses} accepted")
-        points = np.empty((count, 2))
+        points, stamps = np.empty((count, 2)), np.empty(count, np.int64)
         done = 0
         while done < count:
-            if _uniform(body, offset, order, points[done:]):   # the rest equally spaced: one read
+            if _uniform(body, offset, order, points[done:], stamps[done:]):   # the rest equally spaced
                 offset = len(body)
                 break
-            xy = _align(string_end(_align(offset, 4) + 8), 8)   # after this pose's stamp and frame_id
+            offset = _align(offset, 4)
+            pose_sec, pose_nanosec = struct.unpack_from(order + "iI", body, offset)
+            stamps[done] = pose_sec * 1_000_000_000 + pose_nanosec
+            xy = _align(string_end(offset + 8), 8)              # after this pose's stamp and frame_id
             points[done] = struct.unpack_from(order + "2d", body, xy)
             offset, done = xy + 56, done + 1
     except struct.error as exc:
@@ -75,12 +87,13 @@ def path_points(raw: bytes, max_poses: int) -> tuple[str, np.ndarray]:
                                "bytes more")
     if offset < len(body):
         raise PathMessageError(f"malformed nav_msgs/Path: {len(body) - offset} bytes after its {count} poses")
-    return frame, points
+    return PathArrays(frame, sec * 1_000_000_000 + nanosec, points, stamps)
 
 
-def _uniform(body, offset: int, order: str, out: np.ndarray) -> bool:
-    """Read len(out) poses from `offset` into `out` if they start 8-aligned, are equally spaced
-    (every frame_id of one length) and end exactly at the end of `body`; else False, nothing read."""
+def _uniform(body, offset: int, order: str, out: np.ndarray, stamps: np.ndarray) -> bool:
+    """Read len(out) poses from `offset` into `out` (positions) and `stamps` (ns) if they start
+    8-aligned, are equally spaced (every frame_id of one length) and end exactly at the end of
+    `body`; else False, nothing read."""
     if offset % 8 or offset + 12 > len(body):
         return False
     flen = struct.unpack_from(order + "I", body, offset + 8)[0]
@@ -91,4 +104,6 @@ def _uniform(body, offset: int, order: str, out: np.ndarray) -> bool:
     if np.any(np.ndarray((len(out),), order + "u4", body, offset + 8, (stride,)) != flen):
         return False
     out[:] = np.ndarray((len(out), 2), order + "f8", body, offset + xy, (stride, 8))
+    stamps[:] = (np.ndarray((len(out),), order + "i4", body, offset, (stride,)).astype(np.int64) * 1_000_000_000
+                 + np.ndarray((len(out),), order + "u4", body, offset + 4, (stride,)))
     return True
