@@ -218,3 +218,50 @@ def test_solver_failure_uses_the_shifted_plan_then_zero_thrust():
 def test_invalid_configuration_is_refused(change, match):
     with pytest.raises(ControllerError, match=match):
         dataclasses.replace(ControllerConfig(), **change).validate()
+
+
+def dithering(dither: float, seed: int = 0, mode: str = "rbf") -> TrackingController:
+    c = TrackingController(VESSEL, ControllerConfig(mode=mode, rbf=RBFConfig(dither=dither, dither_seed=seed)))
+    c.set_path(LINE)
+    return c
+
+
+def test_dither_moves_the_differential_thrust_only_within_the_bounds_and_is_trained_on():
+    """The dither keeps T_l + T_r (the surge force), keeps both thrusts within the strategy's
+    bounds, is seeded, and the network learns the thrust sent, not the MPC's own answer."""
+    c, again = dithering(5.0, seed=3), dithering(5.0, seed=3)
+    plant = PlantSimulator(VESSEL, ON_LINE)
+    sent, own = [], []
+    for k in range(60):
+        x = plant.state
+        out = c.compute(0.1 * k, x)
+        assert out.ok, out.message
+        sent.append(out.thrust)
+        own.append(c._last_mpc)
+        np.testing.assert_array_equal(again.compute(0.1 * k, x).thrust, out.thrust)
+        if k > 0:
+            np.testing.assert_array_equal(c.network.buffer[-1][0][3:], sent[-2])
+        plant.step(out.thrust, 0.1)
+    sent, own = np.array(sent), np.array(own)
+    np.testing.assert_allclose(sent.sum(1), own.sum(1), rtol=0, atol=1e-9)
+    d = own[:, 0] - sent[:, 0]
+    assert 3.0 < d.std() < 7.0
+    lower, upper = c.strategy().lower, c.strategy().upper
+    assert np.all(sent >= lower - 1e-9) and np.all(sent <= upper + 1e-9)
+
+
+def test_dither_is_shrunk_to_the_bounds():
+    c = dithering(50.0)
+    lower, upper = np.array([-50.0, -50.0]), np.array([100.0, 100.0])
+    for thrust in ([99.0, 99.0], [-49.0, 99.5], [100.0, -50.0], [30.0, 40.0]):
+        for _ in range(50):
+            out = c._dithered(np.array(thrust), lower, upper)
+            assert out.sum() == pytest.approx(sum(thrust))
+            assert np.all(out >= lower - 1e-12) and np.all(out <= upper + 1e-12)
+
+
+def test_without_dither_the_seed_changes_nothing():
+    a, b = dithering(0.0, seed=0), dithering(0.0, seed=99)
+    plant_a, plant_b = PlantSimulator(VESSEL, ON_LINE), PlantSimulator(VESSEL, ON_LINE)
+    log_a, log_b = run_closed_loop(a, plant_a, 5.0), run_closed_loop(b, plant_b, 5.0)
+    np.testing.assert_array_equal(log_a.command, log_b.command)

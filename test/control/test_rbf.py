@@ -148,3 +148,36 @@ def test_explicit_centres_are_used():
 def test_invalid_configuration_is_refused_naming_the_field(values, field):
     with pytest.raises(RBFError, match=field):
         load_config(RBFConfig, values, RBFError)
+
+
+def test_jacobian_matches_central_differences_of_the_prediction():
+    net = RBFNetwork()
+    train(net, excitation(seed=3, duration=30.0))
+    q = np.array([0.7, 0.02, -0.01, 35.0, 42.0])
+    steps = np.array([1e-4, 1e-4, 1e-4, 1e-3, 1e-3])
+    fd = np.column_stack([(net.predict(q + np.eye(5)[i] * steps[i]) - net.predict(q - np.eye(5)[i] * steps[i]))
+                          / (2 * steps[i]) for i in range(5)])
+    assert np.abs(fd).max() > 0.0
+    np.testing.assert_allclose(net.jacobian(q), fd, rtol=1e-5, atol=1e-9)
+
+
+def test_bias_drift_grows_only_the_bias_covariance_and_zero_leaves_rls_unchanged():
+    data = excitation(seed=4, duration=5.0)
+    plain, zero, drift = (RBFNetwork(RBFConfig(bias_drift=b)) for b in (0.0, 0.0, 0.5))
+    for net in (plain, zero, drift):
+        train(net, data)
+    # bias_drift = 0 is the plain RLS recursion, reproduced here step by step
+    ref = RBFNetwork()
+    for q, y in zip(*data):
+        phi = ref.regressor(q)
+        err = y - phi @ ref.W
+        p_phi = ref.P @ phi
+        gain = p_phi / (ref.config.forgetting + phi @ p_phi)
+        ref.W = ref.W + np.outer(gain, err)
+        P = ref.P - np.outer(gain, p_phi)
+        ref.P = 0.5 * (P + P.T) / ref.config.forgetting
+    np.testing.assert_array_equal(zero.W, plain.W)
+    np.testing.assert_allclose(plain.W, ref.W, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(plain.P, ref.P, rtol=1e-9, atol=1e-9)
+    assert drift.P[-1, -1] > plain.P[-1, -1]
+    assert not np.array_equal(drift.W, plain.W)

@@ -117,7 +117,9 @@ class TrackingController:
         self.mpc = TrackingMPC(self.model, config.mpc, self.network)
         self.faults = FaultState()
         self._reference: ReferenceGenerator | None = None
-        self._last = None          # (t, state, command, effectiveness) of the previous step
+        self._last = None          # (t, state, command sent, effectiveness) of the previous step
+        self._last_mpc = None      # the MPC's own command of the previous step (without the dither)
+        self._dither = np.random.default_rng(config.rbf.dither_seed)
         self._plan = None          # inputs (N, 2) of the last successful solve
         self._plan_age = 0         # steps since that plan was computed
         self.training_errors = 0
@@ -154,8 +156,10 @@ class TrackingController:
         """Start over as if new (a new run: sim time went back): forget the previous step, the
         warm start, the shifted plan and what the network learned; the path and faults stay."""
         self._last = None
+        self._last_mpc = None
         self._plan = None
         self._plan_age = 0
+        self._dither = np.random.default_rng(self.config.rbf.dither_seed)
         self.mpc.reset()
         if self.network is not None:
             self.network.reset()
@@ -169,6 +173,7 @@ class TrackingController:
         """
         if reset:
             self._last = None
+            self._last_mpc = None
             self._plan = None
         return ControlOutput(thrust=np.zeros(2), ok=False, message=message, fallback=Fallback.ZERO,
                              solver_status="not solved", solve_time=0.0, cost=math.nan,
@@ -193,7 +198,7 @@ class TrackingController:
         ref = self._reference.horizon(state, n, dt)
         errors = dict(cross_track=ref.cross_track, heading_error=ref.heading_error,
                       progress=ref.progress, goal_reached=ref.goal_reached)
-        u_prev = self._last[2] if self._last is not None else np.zeros(2)
+        u_prev = self._last_mpc if self._last_mpc is not None else np.zeros(2)
         weights = self.network.weights_flat() if self.network is not None else None
         sol = self.mpc.solve(state, ref.xy, ref.tangent, ref.speed, strat.effectiveness,
                              strat.lower, strat.upper, u_prev, weights)
@@ -204,8 +209,20 @@ class TrackingController:
                                 prediction=sol.states, nn_residual=self.nn_residual(), **errors)
         else:
             out = self._fallback(sol, strat, errors)
+        self._last_mpc = out.thrust.copy()
+        if self.network is not None and self.config.rbf.dither > 0.0 and out.fallback != Fallback.ZERO:
+            out = dataclasses.replace(out, thrust=self._dithered(out.thrust, strat.lower, strat.upper))
         self._last = (t, state, out.thrust.copy(), strat.effectiveness.copy())
         return out
+
+    def _dithered(self, thrust: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+        """[T_l - d, T_r + d] with d ~ N(0, dither^2) (N), shrunk so both stay within their bounds
+        (the sum, the surge force, is unchanged)."""
+        d = float(self._dither.normal(0.0, self.config.rbf.dither))
+        d_lo = max(thrust[0] - upper[0], lower[1] - thrust[1])
+        d_hi = min(thrust[0] - lower[0], upper[1] - thrust[1])
+        d = min(max(d, d_lo), d_hi) if d_lo <= d_hi else 0.0
+        return np.array([thrust[0] - d, thrust[1] + d])
 
     def _fallback(self, sol, strat, errors) -> ControlOutput:
         if self._plan is not None and self._plan_age < self.config.max_fallback_steps:

@@ -82,6 +82,14 @@ class RBFConfig:
     train: bool = param(True, "Train the network online")
     max_transition_dt: float = param(1.0, "Longest gap between two control steps used as a "
                                      "training transition", unit="s", lo=1e-3, hi=100.0)
+    bias_drift: float = param(0.0, "Disturbance state: added to the bias weight's RLS covariance "
+                              "at every transition, so the bias row is estimated as a random walk (the "
+                              "slowly varying disturbance) beside the units' weights (0 = a constant "
+                              "bias)", lo=0.0, hi=1e6)
+    dither: float = param(0.0, "Excitation for the network's training: standard deviation of a "
+                          "seeded white dither d added to the differential thrust (T_l - d, T_r + d) "
+                          "of every command (0 = none)", unit="N", lo=0.0, hi=50.0)
+    dither_seed: int = param(0, "Seed of the dither sequence", lo=0, hi=2 ** 31 - 1)
 
     def validate(self) -> "RBFConfig":
         check_params(self, RBFError)
@@ -145,6 +153,13 @@ class RBFNetwork:
         """nn(q) (m/s^2, m/s^2, rad/s^2) for q (5,) or (k, 5)."""
         return self.regressor(q) @ self.W
 
+    def jacobian(self, q) -> np.ndarray:
+        """d nn / d q (3 x 5: rows u', v', r' in m/s^2, rad/s^2; columns the features) at one q."""
+        z = (np.asarray(q, float).reshape(N_FEATURES) - self._mid) / self._half
+        h = self.regressor(q)[:-1]
+        dh_dz = -(h * 2.0 * self._inv_2s2)[:, None] * (z - self.centres)   # (m, 5)
+        return self.W[:-1].T @ dh_dz / self._half
+
     def symbolic(self, q, weights):
         """nn(q) as a CasADi expression; `weights` is a symbolic (m+1) x 3 matrix (the MPC's parameter)."""
         z = (q - ca.DM(self._mid)) / ca.DM(self._half)
@@ -190,6 +205,7 @@ class RBFNetwork:
         P = 0.5 * (P + P.T)
         if np.trace(P) / cfg.forgetting <= cfg.max_covariance_trace:
             P /= cfg.forgetting
+        P[-1, -1] += cfg.bias_drift
         self.P = P
 
     def _gradient_update(self) -> None:
