@@ -18,7 +18,7 @@ import yaml
 
 from conftest import REPO
 from usv_core.campaign.spec import CampaignError, load_spec, spec_from_dict
-from usv_core.campaign.stats import paired_ratio, proportion
+from usv_core.campaign.stats import mean_interval, paired_ratio, proportion
 from usv_core.campaign.store import ResultStore
 
 SMOKE = REPO / "config" / "campaigns" / "smoke_s3.yaml"
@@ -191,3 +191,12 @@ def test_wilson_interval():
     assert iv.estimate == 0 and iv.low == 0 and iv.high == pytest.approx(0.037, abs=0.001)
     iv = proportion(50, 100)
     assert iv.low == pytest.approx(0.404, abs=0.001) and iv.high == pytest.approx(0.596, abs=0.001)
+
+
+def test_mean_interval_covers_the_mean_and_narrows_with_n():
+    rng = np.random.default_rng(5)
+    small, large = mean_interval(rng.normal(2.0, 1.0, 20), seed=1), mean_interval(rng.normal(2.0, 1.0, 500), seed=1)
+    for iv in (small, large):
+        assert iv.low < iv.estimate < iv.high and iv.low < 2.0 < iv.high
+    assert large.high - large.low < 0.5 * (small.high - small.low)
+    assert mean_interval([None, math.nan]).n == 0

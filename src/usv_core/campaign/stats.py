@@ -1,6 +1,6 @@
 """Statistics of a campaign's results: per cell and level, the distribution of each metric; paired
-ratios between levels of the paired factor with bootstrap 95 % intervals; proportions (collision,
-corridor exit) with Wilson 95 % intervals.
+ratios between levels of the paired factor with bootstrap 95 % intervals; means with bootstrap 95 %
+intervals; proportions (collision, corridor exit) with Wilson 95 % intervals.
 
 Paired ratio of a metric between level A and the reference level B in one cell: over the
 replicates i where both ran, mean(A_i) / mean(B_i), its 95 % interval by the paired bootstrap
@@ -65,6 +65,21 @@ def paired_ratio(a: Iterable[float], b: Iterable[float], seed: int = 0) -> tuple
                                 confidence_level=0.95, method="BCa", random_state=np.random.default_rng(seed))
         low, high = float(res.confidence_interval.low), float(res.confidence_interval.high)
     return Interval(estimate, low, high, len(x)), median
+
+
+def mean_interval(values: Iterable[float], seed: int = 0) -> Interval:
+    """The mean of the finite values with its bootstrap 95 % interval (BCa, seeded)."""
+    v = np.array([x for x in values if x is not None and math.isfinite(x)], float)
+    if v.size == 0:
+        return Interval(math.nan, math.nan, math.nan, 0)
+    low = high = math.nan
+    if v.size >= 3 and np.ptp(v) > 0:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            res = sps.bootstrap((v,), np.mean, vectorized=True, n_resamples=BOOTSTRAP_RESAMPLES,
+                                confidence_level=0.95, method="BCa", random_state=np.random.default_rng(seed))
+        low, high = float(res.confidence_interval.low), float(res.confidence_interval.high)
+    return Interval(float(v.mean()), low, high, int(v.size))
 
 
 def proportion(successes: int, n: int) -> Interval:
