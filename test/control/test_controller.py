@@ -265,3 +265,16 @@ def test_without_dither_the_seed_changes_nothing():
     plant_a, plant_b = PlantSimulator(VESSEL, ON_LINE), PlantSimulator(VESSEL, ON_LINE)
     log_a, log_b = run_closed_loop(a, plant_a, 5.0), run_closed_loop(b, plant_b, 5.0)
     np.testing.assert_array_equal(log_a.command, log_b.command)
+
+
+def test_common_dither_moves_both_thrusts_alike_within_the_bounds():
+    c = TrackingController(VESSEL, ControllerConfig(mode="rbf", rbf=RBFConfig(dither_common=50.0)))
+    lower, upper = np.array([-50.0, -50.0]), np.array([100.0, 100.0])
+    moved = []
+    for thrust in ([99.0, 20.0], [-49.0, 99.5], [30.0, 40.0]):
+        for _ in range(50):
+            out = c._dithered(np.array(thrust), lower, upper)
+            assert out[1] - out[0] == pytest.approx(thrust[1] - thrust[0])
+            assert np.all(out >= lower - 1e-12) and np.all(out <= upper + 1e-12)
+            moved.append(out[0] - thrust[0])
+    assert np.std(moved) > 1.0

@@ -210,19 +210,29 @@ class TrackingController:
         else:
             out = self._fallback(sol, strat, errors)
         self._last_mpc = out.thrust.copy()
-        if self.network is not None and self.config.rbf.dither > 0.0 and out.fallback != Fallback.ZERO:
+        rbf = self.config.rbf
+        if self.network is not None and (rbf.dither > 0.0 or rbf.dither_common > 0.0) \
+                and out.fallback != Fallback.ZERO:
             out = dataclasses.replace(out, thrust=self._dithered(out.thrust, strat.lower, strat.upper))
         self._last = (t, state, out.thrust.copy(), strat.effectiveness.copy())
         return out
 
     def _dithered(self, thrust: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-        """[T_l - d, T_r + d] with d ~ N(0, dither^2) (N), shrunk so both stay within their bounds
-        (the sum, the surge force, is unchanged)."""
-        d = float(self._dither.normal(0.0, self.config.rbf.dither))
-        d_lo = max(thrust[0] - upper[0], lower[1] - thrust[1])
-        d_hi = min(thrust[0] - lower[0], upper[1] - thrust[1])
-        d = min(max(d, d_lo), d_hi) if d_lo <= d_hi else 0.0
-        return np.array([thrust[0] - d, thrust[1] + d])
+        """[T_l - d + c, T_r + d + c] with d ~ N(0, dither^2), c ~ N(0, dither_common^2) (N), each
+        shrunk so both thrusts stay within their bounds (without c the sum, the surge force, is
+        unchanged)."""
+        rbf = self.config.rbf
+        if rbf.dither > 0.0:
+            d = float(self._dither.normal(0.0, rbf.dither))
+            d_lo = max(thrust[0] - upper[0], lower[1] - thrust[1])
+            d_hi = min(thrust[0] - lower[0], upper[1] - thrust[1])
+            d = min(max(d, d_lo), d_hi) if d_lo <= d_hi else 0.0
+            thrust = np.array([thrust[0] - d, thrust[1] + d])
+        if rbf.dither_common > 0.0:
+            c = float(self._dither.normal(0.0, rbf.dither_common))
+            c = min(max(c, float(np.max(lower - thrust))), float(np.min(upper - thrust)))
+            thrust = thrust + c
+        return thrust
 
     def _fallback(self, sol, strat, errors) -> ControlOutput:
         if self._plan is not None and self._plan_age < self.config.max_fallback_steps:

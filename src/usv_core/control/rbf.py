@@ -89,6 +89,9 @@ class RBFConfig:
     dither: float = param(0.0, "Excitation for the network's training: standard deviation of a "
                           "seeded white dither d added to the differential thrust (T_l - d, T_r + d) "
                           "of every command (0 = none)", unit="N", lo=0.0, hi=50.0)
+    dither_common: float = param(0.0, "Excitation for the network's training: standard deviation of "
+                                 "a seeded white dither c added to both thrusts (T_l + c, T_r + c), "
+                                 "the surge force (0 = none)", unit="N", lo=0.0, hi=50.0)
     dither_seed: int = param(0, "Seed of the dither sequence", lo=0, hi=2 ** 31 - 1)
 
     def validate(self) -> "RBFConfig":
