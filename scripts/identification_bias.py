@@ -2,7 +2,7 @@
 """The RBF network's learned yaw-thrust slopes against the true model error, over a design's variants.
 
     python scripts/identification_bias.py config/campaigns/identification_bias.yaml
-        [--replicates 3] [--only controller.rbf.dither=2.0 ...] [--csv out.csv]
+        [--replicates 3] [--only controller.rbf.dither=2.0,4.0 ...] [--csv out.csv]
 
 The design file (its comments state the design) names a scenario, a mode, the replicates, a master
 seed, the read times, and `factors`: parameter -> levels, crossed into variants; the first level of
@@ -107,7 +107,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("design", type=Path)
     ap.add_argument("--replicates", type=int, default=None, help="fewer replicates than the design's (a trial)")
-    ap.add_argument("--only", nargs="*", default=[], help="<section>.<parameter>=<value>: run only these variants")
+    ap.add_argument("--only", nargs="*", default=[],
+                    help="<section>.<parameter>=<value>[,<value>...]: run only these variants (and the reference)")
     ap.add_argument("--csv", type=Path, default=None, help="one row per variant and replicate")
     args = ap.parse_args(argv)
     design = yaml.safe_load(args.design.read_text())["identification"]
@@ -116,7 +117,7 @@ def main(argv=None) -> int:
     only = dict(item.split("=", 1) for item in args.only)
     grid = variants(design["factors"])
     reference = grid[0]
-    todo = [v for v in grid if v == reference or all(str(v[k]) == val or float(v[k]) == float(val)
+    todo = [v for v in grid if v == reference or all(any(float(v[k]) == float(x) for x in val.split(","))
                                                     for k, val in only.items())]
     base = ScenarioFile.load(ROOT / "config" / f"{design['scenario']}.yaml")
     results, out_rows = {}, []
