@@ -1,4 +1,4 @@
-# Follow-up of config/campaigns/identification_bias.yaml, written after its first rows and before
+# Follow-up of config/campaigns/identification_bias.yaml, written after its first eight rows and before
 # this ran: the differential dither (rbf.dither) brings d nn_r/d T_r to the true slope but leaves
 # d nn_r/d T_l ~2x: it excites only T_r - T_l, and in closed loop the sum T_l + T_r barely varies,
 # so the slope along the sum (true: 0) stays unidentified. This adds a dither on both thrusts alike
