@@ -4,3 +4,8 @@
 #: as a broken sensor, a unit error or a corrupt file (one such sample would otherwise make a
 #: map's queries, the MPC's QP or the fault triggers meaningless).
 MAX_COORDINATE = 1e7
+
+#: m/s and rad/s: a measured velocity beyond these (~15 times the vessel's top speed) is refused
+#: the same way, by the controller and the fault estimator.
+MAX_SPEED = 20.0
+MAX_YAW_RATE = 10.0

@@ -34,7 +34,7 @@ from usv_core.control.reference import ReferenceConfig, ReferenceGenerator
 from usv_core.dynamics import STATE_NAMES
 from usv_core.errors import UsvError
 from usv_core.faults import FaultState
-from usv_core.limits import MAX_COORDINATE
+from usv_core.limits import MAX_COORDINATE, MAX_SPEED, MAX_YAW_RATE
 from usv_core.params import check_params, param, section
 from usv_core.vessel import VesselConfig
 
@@ -43,7 +43,7 @@ MODES = ("traditional", "ftc", "rbf", "rbf_ftc")
 #: as a broken sensor or a unit error instead of being fed to the MPC (whose QP is meaningless
 #: there): |X|, |Y| <= 1e7 m (no chart is that large), |u|, |v| <= 20 m/s (~15 times the
 #: vessel's top speed), |r| <= 10 rad/s; any finite yaw.
-STATE_LIMITS = (MAX_COORDINATE, MAX_COORDINATE, math.inf, 20.0, 20.0, 10.0)
+STATE_LIMITS = (MAX_COORDINATE, MAX_COORDINATE, math.inf, MAX_SPEED, MAX_SPEED, MAX_YAW_RATE)
 _STATE_UNITS = ("m", "m", "rad", "m/s", "m/s", "rad/s")
 
 
