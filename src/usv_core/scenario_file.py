@@ -3,6 +3,7 @@
 
     spec = ScenarioFile.load("config/s3.yaml")
     log = run_core(spec, "rbf_ftc")                    # TrackingController + PlantSimulator + FaultInjector
+    log = run_core(spec, "rbf_ftc", fault_source="estimated")   # + FaultEstimator feeding the controller
 
 Each node section is flattened to dotted names (`reference: {cruise_speed: 0.8}` ->
 `reference.cruise_speed`) and the names the core's config classes declare are taken from it; the
@@ -21,6 +22,7 @@ import yaml
 from usv_core.control.closed_loop import ClosedLoopLog, run_closed_loop
 from usv_core.control.controller import ControllerConfig, TrackingController
 from usv_core.errors import ConfigError
+from usv_core.fault_estimation import FaultEstimator, FaultEstimatorConfig
 from usv_core.fault_schedule import FaultInjectorConfig
 from usv_core.params import load_config, param_fields
 from usv_core.plant import PlantConfig
@@ -101,11 +103,20 @@ class ScenarioFile:
         return float(self.section("scenario").get("duration", 0.0))
 
 
+#: Where the controller's faults come from: the injector's /usv/fault, or the fault estimator.
+FAULT_SOURCES = ("announced", "estimated")
+
+
 def run_core(spec: ScenarioFile, mode: str | None = None, duration: float | None = None, *,
-             vessel: VesselConfig | None = None, path=None, occupancy=None) -> ClosedLoopLog:
+             vessel: VesselConfig | None = None, path=None, occupancy=None,
+             fault_source: str = "announced") -> ClosedLoopLog:
     """Run `spec` in the core loop with the controller `mode` (default: the file's) for `duration`
     s (default: the scenario's). `path`: the reference of a path-following scenario (a
-    PolylinePath); `occupancy`: the chart the plant checks the hull against."""
+    PolylinePath); `occupancy`: the chart the plant checks the hull against; `fault_source`:
+    announced (the controller is told the injector's faults) or estimated (by a FaultEstimator
+    with the file's `fault_estimator` section)."""
+    if fault_source not in FAULT_SOURCES:
+        raise ConfigError(f"fault_source must be one of {list(FAULT_SOURCES)}, got {fault_source!r}")
     vessel = vessel or load_vessel_config()
     config = spec.config(ControllerConfig, "controller", **({"mode": mode} if mode else {}))
     plant_config = spec.config(PlantConfig, "plant_simulator")
@@ -121,5 +132,8 @@ def run_core(spec: ScenarioFile, mode: str | None = None, duration: float | None
     else:
         controller.set_path(path)
     plant = plant_config.simulator(vessel, occupancy=occupancy)
+    estimator = None
+    if fault_source == "estimated":
+        estimator = FaultEstimator(vessel, spec.config(FaultEstimatorConfig, "fault_estimator"))
     return run_closed_loop(controller, plant, duration, plant_config.control_period,
-                           faults.injector(vessel.thrusters))
+                           faults.injector(vessel.thrusters), estimator=estimator)

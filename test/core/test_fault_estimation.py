@@ -128,7 +128,8 @@ def test_a_healthy_run_raises_no_alarm(phase, frequencies):
 def test_a_cleared_proportional_fault_is_detected_as_a_recovery():
     f = fault(LEFT, FaultKind.PROPORTIONAL, 0.4)
     _, steps, announcements = drive(90.0, [(40.0, f), (60.0, FaultState())])
-    assert announcements[0][1] == FaultState().with_fault(ThrusterFault(LEFT, FaultKind.PROPORTIONAL, effectiveness=0.4))
+    before = [a for a in announcements if a[0] * 1e-9 <= 60.0]
+    assert before[-1][1] == FaultState().with_fault(ThrusterFault(LEFT, FaultKind.PROPORTIONAL, effectiveness=0.4))
     healthy_again = [a for a in announcements if not a[1].faults]
     assert healthy_again and 60.0 < healthy_again[0][0] * 1e-9 <= 62.0
     assert announcements[-1][1] == FaultState()

@@ -7,6 +7,12 @@ t_k (as the plant_simulator and controller nodes do on /usv/fault), the controll
 state x_k, the plant holds the command for one control period, and the injector, which the graph
 runs on the odometry of t_k, decides on x_k and announces a change for t_k + activation delay.
 So a core run and a graph run of the same spec put a fault at the same control period.
+
+With a fault estimator (the graph's controller remapped to /usv/fault_estimate), the controller
+takes its faults from the estimator's announcements instead, with the same step semantics: the
+estimator hears the odometry of t_k and the command of t_k, as the fault_estimator node does, and
+a decision on the transition ending at t_k+1 is announced for t_k+1 + its announce delay; the
+plant still takes the injector's.
 """
 from __future__ import annotations
 
@@ -16,6 +22,7 @@ from typing import Callable
 import numpy as np
 
 from usv_core.control.controller import ControlOutput, TrackingController
+from usv_core.fault_estimation import FaultEstimator
 from usv_core.fault_schedule import FaultInjector
 from usv_core.faults import FaultState, FaultTimeline
 from usv_core.plant import CollisionReport, PlantSimulator
@@ -31,17 +38,31 @@ class ClosedLoopLog:
     fault_time: float | None       # s, start of the first period with a fault (None: never)
     collisions: list[CollisionReport | None]   # per period (None: no map)
     announcements: list[tuple[int, FaultState]]  # (activation ns, faults) as /usv/fault would carry
+    estimates: list[tuple[int, FaultState]]      # likewise /usv/fault_estimate ([] without an estimator)
     t_end: float                   # s, after the last period
     final_state: np.ndarray        # (6,) at t_end
 
 
 def run_closed_loop(controller: TrackingController, plant: PlantSimulator, duration: float,
                     control_period: float = 0.1, injector: FaultInjector | None = None,
-                    stop: Callable[[float, np.ndarray], bool] | None = None) -> ClosedLoopLog:
-    """Run `duration` s of sim time with the faults of `injector`; `stop(t, state)` may end it early."""
+                    stop: Callable[[float, np.ndarray], bool] | None = None,
+                    estimator: FaultEstimator | None = None) -> ClosedLoopLog:
+    """Run `duration` s of sim time with the faults of `injector`, told to the controller or (with
+    `estimator`) estimated; `stop(t, state)` may end it early."""
     steps = int(round(duration / control_period))
     timeline = FaultTimeline()
     announcements = [(0, FaultState())]   # the injector's start-up status: healthy
+    believed = FaultTimeline()            # the estimator's announcements
+    estimates = [(0, FaultState())] if estimator is not None else []
+
+    def estimator_heard(estimator_steps) -> None:
+        for s in estimator_steps:
+            if s.announcement is not None:
+                estimates.append(s.announcement)
+                believed.announce(*s.announcement)
+
+    if estimator is not None:
+        estimator_heard(estimator.on_odometry(plant.time_ns, plant.state[3:]))
     ts, xs, us, ds, outs, cols = [], [], [], [], [], []
     fault_time = None
     for _ in range(steps):
@@ -49,11 +70,17 @@ def run_closed_loop(controller: TrackingController, plant: PlantSimulator, durat
         faults = timeline.state_at(t_ns)
         if faults != plant.faults:
             plant.set_faults(faults)
-            controller.set_faults(faults)
+        told = faults if estimator is None else believed.state_at(t_ns)
+        if told != controller.faults:
+            controller.set_faults(told)
         if fault_time is None and faults.faults:
             fault_time = t
         out = controller.compute(t, x)
+        if estimator is not None:
+            estimator_heard(estimator.on_command(t_ns, out.thrust))
         res = plant.step(out.thrust, control_period)
+        if estimator is not None:
+            estimator_heard(estimator.on_odometry(plant.time_ns, plant.state[3:]))
         if injector is not None:
             before = injector.state
             injector.on_odometry(t, x[0], x[1])
@@ -69,4 +96,4 @@ def run_closed_loop(controller: TrackingController, plant: PlantSimulator, durat
         if stop is not None and stop(t, x):
             break
     return ClosedLoopLog(np.array(ts), np.array(xs), np.array(us), np.array(ds), outs, fault_time,
-                         cols, announcements, plant.time, plant.state)
+                         cols, announcements, estimates, plant.time, plant.state)
