@@ -22,6 +22,7 @@ NODES = {
     "map_loader": "usv_planner_pkg.map_loader_node",
     "planner": "usv_planner_pkg.planner_node",
     "controller": "usv_control_pkg.controller_node",
+    "fault_estimator": "usv_control_pkg.fault_estimator_node",
     "plant_simulator": "usv_sim_pkg.plant_simulator_node",
     "fault_injector": "usv_sim_pkg.fault_injector_node",
     "recorder": "usv_sim_pkg.recorder_node",

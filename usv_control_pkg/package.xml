@@ -3,7 +3,7 @@
 <package format="3">
   <name>usv_control_pkg</name>
   <version>0.1.0</version>
-  <description>RBF-MPC path-tracking controller with the fault-tolerant strategy, and the traditional MPC baseline.</description>
+  <description>RBF-MPC path-tracking controller with the fault-tolerant strategy, the traditional MPC baseline, and the thruster fault estimator.</description>
   <maintainer email="maintainers@usv-stack.org">USV stack maintainers</maintainer>
   <license>Apache-2.0</license>
 

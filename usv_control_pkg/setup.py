@@ -14,11 +14,12 @@ setup(
     zip_safe=True,
     maintainer='USV stack maintainers',
     maintainer_email='maintainers@usv-stack.org',
-    description='RBF-MPC path-tracking controller with the fault-tolerant strategy, and the traditional MPC baseline.',
+    description='RBF-MPC path-tracking controller with the fault-tolerant strategy, the traditional MPC baseline, and the thruster fault estimator.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'controller = usv_control_pkg.controller_node:main',
+            'fault_estimator = usv_control_pkg.fault_estimator_node:main',
         ],
     },
 )

@@ -14,6 +14,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/FaultStatus.msg"
   "msg/ControllerStatus.msg"
   "msg/CollisionStatus.msg"
+  "msg/ThrusterEstimate.msg"
+  "msg/FaultEstimatorStatus.msg"
   "srv/PlanPath.srv"
   "srv/LoadMap.srv"
   "srv/InjectFault.srv"

@@ -19,6 +19,7 @@ EXECUTABLES = [
     ("usv_planner_pkg", "map_loader"),
     ("usv_planner_pkg", "planner"),
     ("usv_control_pkg", "controller"),
+    ("usv_control_pkg", "fault_estimator"),
     ("usv_sim_pkg", "plant_simulator"),
     ("usv_sim_pkg", "fault_injector"),
     ("usv_sim_pkg", "recorder"),

@@ -35,7 +35,8 @@ from usv_core.recording.writer import BagWriter
 #: The node modules; each declares its parameters from its PARAMETERS ((config class, prefix), ...).
 NODE_MODULES = {
     "map_loader": "usv_planner_pkg.map_loader_node", "planner": "usv_planner_pkg.planner_node",
-    "controller": "usv_control_pkg.controller_node", "plant_simulator": "usv_sim_pkg.plant_simulator_node",
+    "controller": "usv_control_pkg.controller_node", "fault_estimator": "usv_control_pkg.fault_estimator_node",
+    "plant_simulator": "usv_sim_pkg.plant_simulator_node",
     "fault_injector": "usv_sim_pkg.fault_injector_node", "recorder": "usv_sim_pkg.recorder_node",
     "bag_player": "usv_sim_pkg.bag_player_node",
 }
@@ -85,6 +86,8 @@ SEMANTIC = {
     ("controller", "max_fallback_steps"): (25, "max_fallback_steps"),
     ("controller", "rbf.feature_high"): ([-1.0, 0.4, 0.4, 100.0, 100.0], "feature_high"),
     ("controller", "rbf.centres"): ([0.5] * 7, "centres"),
+    ("fault_estimator", "vessel_config"): ("/nonexistent/vessel.yaml", "vessel"),
+    ("fault_estimator", "surge_frequencies"): ([0.5, -1.0], "surge_frequencies"),
     ("plant_simulator", "vessel_config"): ("/nonexistent/vessel.yaml", "vessel"),
     ("fault_injector", "vessel_config"): ("/nonexistent/vessel.yaml", "vessel"),
     ("fault_injector", "schedule"): (["left explode 1 t>=1"], "schedule[0]"),
@@ -125,6 +128,7 @@ def files(tmp_path_factory):
 def build(node: str, ctx, files, overrides: dict):
     """Construct the node `node` with the base parameters it needs plus `overrides`."""
     from usv_control_pkg.controller_node import ControllerNode
+    from usv_control_pkg.fault_estimator_node import FaultEstimatorNode
     from usv_planner_pkg.map_loader_node import MapLoaderNode
     from usv_planner_pkg.planner_node import PlannerNode
     from usv_sim_pkg.bag_player_node import BagPlayerNode
@@ -136,6 +140,7 @@ def build(node: str, ctx, files, overrides: dict):
             "recorder": {"output": str(files["root"] / f"rec{files['n'][0]}")},
             "bag_player": {"bag": str(files["bag"])}}.get(node, {})
     classes = {"map_loader": MapLoaderNode, "planner": PlannerNode, "controller": ControllerNode,
+               "fault_estimator": FaultEstimatorNode,
                "plant_simulator": PlantSimulatorNode, "fault_injector": FaultInjectorNode,
                "recorder": RecorderNode, "bag_player": BagPlayerNode}
     params = []
