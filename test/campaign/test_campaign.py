@@ -51,6 +51,7 @@ def spec_with(**changes):
     ({"factors.fault": ["limiting 150"]}, "factors.fault[0]"),
     ({"factors.fault": ["exploding 3"]}, "factors.fault[0]"),
     ({"factors.controller": ["pid"]}, "factors.controller[0]"),
+    ({"factors.fault_source": ["guessed"]}, "factors.fault_source[0]"),
     ({"factors.side": ["port"]}, "factors.side[0]"),
     ({"factors.onset": {"variable": "z", "uniform": [1, 2]}}, "factors.onset.variable"),
     ({"factors.onset": {"variable": "t", "uniform": [5, 1]}}, "factors.onset.uniform"),
@@ -100,6 +101,23 @@ def test_the_expansion_is_deterministic_and_paired():
     other = copy.deepcopy(smoke_dict())
     other["master_seed"] = 8
     assert spec_from_dict(other, "x", REPO).expand()[0].values["onset"] != runs[0].values["onset"]
+
+
+def test_fault_source_estimated_runs_the_estimator_and_its_metrics_are_collected():
+    """A core run with fault_source estimated: the controller's faults come from the estimator,
+    and evaluate_run adds the estimator's metrics (absent from an announced run)."""
+    from usv_core.campaign.execute import execute_core
+    spec = spec_with(**{"factors.controller": ["rbf_ftc"], "factors.fault_source": ["announced", "estimated"],
+                        "paired": "fault_source", "duration": 50.0,
+                        "factors.onset": {"variable": "t", "levels": [30.0]}})
+    runs = {r.values["fault_source"]: r for r in spec.expand() if r.cell == 1 and r.replicate == 0}
+    assert runs["estimated"].values["fault"] == "proportional 0.5" and runs["estimated"].values["side"] == "right"
+    announced, estimated = (execute_core(spec, runs[k]) for k in ("announced", "estimated"))
+    assert not any(k.startswith("est_") for k in announced)
+    assert estimated["fault_source"] == "estimated" and estimated["est_false_alarms"] == 0
+    assert estimated["est_isolation_correct"] is True and 0.0 < estimated["est_detection_delay_s"] <= 1.0
+    assert estimated["est_kind_10s"] == "proportional" and estimated["est_lambda_error_10s"] <= 0.01
+    assert estimated["rms_ct_after_m"] <= 1.2 * announced["rms_ct_after_m"]
 
 
 def _rows(db) -> list[str]:

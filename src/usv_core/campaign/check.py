@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from usv_core.campaign.execute import WALL_CLOCK_METRICS, execute_graph, scenario_of
+from usv_core.campaign.execute import WALL_CLOCK_METRICS, execute_graph, fault_source_of, scenario_of
 from usv_core.campaign.spec import CampaignSpec, RunSpec
 from usv_core.recording.reader import BagReader
 from usv_core.report.evaluation import evaluate_run
@@ -73,9 +73,10 @@ def _same(a, b) -> bool:
 def check_run(spec: CampaignSpec, run: RunSpec, root: Path, work_dir: Path) -> CheckedRun:
     vessel = load_vessel_config()
     scenario = scenario_of(spec, run)
-    log = run_core(scenario, duration=spec.duration, vessel=vessel)
+    source = fault_source_of(run)
+    log = run_core(scenario, duration=spec.duration, vessel=vessel, fault_source=source)
     mode = scenario.section("controller").get("mode", "")
-    core = evaluate_run(core_run_data(log, scenario, mode), vessel)
+    core = evaluate_run(core_run_data(log, scenario, mode, fault_source=source), vessel)
     run_dir = work_dir / run.run_id
     graph = execute_graph(spec, run, run_dir, root)
     with BagReader(run_dir / "bag") as bag:

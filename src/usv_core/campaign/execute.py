@@ -1,7 +1,8 @@
 """One campaign run, executed either way, measured the same way:
 
 * `core`: the base scenario with the run's factor values, in the core loop (usv_core.scenario_file:
-  TrackingController + PlantSimulator + FaultInjector, one process, no DDS);
+  TrackingController + PlantSimulator + FaultInjector, and the FaultEstimator for the factor
+  fault_source = estimated; one process, no DDS);
 * `graph`: the same scenario file written into the run's directory and run by
   scripts/run_scenario.sh (every node a `ros2 run` process on a ROS_DOMAIN_ID of its own, recorded
   to MCAP); the bag is read by the report code.
@@ -57,6 +58,11 @@ def run_values(run: RunSpec) -> dict[str, Any]:
     return out
 
 
+def fault_source_of(run: RunSpec) -> str:
+    """announced (the controller is told /usv/fault) unless the run's fault_source says estimated."""
+    return str(run.values.get("fault_source", "announced"))
+
+
 def scenario_of(spec: CampaignSpec, run: RunSpec) -> ScenarioFile:
     """The base scenario with the run's factor values."""
     return ScenarioFile.load(spec.base).with_values(run_values(run))
@@ -66,9 +72,10 @@ def execute_core(spec: CampaignSpec, run: RunSpec) -> dict[str, Any]:
     """Run in the core loop; the metrics of evaluate_run."""
     scenario = scenario_of(spec, run)
     vessel = load_vessel_config()
-    log = run_core(scenario, duration=spec.duration, vessel=vessel)
+    source = fault_source_of(run)
+    log = run_core(scenario, duration=spec.duration, vessel=vessel, fault_source=source)
     mode = scenario.section("controller").get("mode", "")
-    return evaluate_run(core_run_data(log, scenario, mode), vessel)
+    return evaluate_run(core_run_data(log, scenario, mode, fault_source=source), vessel)
 
 
 def execute_graph(spec: CampaignSpec, run: RunSpec, run_dir: Path, root: Path,
@@ -80,7 +87,8 @@ def execute_graph(spec: CampaignSpec, run: RunSpec, run_dir: Path, root: Path,
     spec_dir.mkdir(parents=True, exist_ok=True)
     params = scenario.write(spec_dir / f"{scenario.name}.yaml")
     mode = scenario.section("controller").get("mode", "rbf_ftc")
-    cmd = [str(root / "scripts" / "run_scenario.sh"), str(params), mode, "--out", str(run_dir), "--no-metrics"]
+    cmd = [str(root / "scripts" / "run_scenario.sh"), str(params), mode, "--out", str(run_dir), "--no-metrics",
+           "--fault-source", fault_source_of(run)]
     if spec.duration is not None:
         cmd += ["--duration", repr(float(spec.duration))]
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")

@@ -13,6 +13,7 @@ runs of a paired design.
       metrics: [rms_ct_after_m, max_ct_after_m, collisions, min_clearance_m]
       factors:
         controller: [traditional, ftc, rbf, rbf_ftc]
+        fault_source: [announced, estimated]            # the controller's faults: told, or estimated
         fault: ["proportional 0.5", "limiting 30"]      # '<kind> <value>' | none
         side: [left, right]
         onset: {variable: x, uniform: [50.0, 120.0]}    # the fault's trigger: '<variable> >= U'
@@ -42,6 +43,7 @@ import yaml
 from usv_core.control.controller import MODES
 from usv_core.errors import ConfigError, UsvError
 from usv_core.fault_schedule import TRIGGER_VARIABLES, parse_entry
+from usv_core.scenario_file import FAULT_SOURCES
 from usv_core.vessel import ThrusterParams, load_vessel_config
 
 EXECUTIONS = ("core", "graph")
@@ -50,6 +52,7 @@ SIDES = ("left", "right")
 #: Factors with a meaning of their own, and the scenario parameter each one sets.
 NAMED_FACTORS = {
     "controller": "controller.mode",
+    "fault_source": "the controller's fault input (/usv/fault or /usv/fault_estimate)",
     "fault": "fault_injector.schedule",
     "side": "fault_injector.schedule",
     "onset": "fault_injector.schedule",
@@ -208,6 +211,8 @@ def _check_levels(name: str, levels: tuple, field: str, thrusters: ThrusterParam
         where = f"{field}[{i}]"
         if name == "controller":
             _require(level in MODES, where, f"must be one of {list(MODES)}, got {level!r}")
+        elif name == "fault_source":
+            _require(level in FAULT_SOURCES, where, f"must be one of {list(FAULT_SOURCES)}, got {level!r}")
         elif name == "side":
             _require(level in SIDES, where, f"must be one of {list(SIDES)}, got {level!r}")
         elif name == "fault":

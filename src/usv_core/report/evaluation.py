@@ -11,6 +11,8 @@
 * Goal: the first time the vessel is within the plan's goal radius of the goal (S2/S5), and the
   distance to the goal at the end.
 * Solver: solve-time statistics of /controller/status (ms), fallback steps, commands vs odometry.
+* Fault estimator (only when the run has /usv/fault_estimate): detection delay, isolation,
+  estimate errors 10 s on, false alarms and their exposure (usv_core.report.estimation).
 """
 from __future__ import annotations
 
@@ -18,7 +20,9 @@ import math
 
 import numpy as np
 
+from usv_core.fault_estimation import FaultEstimatorConfig
 from usv_core.metrics import metrics_from_errors
+from usv_core.report.estimation import estimator_metrics
 from usv_core.report.rundata import RunData
 from usv_core.vessel import load_vessel_config
 
@@ -75,6 +79,8 @@ def evaluate_run(run: RunData, vessel=None) -> dict:
     out.update(_collision_metrics(run, t_fault))
     out.update(_goal_metrics(run, t, xy))
     out.update(_solver_metrics(run))
+    warmup = float(run.section("fault_estimator").get("warmup", FaultEstimatorConfig().warmup))
+    out.update(estimator_metrics(run, warmup))
     return out
 
 

@@ -25,7 +25,7 @@ from usv_core.recording.errors import RecordingError
 from usv_core.recording.reader import BagReader
 from usv_core.report.errors import ReportError
 
-TOPICS = ("/usv/odom", "/usv/thrust_cmd", "/usv/thrust_actual", "/usv/fault",
+TOPICS = ("/usv/odom", "/usv/thrust_cmd", "/usv/thrust_actual", "/usv/fault", "/usv/fault_estimate",
           "/usv/collision", "/controller/status", "/usv/reference_path", "/map")
 #: Controller labels as the figures and the summary name them.
 CONTROLLER_NAMES = {"traditional": "traditional MPC", "ftc": "MPC + fault-tolerant strategy",
@@ -89,12 +89,18 @@ class RunData:
     path_xy: np.ndarray | None   # (m, 2) the last /usv/reference_path's positions
     path_t: np.ndarray | None    # (m,) its planned times (s)
     chart: OccupancyMap | None   # the first /map
+    estimates: list[FaultEvent] = dataclasses.field(default_factory=list)  # /usv/fault_estimate ([]: none)
     _errors: tuple | None = dataclasses.field(default=None, repr=False)
 
     # --- what the run was ------------------------------------------------------------------------
     @property
     def scenario(self) -> str:
         return str(self.manifest.get("scenario", self.run_dir.name))
+
+    @property
+    def fault_source(self) -> str:
+        """announced (the controller was told /usv/fault) or estimated (/usv/fault_estimate)."""
+        return str(self.manifest.get("fault_source", "announced"))
 
     @property
     def controller(self) -> str | None:
@@ -170,7 +176,7 @@ def load_run(run_dir: str | Path) -> RunData:
     params = _read_yaml(run_dir / "params.yaml", True)
     plan = _read_yaml(run_dir / "plan.yaml", False)
     rows: dict[str, list] = {t: [] for t in TOPICS}
-    faults, path_xy, path_t, chart = [], None, None, None
+    faults, estimates, path_xy, path_t, chart = [], [], None, None, None
     try:
         with BagReader(run_dir / "bag") as bag:
             recorded = bag.topics()
@@ -189,8 +195,9 @@ def load_run(run_dir: str | Path) -> RunData:
                 elif topic == "/controller/status":
                     rows[topic].append((_stamp_ns(msg.header.stamp), msg.solve_time, float(msg.fallback),
                                         float(msg.ok), float(msg.goal_reached), msg.nn_residual))
-                elif topic == "/usv/fault":
-                    faults.append(FaultEvent(stamp_s(msg.header.stamp), _recorded_faults(msg.faults)))
+                elif topic in ("/usv/fault", "/usv/fault_estimate"):
+                    (faults if topic == "/usv/fault" else estimates).append(
+                        FaultEvent(stamp_s(msg.header.stamp), _recorded_faults(msg.faults)))
                 elif topic == "/usv/reference_path" and msg.poses:
                     path_xy = np.array([(ps.pose.position.x, ps.pose.position.y) for ps in msg.poses])
                     path_t = np.array([stamp_s(ps.header.stamp) for ps in msg.poses])
@@ -208,16 +215,17 @@ def load_run(run_dir: str | Path) -> RunData:
         actual=_first_per_stamp(rows["/usv/thrust_actual"], 3),
         collision=_first_per_stamp(rows["/usv/collision"], 4),
         status=_first_per_stamp(rows["/controller/status"], 6),
-        faults=faults, path_xy=path_xy, path_t=path_t, chart=chart)
+        faults=faults, path_xy=path_xy, path_t=path_t, chart=chart, estimates=estimates)
 
 
 def core_run_data(log, spec, mode: str, *, plan: dict | None = None, path_xy=None, path_t=None,
-                  chart: OccupancyMap | None = None, run_dir: str | Path = "") -> RunData:
+                  chart: OccupancyMap | None = None, run_dir: str | Path = "",
+                  fault_source: str = "announced") -> RunData:
     """The RunData of a core-loop run (usv_core.control.closed_loop.ClosedLoopLog of the scenario
     file `spec`, a ScenarioFile) with the arrays a bag of the same run through the graph gives:
     odometry at every step and after the last, the yaw as the odometry's quaternion carries it,
     one command / delivered thrust / collision report / status per period, the /usv/fault
-    announcements - so evaluate_run computes the same metrics from either."""
+    announcements and the fault estimator's - so evaluate_run computes the same metrics from either."""
     # times as a bag's stamps give them (integer ns / 1e9), not the plant's ns * 1e-9
     t = np.round(np.append(log.t, log.t_end) * 1e9).astype(np.int64) / 1e9
     steps = t[:-1]
@@ -231,9 +239,12 @@ def core_run_data(log, spec, mode: str, *, plan: dict | None = None, path_xy=Non
     status = np.array([(tk, o.solve_time, float(o.fallback), float(o.ok), float(o.goal_reached),
                         o.nn_residual) for tk, o in zip(steps, log.outputs)]).reshape(-1, 6)
     faults = [FaultEvent(ns / 1e9, state) for ns, state in log.announcements]
-    return RunData(run_dir=Path(run_dir), manifest={"scenario": spec.name, "controller": mode},
+    estimates = [FaultEvent(ns / 1e9, state) for ns, state in log.estimates]
+    return RunData(run_dir=Path(run_dir), manifest={"scenario": spec.name, "controller": mode,
+                                                    "fault_source": fault_source},
                    params=spec.raw, plan=plan, odom=odom, cmd=cmd, actual=actual, collision=collision,
-                   status=status, faults=faults, path_xy=path_xy, path_t=path_t, chart=chart)
+                   status=status, faults=faults, path_xy=path_xy, path_t=path_t, chart=chart,
+                   estimates=estimates)
 
 
 def _odometry_yaw(psi: float) -> float:
