@@ -2,13 +2,15 @@
 # The main job: the S5 mission end to end for both controllers, then the report.
 #
 #   scripts/run_mission.sh [--duration S] [--out DIR] [--controllers "traditional rbf_ftc"]
+#                          [--fault-source announced|estimated]
 #
 # 1. Sets up if needed (scripts/setup.sh: venv, ROS 2 Jazzy wheels, colcon build; quick when done).
 # 2. For each controller (default: traditional, then rbf_ftc) runs scripts/run_scenario.sh s5:
 #    map_loader (Homer harbour chart) -> planner (/plan_path, kinodynamic RRT*-smart, the same
 #    seed, hence the same path, in both runs) -> plant_simulator + controller + fault_injector
 #    (lambda = 0.5 on the left thruster part-way, config/s5.yaml), the recorder recording it all.
-#    --duration S cuts the tracking to S s of sim time (default: the whole planned path).
+#    --duration S cuts the tracking to S s of sim time (default: the whole planned path);
+#    --fault-source estimated has the controllers take the fault estimator's faults (run_scenario.sh).
 # 3. scripts/report.py on both runs: figures, metrics.json, summary.md.
 # Output: runs/s5-<controller>-<YYYYmmdd-HHMMSS>/ (bag/, logs/, params.yaml, plan.yaml, run.yaml)
 # and runs/s5-report-<YYYYmmdd-HHMMSS>/; with --out DIR: DIR/s5-<controller>/ and DIR/report/.
@@ -18,13 +20,14 @@ set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 
-DURATION="" OUT="" CONTROLLERS="traditional rbf_ftc"
+DURATION="" OUT="" CONTROLLERS="traditional rbf_ftc" FAULT_SOURCE=announced
 while [ $# -gt 0 ]; do
   case $1 in
     --duration) DURATION=${2:?--duration needs seconds}; shift 2;;
     --out) OUT=${2:?--out needs a directory}; shift 2;;
     --controllers) CONTROLLERS=${2:?--controllers needs a list}; shift 2;;
-    -h|--help) sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; exit 0;;
+    --fault-source) FAULT_SOURCE=${2:?--fault-source needs announced or estimated}; shift 2;;
+    -h|--help) sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'; exit 0;;
     *) echo "run_mission.sh: unknown argument '$1' (see --help)" >&2; exit 2;;
   esac
 done
@@ -32,6 +35,8 @@ if [ -n "$DURATION" ]; then
   python3 -c "import sys, math; d = float(sys.argv[1]); sys.exit(not (math.isfinite(d) and d > 0))" "$DURATION" \
     2>/dev/null || { echo "run_mission.sh: --duration must be a positive number of seconds" >&2; exit 2; }
 fi
+case $FAULT_SOURCE in announced|estimated) ;; *)
+  echo "run_mission.sh: --fault-source takes announced or estimated; got '$FAULT_SOURCE'" >&2; exit 2;; esac
 for c in $CONTROLLERS; do
   case $c in traditional|ftc|rbf|rbf_ftc) ;; *)
     echo "run_mission.sh: --controllers takes traditional, ftc, rbf, rbf_ftc; got '$c'" >&2; exit 2;; esac
@@ -69,7 +74,7 @@ trap 'on_signal 143' TERM
 RUNS=()
 for c in $CONTROLLERS; do
   dir=$(run_dir "$c")
-  args=(s5 "$c" --out "$dir" --no-metrics)
+  args=(s5 "$c" --out "$dir" --no-metrics --fault-source "$FAULT_SOURCE")
   [ -z "$DURATION" ] || args+=(--duration "$DURATION")
   echo "run_mission.sh: S5 with the $c controller -> $dir"
   "$ROOT/scripts/run_scenario.sh" "${args[@]}" &

@@ -2,6 +2,7 @@
 # Run one scenario through the node graph and record it:
 #
 #   scripts/run_scenario.sh <scenario> <controller> [--duration S] [--out DIR] [--no-metrics]
+#                           [--fault-source announced|estimated]
 #
 #   <scenario>    a parameter file config/<scenario>.yaml (s2, s3, s4, s5, ...), or the path of one
 #                 (<dir>/<name>.yaml: the scenario is called <name>): one section per
@@ -13,12 +14,17 @@
 #   --duration S  sim seconds (default: the scenario's `duration`; 0 there = from the plan: path
 #                 length / cruise speed + `duration_margin`); the plant's max_sim_time
 #   --out DIR     run directory (default runs/<scenario>-<controller>-<YYYYmmdd-HHMMSS>/)
+#   --fault-source  announced (default): the controller is told the injector's /usv/fault;
+#                 estimated: the fault_estimator runs too and the controller takes its
+#                 /usv/fault_estimate instead (-r /usv/fault:=/usv/fault_estimate); the plant
+#                 always applies the true /usv/fault
 #
 # Processes, each started with `ros2 run` and torn down on exit, Ctrl-C or any failure:
 #   recorder (bag in DIR/bag); map_loader and planner when the file has sections for them, then
 #   one /plan_path request (scripts/plan_request.py; result in DIR/plan.yaml, the path latched on
 #   /usv/reference_path in the bag); fault_injector (if the file has a section for it),
-#   plant_simulator (lock-step, exits at max_sim_time), controller. Logs in DIR/logs/, the
+#   fault_estimator (--fault-source estimated), plant_simulator (lock-step, exits at
+#   max_sim_time), controller. Logs in DIR/logs/, the
 #   parameter file and a manifest in DIR.
 # At the end, scripts/scenario_metrics.py prints the tracking metrics of the bag.
 # ROS_DOMAIN_ID: the caller's, else a free one from domain_coordinator (held during the run);
@@ -27,20 +33,23 @@ set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 
-usage() { sed -n '2,20p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit "${1:-2}"; }
+usage() { sed -n '2,26p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit "${1:-2}"; }
 [ $# -ge 2 ] || usage 2
 SCENARIO=$1 CONTROLLER=$2
 shift 2
-DURATION="" OUT="" METRICS=1
+DURATION="" OUT="" METRICS=1 FAULT_SOURCE=announced
 while [ $# -gt 0 ]; do
   case $1 in
     --duration) DURATION=${2:?--duration needs a value}; shift 2;;
+    --fault-source) FAULT_SOURCE=${2:?--fault-source needs announced or estimated}; shift 2;;
     --out) OUT=${2:?--out needs a directory}; shift 2;;
     --no-metrics) METRICS=0; shift;;
     -h|--help) usage 0;;
     *) echo "run_scenario.sh: unknown argument '$1'" >&2; usage 2;;
   esac
 done
+case $FAULT_SOURCE in announced|estimated) ;; *)
+  echo "run_scenario.sh: --fault-source must be announced or estimated, got '$FAULT_SOURCE'" >&2; exit 2;; esac
 if [[ $SCENARIO == *.yaml ]]; then  # a scenario file anywhere (e.g. a campaign run's)
   CONFIG=$(cd "$(dirname "$SCENARIO")" 2>/dev/null && pwd)/$(basename "$SCENARIO")
   SCENARIO=$(basename "$SCENARIO" .yaml)
@@ -98,16 +107,17 @@ GIT=$(git -C "$ROOT" rev-parse --short HEAD 2>/dev/null || echo unknown)
 cat >"$RUN/run.yaml" <<EOF
 scenario: $SCENARIO
 $([ "$TRACKING" = 1 ] && echo "controller: $CONTROLLER" || echo "planner: $CONTROLLER")
+$([ "$TRACKING" = 1 ] && echo "fault_source: $FAULT_SOURCE")
 duration: $DURATION
 started: "$(date -Iseconds)"
 git_commit: $GIT$(git -C "$ROOT" diff --quiet HEAD 2>/dev/null || echo " (with local changes)")
 ros_domain_id: $ROS_DOMAIN_ID
-command: "scripts/run_scenario.sh $SCENARIO $CONTROLLER --duration $DURATION"
+command: "scripts/run_scenario.sh $SCENARIO $CONTROLLER --duration $DURATION$([ "$FAULT_SOURCE" = announced ] || echo " --fault-source $FAULT_SOURCE")"
 params: params.yaml
 bag: bag
 EOF
 if [ "$TRACKING" = 1 ]; then
-  echo "run_scenario.sh: $SCENARIO with the $CONTROLLER controller, $DURATION s sim time$([ "$DURATION" = 0.0 ] && echo " (= from the plan)"), domain $ROS_DOMAIN_ID -> $RUN"
+  echo "run_scenario.sh: $SCENARIO with the $CONTROLLER controller ($FAULT_SOURCE faults), $DURATION s sim time$([ "$DURATION" = 0.0 ] && echo " (= from the plan)"), domain $ROS_DOMAIN_ID -> $RUN"
 else
   echo "run_scenario.sh: $SCENARIO, planning with $CONTROLLER, domain $ROS_DOMAIN_ID -> $RUN"
 fi
@@ -158,6 +168,14 @@ EOF
   exit 0
 fi
 if has_node fault_injector; then start fault_injector usv_sim_pkg fault_injector; graph_wait_log fault_injector "scheduled fault" 60; fi
+CONTROLLER_ARGS=(-p "mode:=$CONTROLLER")
+if [ "$FAULT_SOURCE" = estimated ]; then
+  # Up before the plant, so it hears the run's odometry and commands from t = 0; recorded from its start.
+  start fault_estimator usv_control_pkg fault_estimator -p use_sim_time:=true
+  graph_wait_log fault_estimator "fault estimator: " 60
+  for topic in /usv/fault_estimate /fault_estimator/status; do graph_wait_log recorder "recording $topic " 60; done
+  CONTROLLER_ARGS+=(-r /usv/fault:=/usv/fault_estimate)
+fi
 start plant usv_sim_pkg plant_simulator -p "max_sim_time:=$DURATION"
 graph_wait_log plant "plant: control_period" 60
 # With a chart, collision checking must cover the run from t = 0: the plant has to hold the latched
@@ -167,7 +185,7 @@ if has_node map_loader; then graph_wait_log plant "collision checking against" 1
 # once the recorder listens to its outputs (min_subscribers). Start it once the recorder records
 # the plant's topics, so the bag holds the run from t = 0.
 for topic in /clock /usv/odom /usv/thrust_actual; do graph_wait_log recorder "recording $topic " 60; done
-start controller usv_control_pkg controller -p "mode:=$CONTROLLER"
+start controller usv_control_pkg controller "${CONTROLLER_ARGS[@]}"
 graph_wait_log controller "controller \\(" 60
 
 # Lock-step runs much faster than real time; a wall-clock cap guards against a hung graph.
