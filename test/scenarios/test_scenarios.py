@@ -1,6 +1,7 @@
 """Scenario scripts end to end (issue 6 §2, §4-6): S2 through scripts/run_scenario.sh, a short S3
-for both controllers through the script with the report on its bags, and the replay of a
-recorded bag's odometry through bag_player into a fresh controller.
+for both controllers through the script with the report on its bags, the replay of a
+recorded bag's odometry through bag_player into a fresh controller, and S3 with the fault
+estimator's faults against the core loop.
 
 The S3 runs are cut to 105 s of sim time: the fault (lambda = 0.5, right thruster, x >= 75 m) fires
 near t = 94 s, so every run has a pre-fault and a post-fault segment.
@@ -22,8 +23,12 @@ from rclpy.node import Node
 from conftest import REPO, free_domain, spin_until
 from usv_common.geometry import time_to_ns
 from usv_common.qos import RELIABLE
+from usv_core.faults import FaultKind
 from usv_core.maps.scenario import load_scenario
 from usv_core.recording.reader import BagReader
+from usv_core.report.evaluation import evaluate_run
+from usv_core.report.rundata import core_run_data, load_run
+from usv_core.scenario_file import ScenarioFile, run_core
 from usv_interfaces.msg import ThrusterCommand
 
 S3_DURATION = 105.0
@@ -49,6 +54,17 @@ def s3_runs(module_env, tmp_path_factory):
         assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
         runs[controller] = run
     return runs
+
+
+@pytest.fixture(scope="module")
+def s3_estimated(module_env, tmp_path_factory):
+    """S3 with rbf_ftc taking the fault estimator's faults (--fault-source estimated)."""
+    run = tmp_path_factory.mktemp("s3e") / "s3-rbf_ftc-estimated"
+    proc = subprocess.run([str(SCRIPT), "s3", "rbf_ftc", "--fault-source", "estimated", "--duration",
+                           str(S3_DURATION), "--out", str(run), "--no-metrics"], env=module_env,
+                          capture_output=True, text=True, timeout=280)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    return run
 
 
 def test_scenario_files_agree_with_the_harbour_scenario():
@@ -222,3 +238,40 @@ def test_the_core_loop_runs_the_graph_s3_to_the_same_step_and_commands(s3_runs, 
     assert np.max(np.abs(graph_cmd - core["command"])) <= 1e-9
     assert np.max(np.abs(graph_delivered - core["delivered"])) <= 1e-9
     assert len(onset) == 1 and int(round(float(core["fault_time"]) * 1e9)) == onset[0]
+
+
+@pytest.mark.slow
+def test_the_core_loop_runs_the_graph_s3_with_estimated_faults_alike(s3_estimated, tmp_path):
+    """The estimated fault source: the graph's fault_estimator and the core loop's decide the same
+    faults for the same steps, the controller follows them alike (every command within 1e-8 N:
+    the graph's yaw comes through the odometry quaternion, a ~1e-10 N difference that the fault's
+    transient amplifies), and the report measures and draws the estimate."""
+    run = s3_estimated
+    assert yaml.safe_load((run / "run.yaml").read_text())["fault_source"] == "estimated"
+    with BagReader(run / "bag") as bag:
+        counts = {t: v.message_count for t, v in bag.topics().items()}
+        commands = _first_per_stamp((time_to_ns(m.header.stamp), m.left, m.right)
+                                    for _, _, m in bag.decoded(["/usv/thrust_cmd"]))
+        graph_estimates = [(time_to_ns(m.header.stamp), [(f.thruster, f.kind, f.effectiveness, f.max_thrust)
+                                                         for f in m.faults])
+                           for _, _, m in bag.decoded(["/usv/fault_estimate"])]
+    assert counts["/fault_estimator/status"] >= int(S3_DURATION / 0.1) - 1
+    spec = ScenarioFile.load(run / "params.yaml")
+    log = run_core(spec, "rbf_ftc", S3_DURATION, fault_source="estimated")
+    core_estimates = [(ns, [(int(f.thruster), int(f.kind), f.effectiveness,
+                             f.max_thrust if f.kind is FaultKind.LIMITING else 0.0) for f in state.faults])
+                      for ns, state in log.estimates]
+    assert graph_estimates == core_estimates and len(core_estimates) >= 2
+    stamps = [int(round(t * 1e9)) for t in log.t]
+    assert np.max(np.abs(np.array([commands[s] for s in stamps]) - log.command)) <= 1e-8
+    graph = evaluate_run(load_run(run))
+    core = evaluate_run(core_run_data(log, spec, "rbf_ftc", fault_source="estimated"))
+    est_keys = [k for k in graph if k.startswith("est_")]
+    assert est_keys and {k: graph[k] for k in est_keys} == {k: core[k] for k in est_keys}
+    assert graph["est_isolation_correct"] is True and graph["est_detection_delay_s"] == pytest.approx(0.2)
+    assert graph["est_lambda_error_10s"] <= 0.01 and graph["est_false_alarms"] == 0
+    out = tmp_path / "report"
+    proc = subprocess.run([sys.executable, str(REPO / "scripts" / "report.py"), str(run), "--out", str(out)],
+                          capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stderr
+    assert (out / "estimate.png").stat().st_size > 10_000 and "detection delay (s)" in (out / "summary.md").read_text()

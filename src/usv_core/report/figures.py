@@ -16,6 +16,9 @@ vs rbf_ftc):
 * tracking.png     — cross-track error with the safety corridor, and the hull clearance;
 * fault_window.png — cross-track error, yaw deviation and thrust (MPC output and real) around the
                      fault onset, on the time since each run's onset;
+* estimate.png     — runs with a fault estimator: lambda_hat(t) and T_max_hat(t) of each faulty
+                     thruster (/usv/fault_estimate) against the truth (/usv/fault), the
+                     detection time marked;
 * plan.png         — planning-only runs (S2, Fig. 7): the planned paths over the chart.
 
 Time axes are sim time (s); a dotted vertical line marks each run's fault onset. Matplotlib's
@@ -31,6 +34,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from usv_core.control.reference import StraightLine
+from usv_core.report.estimation import estimate_series, truth_series
 from usv_core.report.rundata import RunData, display_name
 
 COLOURS = {"traditional": "tab:red", "ftc": "tab:green", "rbf": "tab:orange", "rbf_ftc": "tab:blue"}
@@ -238,7 +242,53 @@ def write_figures(runs: Sequence[RunData], out_dir: str | Path, arm: float,
     files.append(_tracking_figure(runs, out / "tracking.png", corridor))
     if any(r.fault_onset is not None for r in runs):
         files.append(_fault_window_figure(runs, out / "fault_window.png", corridor))
+    if any(r.estimates for r in runs):
+        files.append(estimate_figure([r for r in runs if r.estimates], out / "estimate.png"))
     return files
+
+
+def estimate_figure(runs: Sequence[RunData], out: Path, zoom: tuple[float, float] = (-2.0, 12.0)) -> Path:
+    """lambda_hat and T_max_hat of every thruster that is faulty in truth or in an estimate, each
+    run's estimate (solid) against the truth (black dashed), a run's detection time dotted; the
+    whole run on the left, `zoom` s around the first run's fault onset on the right."""
+    names = ("left", "right")
+    faulty = [i for i in (0, 1) if any(estimate_series(r, i)[3].any() or np.any(truth_series(r, i)[1] < 1.0)
+                                       or np.isfinite(truth_series(r, i)[2]).any() for r in runs)] or [0, 1]
+    onset = next((r.fault_onset.time for r in runs if r.fault_onset is not None), None)
+    fig = Figure(figsize=(13, 2.4 * 2 * len(faulty) + 0.6))
+    axes = fig.subplots(2 * len(faulty), 2, sharex="col", squeeze=False, gridspec_kw={"width_ratios": [2, 1]})
+    for k, i in enumerate(faulty):
+        for col in (0, 1):
+            ax_lam, ax_cap = axes[2 * k, col], axes[2 * k + 1, col]
+            t, lam, cap = truth_series(runs[0], i)
+            ax_lam.plot(t, lam, "k--", linewidth=1.2, drawstyle="steps-post", label="truth")
+            ax_cap.plot(t, cap, "k--", linewidth=1.2, drawstyle="steps-post", label="truth")
+            for j, run in enumerate(runs):
+                te, lam_hat, cap_hat, detected = estimate_series(run, i)
+                label = display_name(run.label) + " estimate"
+                ax_lam.plot(te, lam_hat, "-", color=colour(run, j), linewidth=1.2, drawstyle="steps-post", label=label)
+                ax_cap.plot(te, cap_hat, ".-", color=colour(run, j), linewidth=1.2, markersize=3,
+                            drawstyle="steps-post", label=label)
+                start = run.fault_onset.time if run.fault_onset is not None else -np.inf
+                first = te[detected & (te >= start - 1e-9)]
+                for ax in (ax_lam, ax_cap):
+                    if len(first):
+                        ax.axvline(first[0], color=colour(run, j), linestyle=":", linewidth=1.0)
+            ax_lam.set_ylim(-0.05, 1.1)
+            if col == 0:
+                ax_lam.set_ylabel(f"{names[i]} lambda")
+                ax_cap.set_ylabel(f"{names[i]} T_max (N)")
+            elif onset is not None:
+                ax_lam.set_xlim(onset + zoom[0], onset + zoom[1])
+            for ax in (ax_lam, ax_cap):
+                ax.grid(True, alpha=0.3)
+            if col == 0:
+                ax_lam.legend(loc="lower left", fontsize=8)
+    for col, text in enumerate(("t (s, sim time)", "t (s), around the fault onset")):
+        axes[-1, col].set_xlabel(text)
+    axes[0, 0].set_title("Fault estimate against the truth  (dotted: detection; T_max blank: no cap)")
+    fig.tight_layout()
+    return _save(fig, out)
 
 
 def _fault_window_figure(runs: Sequence[RunData], out: Path, corridor: float | None,

@@ -112,6 +112,11 @@ COLUMNS = (  # key, header, format
     ("solve_time_mean_ms", "solve mean (ms)", ".2f"), ("solve_time_p50_ms", "solve p50 (ms)", ".2f"),
     ("solve_time_p95_ms", "solve p95 (ms)", ".2f"), ("solve_time_max_ms", "solve max (ms)", ".1f"),
     ("fallback_steps", "fallbacks", "d"),
+    ("fault_source", "fault source", "s"), ("est_detection_delay_s", "detection delay (s)", ".2f"),
+    ("est_isolation_correct", "thruster isolated right", "s"), ("est_kind_10s", "estimated kind at 10 s", "s"),
+    ("est_lambda_error_10s", "lambda_hat error at 10 s", ".3f"),
+    ("est_tmax_error_10s", "T_max_hat error at 10 s (N)", ".1f"),
+    ("est_false_alarms", "false alarms", "d"),
 )
 
 
