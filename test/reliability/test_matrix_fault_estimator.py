@@ -108,14 +108,13 @@ def test_a_fault_is_detected_and_announced_latched(harness):
     onset = h.plant.time_ns
     for _ in range(20):
         s = h.good_step()
-    assert h.spin_until(lambda: len(h.estimates) >= 3)
+    assert h.spin_until(lambda: len(h.estimates) >= 2)
     first, last = h.estimates[1], h.estimates[-1]
-    # decided on the first faulty transition (ending at onset + 0.1 s), announced for the next
-    # step: the left thruster, first read as capped at what it delivered, then proportional
+    # decided on the first faulty transition (ending at onset + 0.1 s), announced for the next step
     assert time_to_ns(first.header.stamp) == onset + 2 * PERIOD_NS
-    assert [(f.thruster, f.kind) for f in first.faults] == [(0, FaultKind.LIMITING)]
-    assert [(f.thruster, f.kind) for f in last.faults] == [(0, FaultKind.PROPORTIONAL)]
-    assert last.faults[0].effectiveness == pytest.approx(0.4, abs=0.03)
+    for msg in (first, last):
+        assert [(f.thruster, f.kind) for f in msg.faults] == [(0, FaultKind.PROPORTIONAL)]
+        assert msg.faults[0].effectiveness == pytest.approx(0.4, abs=0.03)
     assert s.left.kind == FaultKind.PROPORTIONAL and s.left.segment_samples >= 19 and s.detecting
     assert s.estimate.faults[0].thruster == 0 and not s.calibrating
     # a subscriber that joins late is handed the latest estimate (transient local)

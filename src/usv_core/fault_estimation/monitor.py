@@ -31,14 +31,14 @@ Willsky and Jones's GLR for jumps of unknown size):
 each scored by its sum of squared residuals in units of sigma^2. At a change the segment is a
 fault only if the best fault model beats `healthy` by `significance` and explains a mean
 deficit of at least nu. A steady command cannot tell the kinds apart (both fit the first samples
-exactly), so a new fault is read as limiting at what the thruster was seen to deliver unless
-proportional fits better by `kind_margin`: the controller is then not promised more than was
-seen (under a proportional reading it would raise the command towards the healthy maximum, and
-overshoot if the fault is a cap), and a proportional fault shows at the next command below the
-cap, delivered short again. Within a segment the kind switches only when the other kind is
-better by `kind_margin` (hysteresis). The confidence is the Akaike weight of the decided model
-among healthy, proportional and limiting (healthy segments: 1 minus the CUSUM statistics' share
-of h).
+exactly), so a new fault is read as proportional unless limiting fits better by `kind_margin`:
+the controller, told lam_hat, raises the command, and a cap shows within a step or two as a
+delivered thrust that does not follow it. (Read as a cap first instead, a proportional fault
+shows as a deficit below the cap just as fast; in closed-loop trials the two orders gave the
+same mean tracking cost, the proportional one the smaller worst case: docs/fault_estimation.md.)
+Within a segment the kind switches only when the other kind is better by `kind_margin`
+(hysteresis). The confidence is the Akaike weight of the decided model among healthy,
+proportional and limiting (healthy segments: 1 minus the CUSUM statistics' share of h).
 
 Observability. A cap shows only while the command exceeds it. T_max is estimated from the
 samples where the fitted cap binds; when none of the segment's samples binds any more (the
@@ -237,10 +237,10 @@ class ThrusterMonitor:
         fits = self._fits(T, y, sigma)
         healthy, fault = fits["healthy"], min((fits[k] for k in ("proportional", "limiting") if fits[k]),
                                               key=lambda f: f.ssr)
-        # A new fault: limiting unless proportional fits better by the margin (module docstring).
-        prefer = fits["limiting"] or fits["proportional"]
-        if fits["proportional"].ssr < prefer.ssr - self.config.kind_margin * sigma ** 2:
-            prefer = fits["proportional"]
+        # A new fault: proportional unless limiting fits better by the margin (module docstring).
+        prefer = fits["proportional"]
+        if fits["limiting"] is not None and fits["limiting"].ssr < prefer.ssr - self.config.kind_margin * sigma ** 2:
+            prefer = fits["limiting"]
         explained = float(np.mean(np.abs(T - prefer.model.delivered(T))))
         is_fault = (healthy.ssr - fault.ssr > self.config.significance * sigma ** 2
                     and explained >= max(self.config.cusum_drift, self.config.noise_factor * sigma))
