@@ -27,7 +27,7 @@ while [ $# -gt 0 ]; do
     --out) OUT=${2:?--out needs a directory}; shift 2;;
     --controllers) CONTROLLERS=${2:?--controllers needs a list}; shift 2;;
     --fault-source) FAULT_SOURCE=${2:?--fault-source needs announced or estimated}; shift 2;;
-    -h|--help) sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'; exit 0;;
+    -h|--help) sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; exit 0;;
     *) echo "run_mission.sh: unknown argument '$1' (see --help)" >&2; exit 2;;
   esac
 done

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import pytest
 from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
@@ -42,7 +41,6 @@ class EstimatorHarness(Peer):
         node.create_subscription(FaultEstimatorStatus, "/fault_estimator/status", self.status.append, RELIABLE)
         self.odom_pub = node.create_publisher(Odometry, "/usv/odom", RELIABLE)
         self.cmd_pub = node.create_publisher(ThrusterCommand, "/usv/thrust_cmd", RELIABLE)
-        self.clock_pub = node.create_publisher(ClockMsg, "/clock", CLOCK)
         self.plant = PlantSimulator(VESSEL, (0.0, 0.0, 0.0, 0.8, 0.0, 0.0))
         assert self.spin_until(lambda: self.estimates and self.odom_pub.get_subscription_count() > 0
                                and self.cmd_pub.get_subscription_count() > 0
