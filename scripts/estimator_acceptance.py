@@ -2,16 +2,16 @@
 """The fault estimator's acceptance figures from its campaigns' stores (docs/fault_estimation.md).
 
     python scripts/estimator_acceptance.py --faults runs/campaigns/estimator_faults \\
-        [--healthy runs/campaigns/estimator_healthy] [--out DIR]
+        [--tracking runs/campaigns/estimator_tracking] [--healthy runs/campaigns/estimator_healthy] [--out DIR]
 
-Per fault cell (the estimated runs): detection, its delay (p95 over the runs where the fault was
-observable; an undetected fault counts as an infinite delay), isolation (Wilson 95 % interval over
-the detected faults), the kind and the lambda / T_max errors 10 s on (p95; a wrong kind counts as
-an infinite error), false alarms before the onset with their exposure; the tracking ratio
-estimated / announced of the RMS cross-track error after the onset (paired per replicate, mean
-ratio with its paired-bootstrap 95 % interval), per cell and pooled; the healthy campaign's
-exposure and false alarms (with the Poisson 95 % upper bound of their rate). Writes
-DIR/acceptance.md (default: the faults campaign's directory) and prints it.
+Per fault cell (the estimated runs of --faults): detection, its delay (p95 over the runs where the
+fault was observable; an undetected fault counts as an infinite delay), isolation (Wilson 95 %
+interval over the detected faults), the kind and the lambda / T_max errors 10 s on (p95; a wrong
+kind counts as an infinite error), false alarms before the onset with their exposure; from
+--tracking, the ratio estimated / announced of the RMS cross-track error after the onset (paired
+per replicate, mean ratio with its paired-bootstrap 95 % interval), per cell and pooled; the
+healthy campaign's exposure and false alarms (with the Poisson 95 % upper bound of their rate).
+Writes DIR/acceptance.md (default: the faults campaign's directory) and prints it.
 """
 from __future__ import annotations
 
@@ -53,11 +53,17 @@ def interval(iv) -> str:
     return f"{fmt(iv.estimate, '.3f')} [{fmt(iv.low, '.3f')}, {fmt(iv.high, '.3f')}]"
 
 
-def fault_table(rows: list[dict]) -> tuple[list[str], dict]:
+def by_cell(rows: list[dict]) -> dict[tuple, dict[str, dict[int, dict]]]:
+    """(fault, side) -> fault_source -> replicate -> metrics."""
     cells: dict[tuple, dict[str, dict[int, dict]]] = {}
     for r in rows:
         v = r["spec"]["values"]
         cells.setdefault((v["fault"], v["side"]), {}).setdefault(v["fault_source"], {})[r["replicate"]] = r["metrics"]
+    return cells
+
+
+def fault_table(rows: list[dict], tracking_rows: list[dict]) -> tuple[list[str], dict]:
+    cells, paired = by_cell(rows), by_cell(tracking_rows)
     lines = ["| fault | side | n | detected | delay p50 / p95 / max (s) | isolation right (detected) | "
              "kind right at 10 s | error 10 s on: p50 / p95 / max | false alarms (exposure h) | "
              "RMS e_ct after, estimated / announced (n) |",
@@ -83,9 +89,9 @@ def fault_table(rows: list[dict]) -> tuple[list[str], dict]:
         exposure = sum(float(m.get("est_healthy_time_s") or 0.0) for m in est) / 3600.0
         pooled["fa"] += fa
         pooled["exposure"] += exposure
-        ann = by_source.get("announced", {})
-        common = sorted(set(ann) & set(by_source.get("estimated", {})))
-        a = [by_source["estimated"][i].get("rms_ct_after_m") for i in common]
+        ann, tracked = (paired.get((fault, side), {}).get(k, {}) for k in ("announced", "estimated"))
+        common = sorted(set(ann) & set(tracked))
+        a = [tracked[i].get("rms_ct_after_m") for i in common]
         b = [ann[i].get("rms_ct_after_m") for i in common]
         pooled["a"] += a
         pooled["b"] += b
@@ -123,10 +129,11 @@ def healthy_summary(rows: list[dict]) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--faults", type=Path, required=True, help="the estimator_faults campaign directory")
+    ap.add_argument("--tracking", type=Path, default=None, help="the estimator_tracking campaign directory")
     ap.add_argument("--healthy", type=Path, default=None, help="the estimator_healthy campaign directory")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
-    lines, s = fault_table(rows_of(args.faults))
+    lines, s = fault_table(rows_of(args.faults), rows_of(args.tracking) if args.tracking else [])
     md = [f"# Fault estimator acceptance ({args.faults.name})", "", *lines, "",
           f"- isolation, pooled over the detected faults: {interval(s['isolation'])} ({s['isolation'].n} detected;"
           f" criterion >= {CRITERIA['isolation']}: {'met' if s['isolation_met'] else 'not met'})",

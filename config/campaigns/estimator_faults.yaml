@@ -1,8 +1,8 @@
 # The fault estimator's acceptance on faults (docs/fault_estimation.md): S3's line, disturbance on,
-# rbf_ftc told the fault (announced) or taking the estimator's (estimated), paired: the same fault,
-# onset and disturbance phase for both. Five faults x two sides = 10 cells x 100 replicates.
+# rbf_ftc taking the estimator's faults. Five faults x two sides = 10 cells x 100 replicates. The
+# tracking comparison with the announced fault: estimator_tracking.yaml (its first 20 replicates).
 campaign:
-  description: "Fault estimator: 3 proportional + 2 limiting faults x 2 sides, rbf_ftc announced vs estimated, 100 replicates"
+  description: "Fault estimator: 3 proportional + 2 limiting faults x 2 sides, rbf_ftc with estimated faults, 100 replicates"
   base: s3
   execution: core
   duration: 100.0
@@ -14,7 +14,7 @@ campaign:
             est_reference_s]
   factors:
     controller: [rbf_ftc]
-    fault_source: [announced, estimated]
+    fault_source: [estimated]
     fault: ["proportional 0.25", "proportional 0.5", "proportional 0.75", "limiting 20", "limiting 30"]
     side: [left, right]
     onset: {variable: t, uniform: [35.0, 60.0]}       # s: after the 20 s warm-up and the approach to the line
