@@ -9,3 +9,8 @@ MAX_COORDINATE = 1e7
 #: the same way, by the controller and the fault estimator.
 MAX_SPEED = 20.0
 MAX_YAW_RATE = 10.0
+
+#: poses: the longest reference path the controller takes (a 200 km route at 1 m spacing). A
+#: longer /usv/reference_path is refused, naming this limit, before it is converted, so one
+#: message cannot hold the control loop for seconds (docs/security.md).
+MAX_PATH_POSES = 200_000

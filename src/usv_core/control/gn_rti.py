@@ -24,6 +24,8 @@ import time
 import casadi as ca
 import numpy as np
 
+from usv_core.control.compiled import compiled
+
 
 @dataclasses.dataclass(frozen=True)
 class GNResult:
@@ -39,11 +41,19 @@ class GNResult:
     lam_a: np.ndarray    # multipliers of the last QP's linear constraints
 
 
+def vector(dm) -> np.ndarray:
+    """A CasADi column (DM) as a numpy vector; DM.elements() is several times cheaper than
+    np.asarray(dm) (DM.full) for the small vectors of one control step."""
+    return np.array(dm.elements())
+
+
 class GaussNewtonRTI:
     """See the module docstring."""
 
     def __init__(self, w: ca.MX, p: ca.MX, residuals: ca.MX, constraints: ca.MX,
-                 qpsol: str = "qrqp", max_iter: int = 1, tol: float = 1e-6, mu: float = 1e-6):
+                 qpsol: str = "qrqp", max_iter: int = 1, tol: float = 1e-6, mu: float = 1e-6,
+                 compile: bool = False):
+        """`compile`: the linearisation and the cost as compiled C (usv_core.control.compiled)."""
         jr = ca.jacobian(residuals, w)
         a = ca.jacobian(constraints, w)
         h = 2.0 * ca.mtimes(jr.T, jr) + mu * ca.DM.eye(w.shape[0])
@@ -51,6 +61,8 @@ class GaussNewtonRTI:
         lin = ca.Function("gn_lin", [w, p], [h, b, a, constraints, ca.sumsqr(residuals)])
         self._lin = lin.expand()
         self._cost = ca.Function("gn_cost", [w, p], [ca.sumsqr(residuals)]).expand()
+        if compile:
+            self._lin, self._cost = compiled(self._lin), compiled(self._cost)
         opts = {"error_on_fail": False}
         if qpsol == "qrqp":
             opts.update({"print_iter": False, "print_header": False, "print_info": False})
@@ -73,7 +85,7 @@ class GaussNewtonRTI:
         lam_x, lam_a = lam_x0, lam_a0
         for it in range(1, self.max_iter + 1):
             h, b, a, g, cost = self._lin(w, p)
-            g = np.asarray(g).reshape(-1)
+            g = vector(g)
             viol = float(np.max(np.abs(g))) if g.size else 0.0
             args = {"h": h, "g": b, "a": a, "lba": -g, "uba": -g, "lbx": lbx - w, "ubx": ubx - w}
             if lam_x is not None and lam_a is not None:
@@ -84,9 +96,9 @@ class GaussNewtonRTI:
             if not st.get("success", False):
                 success = False
                 break
-            d = np.asarray(sol["x"]).reshape(-1)
-            lam_x = np.asarray(sol["lam_x"]).reshape(-1)
-            lam_a = np.asarray(sol["lam_a"]).reshape(-1)
+            d = vector(sol["x"])
+            lam_x = vector(sol["lam_x"])
+            lam_a = vector(sol["lam_a"])
             w = w + d
             step = float(np.max(np.abs(d)))
             if step < self.tol:

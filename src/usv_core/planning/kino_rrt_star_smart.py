@@ -1,9 +1,9 @@
 """Kinodynamic RRT*-smart, the paper's proposed planner (Song et al. 2023, §2.3, Algorithms 1-3).
 
-Algorithm 1 (tree growth): the geometric RRT* loop on positions (rrt_star.py), by default with
-RRT*-smart's beacon-biased sampling (`tree_growth = "rrt_star_smart"`; `"rrt_star"` gives the
-plain loop), over the whole budget K (or until the goal region is reached with
-stop_at_first_solution).
+Algorithm 1 (tree growth): the geometric RRT* loop on positions (rrt_star.py's RRTStarGrowth),
+by default with uniform sampling (`tree_growth = "rrt_star"`; `"rrt_star_smart"` hands it
+RRT*-smart's beacon-biased BeaconSampler instead), over the whole budget K (or until the goal
+region is reached with stop_at_first_solution).
 
 Algorithm 2 (`path_optimization`): the triangular-inequality shortcut of the best path; the kept
 vertices are the beacons b_0 = start, b_1 .. b_m (b_m in the goal region).
@@ -24,6 +24,10 @@ Algorithm 3 (`rewire_edges`): from s_begin = the start state, for each beacon b_
   s_begin plus the look-ahead edge to b_{i+1});
 * the edge s_begin -> s_end is committed and s_begin becomes its arrival state.
 
+A finite time limit keeps `post_processing_reserve` s for Algorithms 2-3 (the tree growth stops
+that much earlier), which then run to the end; a cancel (the node shutting down) is honoured
+between the beacons of Algorithm 3 as during the tree growth: the result is ABORT.
+
 Eq. 10, BiasRatio = f(n, |X_free|, B), is flattened in the available text ("n chi_free B"). Our
 reading: BiasRatio = |X_free| / (B n) is the area (m^2) of the bias disc at the n-th biased
 sample, i.e. radius r_n = sqrt(|X_free| / (pi B n)), clamped to [resolution, max_step]: the disc
@@ -33,16 +37,17 @@ space.
 from __future__ import annotations
 
 import math
+import threading
 import time
 
 import numpy as np
 
-from usv_core.planning.base import PlannerStatus, PlanResult
+from usv_core.planning.base import Planner, PlanResult
 from usv_core.planning.cost import path_cost
-from usv_core.planning.rrt_star import RRTStar
-from usv_core.planning.rrt_star_smart import RRTStarSmart, path_optimization
+from usv_core.planning.errors import PlannerStatus
+from usv_core.planning.rrt_star_smart import path_optimization
 from usv_core.planning.steering import EdgeBatch
-from usv_core.planning.termination import Termination
+from usv_core.planning.termination import Termination, TerminationReason
 from usv_core.planning.trajectory import Trajectory
 
 
@@ -50,40 +55,32 @@ class RewireFailure(Exception):
     """Internal: Algorithm 3 could not connect a beacon (message names it)."""
 
 
-class KinoRRTStarSmart(RRTStarSmart):
-    name = "kino_rrt_star_smart"
+class RewireCanceled(Exception):
+    """Internal: the cancel flag was set during Algorithm 3."""
+
+
+class KinoRRTStarSmart(Planner):
+    """Algorithm 2 on the grown tree's best path, then Algorithm 3 through its beacons."""
+
     kinodynamic = True
 
-    # --- Algorithm 1: which sampling the tree growth uses -------------------------------------------
-    def random_sampling(self):
-        if self.settings.tree_growth == "rrt_star":
-            return RRTStar.random_sampling(self)
-        return super().random_sampling()
+    def reserve(self, termination: Termination) -> float:
+        """A finite time limit keeps post_processing_reserve s (tens of ms) for Algorithms 2-3."""
+        return min(self.settings.post_processing_reserve, 0.5 * termination.time_limit)
 
-    def on_iteration_end(self) -> None:
-        if self.settings.tree_growth == "rrt_star_smart":
-            super().on_iteration_end()
-
-    # --- the planner ---------------------------------------------------------------------------------
-    def _solve(self, termination: Termination) -> PlanResult:
-        # Algorithm 1; a finite time limit keeps a reserve for Algorithms 2-3 (tens of ms)
-        reserve = min(self.settings.post_processing_reserve, 0.5 * termination.time_limit)
-        t0 = time.perf_counter()
-        reason = self.grow_tree(termination.reserving(reserve))
-        times = {"tree_growth": time.perf_counter() - t0}
-        goal_vertex = self.best_goal_vertex()
-        display = self.display()
-        display["phase_times"] = times
-        if goal_vertex < 0:
-            return self.failure(reason, self.closest_goal_distance(), **display)
+    def solution(self, termination: Termination, reason: TerminationReason, display: dict) -> PlanResult:
+        times = display["phase_times"]
         t1 = time.perf_counter()
-        path = self.tree.pos[self.tree.path(goal_vertex)]
+        tree = self.growth.tree
+        path = tree.pos[tree.path(self.growth.best_goal_vertex())]
         beacons = path[path_optimization(path, self.validity.segment_valid)]   # Algorithm 2
         t2 = time.perf_counter()
         times["path_optimization"] = t2 - t1
         display["beacons"] = beacons[1:]
         try:
-            edges = self.rewire_edges(beacons)                       # Algorithm 3
+            edges = self.rewire_edges(beacons, termination.cancel)   # Algorithm 3
+        except RewireCanceled:
+            return self.failure(TerminationReason.CANCELED, float(self.goal.distance(path[-1])[0]), **display)
         except RewireFailure as exc:
             return self._result(PlannerStatus.NO_SOLUTION, f"rewire_edges failed: {exc}", termination=reason,
                                 geometric_path=beacons, **display)
@@ -98,12 +95,15 @@ class KinoRRTStarSmart(RRTStarSmart):
                             goal_distance=float(self.goal.distance(end[:2])[0]), **display)
 
     # --- Algorithm 3 -----------------------------------------------------------------------------------
-    def rewire_edges(self, beacons: np.ndarray) -> list[EdgeBatch]:
-        """Kinodynamic edges through the beacons (b_0 = start); raises RewireFailure."""
+    def rewire_edges(self, beacons: np.ndarray, cancel: threading.Event | None = None) -> list[EdgeBatch]:
+        """Kinodynamic edges through the beacons (b_0 = start); raises RewireFailure, or
+        RewireCanceled when `cancel` is set before a beacon."""
         s_begin = np.asarray(self.problem.start, dtype=float)   # x, y, theta, v
         edges: list[EdgeBatch] = []
         m = len(beacons) - 1
         for i in range(1, m + 1):
+            if cancel is not None and cancel.is_set():
+                raise RewireCanceled
             target = beacons[i]
             nxt = beacons[i + 1] if i < m else None
             nxt_final = i + 1 == m
@@ -189,8 +189,6 @@ class KinoRRTStarSmart(RRTStarSmart):
         if nxt is None and not self.goal.contains(np.array([[edge.x1[0], edge.y1[0]]]))[0]:
             raise RewireFailure("the last edge does not end in the goal region")
         return _Candidates(edge, np.array([True]), self.edge_costs(edge))
-
-
 
 
 class _Candidates:
