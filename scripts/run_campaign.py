@@ -2,13 +2,15 @@
 """Run a campaign (a Monte Carlo experiment of config/campaigns/<name>.yaml) on Ray.
 
     scripts/run_campaign.sh SPEC [--address auto|HOST:PORT] [--num-cpus N] [--out DIR]
-                                 [--retry-failed] [--check N] [--dry-run]
+                                 [--retry-failed] [--check N] [--first K] [--dry-run]
 
 SPEC: config/campaigns/<name>.yaml or its name. Without --address a local Ray instance is
 started (on 127.0.0.1, with --num-cpus CPUs, default all); with one the campaign joins that Ray
 cluster. Results: DIR/results.sqlite (default runs/campaigns/<name>/), a row per run written as it
 finishes; run again to resume (only runs not in the store run). --check N first runs N runs
 (spread over the cells) both ways, core and graph, and compares their commands and metrics.
+--first K runs only the first K replicates of every cell (a subset announced before running: the
+same run ids and seeds, so a later run without it completes the campaign in the same store).
 --dry-run validates the spec and prints the expansion without running anything.
 At the end the store is exported to DIR/results.csv and DIR/results.parquet.
 """
@@ -38,16 +40,23 @@ def main(argv=None) -> int:
     ap.add_argument("--retry-failed", action="store_true", help="run the stored failures again")
     ap.add_argument("--check", type=int, default=None, metavar="N",
                     help="first run N runs both ways (core and graph) and compare them")
+    ap.add_argument("--first", type=int, default=None, metavar="K",
+                    help="only the first K replicates of every cell")
     ap.add_argument("--dry-run", action="store_true", help="validate and expand only")
     args = ap.parse_args(argv)
     try:
         spec = load_spec(spec_path(args.spec), ROOT)
         runs = spec.expand()
+        if args.first is not None:
+            if args.first < 1:
+                raise CampaignError(f"--first must be at least 1 replicate, got {args.first}")
+            runs = [r for r in runs if r.replicate < args.first]
     except CampaignError as exc:
         print(f"run_campaign: refused {args.spec}: {exc}", file=sys.stderr)
         return 2
     cells = len(spec.cells())
-    print(f"run_campaign: {spec.name}: {len(runs)} runs ({cells} cells x {spec.replicates} replicates"
+    replicates = spec.replicates if args.first is None else min(args.first, spec.replicates)
+    print(f"run_campaign: {spec.name}: {len(runs)} runs ({cells} cells x {replicates} replicates"
           + (f" x {len(spec.factor(spec.paired).levels)} {spec.paired}" if spec.factor(spec.paired) else "")
           + f"), {spec.execution} execution, base {spec.base.name}, master seed {spec.master_seed}")
     if args.dry_run:

@@ -81,6 +81,20 @@ def test_the_runner_refuses_a_malformed_spec_before_any_run(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+def test_first_k_runs_the_first_k_replicates_of_every_cell_with_their_run_ids():
+    spec = load_spec(SMOKE, REPO)
+    proc = subprocess.run([sys.executable, str(REPO / "scripts" / "run_campaign.py"), str(SMOKE), "--first", "1",
+                           "--dry-run"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    cells = len(spec.cells())
+    assert f"{cells * 2} runs ({cells} cells x 1 replicates x 2 controller)" in proc.stdout
+    first = next(r for r in spec.expand() if r.replicate == 0)
+    assert f"{first.run_id} seed {first.seed}:" in proc.stdout
+    refused = subprocess.run([sys.executable, str(REPO / "scripts" / "run_campaign.py"), str(SMOKE), "--first", "0",
+                              "--dry-run"], capture_output=True, text=True, timeout=120)
+    assert refused.returncode == 2 and "--first must be at least 1" in refused.stderr
+
+
 def test_the_expansion_is_deterministic_and_paired():
     spec = load_spec(SMOKE, REPO)
     runs, again = spec.expand(), load_spec(SMOKE, REPO).expand()
