@@ -27,12 +27,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 PAGE = ROOT / "docs" / "reliability.md"
 BEGIN, END = "<!-- reliability-counts -->", "<!-- /reliability-counts -->"
-NODES = ("map_loader", "planner", "controller", "plant_simulator", "fault_injector", "recorder", "bag_player")
+NODES = ("map_loader", "planner", "controller", "fault_estimator", "plant_simulator", "fault_injector", "recorder", "bag_player")
 KINDS = ("messages", "service requests", "parameters at start", "parameters at run time", "drills",
          "properties", "isolation")
 MODULE_NODE = {"test_matrix_map_loader": "map_loader", "test_matrix_planner": "planner",
                "test_matrix_controller": "controller", "test_matrix_plant": "plant_simulator",
-               "test_matrix_fault_injector": "fault_injector"}
+               "test_matrix_fault_injector": "fault_injector", "test_matrix_fault_estimator": "fault_estimator"}
 DRILL_NODES = ("controller", "recorder", "planner", "map_loader")  # named in the drills' test names
 PROPERTY_NODE = {"map": "map_loader", "s57": "map_loader", "planner": "planner", "plant": "plant_simulator",
                  "rbf": "controller", "controller": "controller"}
