@@ -17,6 +17,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/PlanningLimits.msg"
   "msg/ReferenceSwitch.msg"
   "msg/MissionStatus.msg"
+  "msg/ThrusterEstimate.msg"
+  "msg/FaultEstimatorStatus.msg"
   "srv/PlanPath.srv"
   "srv/LoadMap.srv"
   "srv/InjectFault.srv"

@@ -3,6 +3,7 @@
 
     spec = ScenarioFile.load("config/s3.yaml")
     log = run_core(spec, "rbf_ftc")                    # TrackingController + PlantSimulator + FaultInjector
+    log = run_core(spec, "rbf_ftc", fault_source="estimated")   # + FaultEstimator feeding the controller
 
 Each node section is flattened to dotted names (`reference: {cruise_speed: 0.8}` ->
 `reference.cruise_speed`) and the names the core's config classes declare are taken from it; the
@@ -22,6 +23,7 @@ from usv_core.control.closed_loop import ClosedLoopLog, run_closed_loop
 from usv_core.control.controller import ControllerConfig, TrackingController
 from usv_core.control.reference import PolylinePath
 from usv_core.errors import ConfigError
+from usv_core.fault_estimation import FaultEstimator, FaultEstimatorConfig
 from usv_core.fault_schedule import FaultInjectorConfig
 from usv_core.mission_manager import LoopMission, MissionConfig, MissionManager, MissionReference
 from usv_core.params import load_config, param_fields
@@ -104,8 +106,13 @@ class ScenarioFile:
         return float(self.section("scenario").get("duration", 0.0))
 
 
+#: Where the controller's faults come from: the injector's /usv/fault, or the fault estimator.
+FAULT_SOURCES = ("announced", "estimated")
+
+
 def run_core(spec: ScenarioFile, mode: str | None = None, duration: float | None = None, *,
-             vessel: VesselConfig | None = None, path=None, occupancy=None) -> ClosedLoopLog:
+             vessel: VesselConfig | None = None, path=None, occupancy=None,
+             fault_source: str = "announced") -> ClosedLoopLog:
     """Run `spec` in the core loop with the controller `mode` (default: the file's) for `duration`
     s (default: the scenario's; 0 there = from the plan, as scripts/run_scenario.sh computes it).
 
@@ -113,7 +120,11 @@ def run_core(spec: ScenarioFile, mode: str | None = None, duration: float | None
     `map_loader` sections): with a `mission_manager` section the mission manager runs in the
     loop (the first plan, replanning), else its `plan_request` is planned once and tracked; the
     plant checks the hull against that chart. `path` (a PolylinePath) and `occupancy` replace
-    them. The log's `references` are the tracked paths with their switch times."""
+    them. The log's `references` are the tracked paths with their switch times. `fault_source`:
+    announced (the controller is told the injector's faults) or estimated (by a FaultEstimator
+    with the file's `fault_estimator` section)."""
+    if fault_source not in FAULT_SOURCES:
+        raise ConfigError(f"fault_source must be one of {list(FAULT_SOURCES)}, got {fault_source!r}")
     vessel = vessel or load_vessel_config()
     config = spec.config(ControllerConfig, "controller", **({"mode": mode} if mode else {}))
     plant_config = spec.config(PlantConfig, "plant_simulator")
@@ -145,7 +156,10 @@ def run_core(spec: ScenarioFile, mode: str | None = None, duration: float | None
     if occupancy is None and planner is not None and "map_loader" in spec.raw:
         occupancy = planner.chart
     plant = plant_config.simulator(vessel, occupancy=occupancy)
+    estimator = None
+    if fault_source == "estimated":
+        estimator = FaultEstimator(vessel, spec.config(FaultEstimatorConfig, "fault_estimator"))
     log = run_closed_loop(controller, plant, duration, plant_config.control_period,
-                          faults.injector(vessel.thrusters), mission=mission)
+                          faults.injector(vessel.thrusters), mission=mission, estimator=estimator)
     log.references = log.references or references
     return log

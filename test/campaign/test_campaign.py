@@ -52,6 +52,7 @@ def spec_with(**changes):
     ({"factors.fault": ["limiting 150"]}, "factors.fault[0]"),
     ({"factors.fault": ["exploding 3"]}, "factors.fault[0]"),
     ({"factors.controller": ["pid"]}, "factors.controller[0]"),
+    ({"factors.fault_source": ["guessed"]}, "factors.fault_source[0]"),
     ({"factors.side": ["port"]}, "factors.side[0]"),
     ({"factors.onset": {"variable": "z", "uniform": [1, 2]}}, "factors.onset.variable"),
     ({"factors.onset": {"variable": "t", "uniform": [5, 1]}}, "factors.onset.uniform"),
@@ -79,6 +80,20 @@ def test_the_runner_refuses_a_malformed_spec_before_any_run(tmp_path):
                            str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and "factors.fault[0]" in proc.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_first_k_runs_the_first_k_replicates_of_every_cell_with_their_run_ids():
+    spec = load_spec(SMOKE, REPO)
+    proc = subprocess.run([sys.executable, str(REPO / "scripts" / "run_campaign.py"), str(SMOKE), "--first", "1",
+                           "--dry-run"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    cells = len(spec.cells())
+    assert f"{cells * 2} runs ({cells} cells x 1 replicates x 2 controller)" in proc.stdout
+    first = next(r for r in spec.expand() if r.replicate == 0)
+    assert f"{first.run_id} seed {first.seed}:" in proc.stdout
+    refused = subprocess.run([sys.executable, str(REPO / "scripts" / "run_campaign.py"), str(SMOKE), "--first", "0",
+                              "--dry-run"], capture_output=True, text=True, timeout=120)
+    assert refused.returncode == 2 and "--first must be at least 1" in refused.stderr
 
 
 def test_the_expansion_is_deterministic_and_paired():
@@ -113,6 +128,23 @@ def test_runs_are_submitted_replicate_by_replicate_across_the_cells():
     assert {r.cell for r in first} == set(range(cells)) and {r.replicate for r in first} == {0}
     for a, b in zip(order[::pairs], order[1::pairs]):  # ... and the pairs stay together
         assert (a.cell, a.replicate) == (b.cell, b.replicate)
+
+
+def test_fault_source_estimated_runs_the_estimator_and_its_metrics_are_collected():
+    """A core run with fault_source estimated: the controller's faults come from the estimator,
+    and evaluate_run adds the estimator's metrics (absent from an announced run)."""
+    from usv_core.campaign.execute import execute_core
+    spec = spec_with(**{"factors.controller": ["rbf_ftc"], "factors.fault_source": ["announced", "estimated"],
+                        "paired": "fault_source", "duration": 50.0,
+                        "factors.onset": {"variable": "t", "levels": [30.0]}})
+    runs = {r.values["fault_source"]: r for r in spec.expand() if r.cell == 1 and r.replicate == 0}
+    assert runs["estimated"].values["fault"] == "proportional 0.5" and runs["estimated"].values["side"] == "right"
+    announced, estimated = (execute_core(spec, runs[k]) for k in ("announced", "estimated"))
+    assert not any(k.startswith("est_") for k in announced)
+    assert estimated["fault_source"] == "estimated" and estimated["est_false_alarms"] == 0
+    assert estimated["est_isolation_correct"] is True and 0.0 < estimated["est_detection_delay_s"] <= 1.0
+    assert estimated["est_kind_10s"] == "proportional" and estimated["est_lambda_error_10s"] <= 0.01
+    assert estimated["rms_ct_after_m"] <= 1.2 * announced["rms_ct_after_m"]
 
 
 def _rows(db) -> list[str]:

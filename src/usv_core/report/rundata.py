@@ -26,7 +26,7 @@ from usv_core.recording.errors import RecordingError
 from usv_core.recording.reader import BagReader
 from usv_core.report.errors import ReportError
 
-TOPICS = ("/usv/odom", "/usv/thrust_cmd", "/usv/thrust_actual", "/usv/fault",
+TOPICS = ("/usv/odom", "/usv/thrust_cmd", "/usv/thrust_actual", "/usv/fault", "/usv/fault_estimate",
           "/usv/collision", "/controller/status", "/usv/reference_path", "/map")
 #: Controller labels as the figures and the summary name them.
 CONTROLLER_NAMES = {"traditional": "traditional MPC", "ftc": "MPC + fault-tolerant strategy",
@@ -93,12 +93,18 @@ class RunData:
     references: list = dataclasses.field(default_factory=list)  # (from s, (m, 2) xy) of every
     # /usv/reference_path: the first tracked from the start, later ones (a mission manager's
     # replans, stamped with their switch time) from their stamp
+    estimates: list[FaultEvent] = dataclasses.field(default_factory=list)  # /usv/fault_estimate ([]: none)
     _errors: tuple | None = dataclasses.field(default=None, repr=False)
 
     # --- what the run was ------------------------------------------------------------------------
     @property
     def scenario(self) -> str:
         return str(self.manifest.get("scenario", self.run_dir.name))
+
+    @property
+    def fault_source(self) -> str:
+        """announced (the controller was told /usv/fault) or estimated (/usv/fault_estimate)."""
+        return str(self.manifest.get("fault_source", "announced"))
 
     @property
     def controller(self) -> str | None:
@@ -188,7 +194,7 @@ def load_run(run_dir: str | Path) -> RunData:
     params = _read_yaml(run_dir / "params.yaml", True)
     plan = _read_yaml(run_dir / "plan.yaml", False)
     rows: dict[str, list] = {t: [] for t in TOPICS}
-    faults, path_xy, path_t, chart, references = [], None, None, None, []
+    faults, estimates, path_xy, path_t, chart, references = [], [], None, None, None, []
     try:
         with BagReader(run_dir / "bag") as bag:
             recorded = bag.topics()
@@ -207,8 +213,9 @@ def load_run(run_dir: str | Path) -> RunData:
                 elif topic == "/controller/status":
                     rows[topic].append((_stamp_ns(msg.header.stamp), msg.solve_time, float(msg.fallback),
                                         float(msg.ok), float(msg.goal_reached), msg.nn_residual))
-                elif topic == "/usv/fault":
-                    faults.append(FaultEvent(stamp_s(msg.header.stamp), _recorded_faults(msg.faults)))
+                elif topic in ("/usv/fault", "/usv/fault_estimate"):
+                    (faults if topic == "/usv/fault" else estimates).append(
+                        FaultEvent(stamp_s(msg.header.stamp), _recorded_faults(msg.faults)))
                 elif topic == "/usv/reference_path" and msg.poses:
                     path_xy = np.array([(ps.pose.position.x, ps.pose.position.y) for ps in msg.poses])
                     path_t = np.array([stamp_s(ps.header.stamp) for ps in msg.poses])
@@ -227,16 +234,18 @@ def load_run(run_dir: str | Path) -> RunData:
         actual=_first_per_stamp(rows["/usv/thrust_actual"], 3),
         collision=_first_per_stamp(rows["/usv/collision"], 4),
         status=_first_per_stamp(rows["/controller/status"], 6),
-        faults=faults, path_xy=path_xy, path_t=path_t, chart=chart, references=references)
+        faults=faults, path_xy=path_xy, path_t=path_t, chart=chart, references=references,
+        estimates=estimates)
 
 
 def core_run_data(log, spec, mode: str, *, plan: dict | None = None, path_xy=None, path_t=None,
-                  chart: OccupancyMap | None = None, run_dir: str | Path = "") -> RunData:
+                  chart: OccupancyMap | None = None, run_dir: str | Path = "",
+                  fault_source: str = "announced") -> RunData:
     """The RunData of a core-loop run (usv_core.control.closed_loop.ClosedLoopLog of the scenario
     file `spec`, a ScenarioFile) with the arrays a bag of the same run through the graph gives:
     odometry at every step and after the last, the yaw as the odometry's quaternion carries it,
     one command / delivered thrust / collision report / status per period, the /usv/fault
-    announcements - so evaluate_run computes the same metrics from either."""
+    announcements and the fault estimator's - so evaluate_run computes the same metrics from either."""
     # times as a bag's stamps give them (integer ns / 1e9), not the plant's ns * 1e-9
     t = np.round(np.append(log.t, log.t_end) * 1e9).astype(np.int64) / 1e9
     steps = t[:-1]
@@ -253,7 +262,9 @@ def core_run_data(log, spec, mode: str, *, plan: dict | None = None, path_xy=Non
     references = [(r.switch_ns / 1e9, np.asarray(r.points)) for r in log.references]
     if path_xy is None and log.references:
         path_xy, path_t = np.asarray(log.references[-1].points), np.asarray(log.references[-1].times)
-    return RunData(run_dir=Path(run_dir), manifest={"scenario": spec.name, "controller": mode},
+    estimates = [FaultEvent(ns / 1e9, state) for ns, state in log.estimates]
+    return RunData(run_dir=Path(run_dir), manifest={"scenario": spec.name, "controller": mode,
+                                                    "fault_source": fault_source},
                    params=spec.raw, plan=plan, odom=odom, cmd=cmd, actual=actual, collision=collision,
                    status=status, faults=faults, path_xy=path_xy, path_t=path_t, chart=chart,
-                   references=references)
+                   references=references, estimates=estimates)
