@@ -205,15 +205,18 @@ EOF
   exit 0
 fi
 if has_node fault_injector; then start fault_injector usv_sim_pkg fault_injector; graph_wait_log fault_injector "scheduled fault" 60; fi
-CONTROLLER_ARGS=(-p "mode:=$CONTROLLER")
+CONTROLLER_ARGS=(-p "mode:=$CONTROLLER") PLANT_ARGS=(-p "max_sim_time:=$DURATION")
 if [ "$FAULT_SOURCE" = estimated ]; then
   # Up before the plant, so it hears the run's odometry and commands from t = 0; recorded from its start.
   start fault_estimator usv_control_pkg fault_estimator -p use_sim_time:=true
   graph_wait_log fault_estimator "fault estimator: " 60
   for topic in /usv/fault_estimate /fault_estimator/status; do graph_wait_log recorder "recording $topic " 60; done
   CONTROLLER_ARGS+=(-r /usv/fault:=/usv/fault_estimate)
+  # Lock-step with the estimator too: each step waits until it has heard the odometry (and announced
+  # what it decided), so a loaded machine cannot make an announcement reach the controller late.
+  PLANT_ARGS+=(-p wait_for_estimator:=true)
 fi
-start plant usv_sim_pkg plant_simulator -p "max_sim_time:=$DURATION"
+start plant usv_sim_pkg plant_simulator "${PLANT_ARGS[@]}"
 graph_wait_log plant "plant: control_period" 60
 # With a chart, collision checking must cover the run from t = 0: the plant has to hold the latched
 # /map (a large message; under load it can take seconds) before the controller makes it step.

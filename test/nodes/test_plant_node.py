@@ -19,7 +19,7 @@ from usv_common.qos import CLOCK, LATCHED, RELIABLE
 from usv_core.errors import ConfigError
 from usv_core.maps.occupancy import OccupancyMap
 from usv_core.vessel import DEFAULT_VESSEL_CONFIG
-from usv_interfaces.msg import CollisionStatus, FaultStatus, ThrusterCommand, ThrusterFault
+from usv_interfaces.msg import CollisionStatus, FaultEstimatorStatus, FaultStatus, ThrusterCommand, ThrusterFault
 from usv_sim_pkg.plant_simulator_node import PlantSimulatorNode
 from nav_msgs.msg import OccupancyGrid
 
@@ -100,6 +100,38 @@ def test_lockstep_protocol(harness):
     last = h.odom[-1]
     assert last.twist.twist.linear.x > 0.3 and last.pose.pose.position.x > 0.2
     assert h.plant.timeouts == 0
+
+
+@pytest.mark.parametrize("harness", [dict(wait_for_estimator=True, command_timeout=1.0)], indirect=True)
+def test_with_wait_for_estimator_a_step_waits_for_the_estimators_status_of_its_time(harness):
+    """After the first step the command of t_k is held until /fault_estimator/status stamped t_k
+    arrives; a silent estimator delays a step by command_timeout at most (the command is kept)."""
+    h = harness
+    status_pub = h.node.create_publisher(FaultEstimatorStatus, "/fault_estimator/status", RELIABLE)
+
+    def status(stamp_ns):
+        msg = FaultEstimatorStatus()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        status_pub.publish(msg)
+
+    assert h.spin_until(lambda: len(h.odom) >= 1)
+    h.command(0, 50.0, 50.0)                      # t0: the estimator has heard nothing yet to wait for
+    assert h.spin_until(lambda: h.plant.steps == 1)
+    for k in range(1, 4):
+        h.command(k * PERIOD_NS, 60.0 + k, 60.0)
+        h.spin_until(lambda: False, timeout=0.2)
+        assert h.plant.steps == k                  # held: no status of t_k yet
+        status((k - 1) * PERIOD_NS)                # an older status does not release it
+        h.spin_until(lambda: False, timeout=0.1)
+        assert h.plant.steps == k
+        status(k * PERIOD_NS)
+        assert h.spin_until(lambda: h.plant.steps == k + 1)
+    h.command(4 * PERIOD_NS, 70.0, 70.0)           # the estimator falls silent
+    assert h.spin_until(lambda: h.plant.steps == 5, timeout=5.0)
+    assert h.plant.estimator_timeouts == 1 and h.plant.timeouts == 0
+    assert h.spin_until(lambda: len(h.actual) == 5)
+    assert [(a.left, a.right) for a in h.actual] == [(50.0, 50.0), (61.0, 60.0), (62.0, 60.0), (63.0, 60.0),
+                                                     (70.0, 70.0)]
 
 
 @pytest.mark.parametrize("harness", [dict(command_timeout=30.0)], indirect=True)

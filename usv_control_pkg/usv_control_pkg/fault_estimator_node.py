@@ -173,13 +173,13 @@ class FaultEstimatorNode(Node):
     # --- outputs ----------------------------------------------------------------------------------
     def _handle(self, steps: list[EstimatorStep]) -> None:
         for step in steps:
+            if step.announcement is not None:   # before the status: a lock-step plant waiting for
+                self._announce(*step.announcement)  # the status then steps on after the announcement
             self._status_pub.publish(status_message(step))
             if not step.processed:
                 self._warn(step.reason)
             elif step.reason:
                 self.get_logger().info(f"t = {step.t:.2f} s: {step.reason}")
-            if step.announcement is not None:
-                self._announce(*step.announcement)
 
     def _warn(self, reason: str) -> None:
         """Log a refusal; the same kind (the reason without its numbers) at most every 2 s."""

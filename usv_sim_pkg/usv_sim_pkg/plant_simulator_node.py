@@ -38,7 +38,7 @@ from usv_core.maps.occupancy import MapError
 from usv_core.params import param
 from usv_core.plant import CommandError, PlantConfig, StepResult
 from usv_core.vessel import load_vessel_config
-from usv_interfaces.msg import CollisionStatus, FaultStatus, ThrusterCommand
+from usv_interfaces.msg import CollisionStatus, FaultEstimatorStatus, FaultStatus, ThrusterCommand
 
 NAME = "plant_simulator"
 #: s (wall) the plant waits at the end of a run for its readers to acknowledge what it published.
@@ -66,6 +66,11 @@ class PlantNodeSettings:
                                hi=1000.0)
     max_sim_time: float = param(0.0, "Sim time at which the plant stops and exits 0 (0 = never)",
                                 unit="s", lo=0.0, hi=1e9)
+    wait_for_estimator: bool = param(False, "Lock-step: before each step after the first, also wait "
+                                     "for the fault estimator's /fault_estimator/status of the current "
+                                     "time (it has heard this odometry and announced what it decided), so "
+                                     "its announcements reach the controller at the same step however "
+                                     "loaded the machine; at most command_timeout, then the step goes on")
 
 
 #: Everything the node declares: (config class, parameter-name prefix).
@@ -93,6 +98,10 @@ class PlantSimulatorNode(Node):
         self.timeouts = 0
         self._got_command = False
         self._latest = None  # realtime: (command, wall ns received)
+        self.wait_for_estimator = s.wait_for_estimator and self.timing == "lockstep"
+        self.estimator_timeouts = 0
+        self._estimator_ns = -1   # sim ns of the latest /fault_estimator/status
+        self._held = None         # lock-step: the command of t_k, held until the estimator has heard t_k
 
         self._odom_pub = self.create_publisher(Odometry, "/usv/odom", RELIABLE)
         self._actual_pub = self.create_publisher(ThrusterCommand, "/usv/thrust_actual", RELIABLE)
@@ -109,6 +118,9 @@ class PlantSimulatorNode(Node):
         self.create_subscription(FaultStatus, "/usv/fault", self._guarded(
             lambda msg: self.fault_input.on_message(msg, self.plant.time_ns)), LATCHED)
         self.create_subscription(OccupancyGrid, "/map", self._guarded(self._on_map), LATCHED)
+        if self.wait_for_estimator:
+            self.create_subscription(FaultEstimatorStatus, "/fault_estimator/status",
+                                     self._guarded(self._on_estimator_status), RELIABLE)
 
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._timeout_timer = None
@@ -157,7 +169,16 @@ class PlantSimulatorNode(Node):
             for timer in (self._republish_timer, self._first_timer):
                 if timer is not None:
                     timer.cancel()
+        if self.wait_for_estimator and self.steps > 0 and self._estimator_ns < self.plant.time_ns:
+            self._held = (msg.left, msg.right)
+            return
         self._advance((msg.left, msg.right))
+
+    def _on_estimator_status(self, msg: FaultEstimatorStatus) -> None:
+        self._estimator_ns = max(self._estimator_ns, time_to_ns(msg.header.stamp))
+        if self._held is not None and self._estimator_ns >= self.plant.time_ns and not self.finished:
+            command, self._held = self._held, None
+            self._advance(command)
 
     def _on_map(self, msg: OccupancyGrid) -> None:
         """The map to check the hull against (in `map`, where the odometry is); a refused one
@@ -189,6 +210,13 @@ class PlantSimulatorNode(Node):
 
     def _on_command_timeout(self) -> None:
         if self.finished:
+            return
+        if self._held is not None:
+            self.estimator_timeouts += 1
+            self.get_logger().warning(f"no /fault_estimator/status for t = {self.plant.time:.2f} s within "
+                                      f"{self.command_timeout} s: stepping on without it")
+            command, self._held = self._held, None
+            self._advance(command)
             return
         self.timeouts += 1
         self.get_logger().warning(f"no command for t = {self.plant.time:.2f} s within {self.command_timeout} s: "
@@ -232,6 +260,7 @@ class PlantSimulatorNode(Node):
                 timer.cancel()
         self.get_logger().info(f"max_sim_time {self.max_sim_time} s reached after {self.steps} steps "
                                f"({self.timeouts} timeouts, {self.rejected_commands} rejected commands, "
+                               + (f"{self.estimator_timeouts} estimator timeouts, " if self.wait_for_estimator else "") +
                                f"{self.plant.collision_count} collisions); stopping")
         # a short wall grace so the last messages reach reliable subscribers before we leave
         self._grace = self.create_timer(0.3, self._on_grace_over, clock=self._wall)
