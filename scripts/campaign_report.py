@@ -41,9 +41,13 @@ def cell_label(spec, cell_values: dict) -> str:
     return ", ".join(f"{k} {cell_values[k]}" for k in cell_values) or "all"
 
 
-def report(directory: Path, reference: str | None, out: Path) -> str:
+def report(directory: Path, reference: str | None, out: Path, first: int | None = None) -> str:
     store = ResultStore(directory / "results.sqlite")
     rows = store.rows()
+    if first is not None:
+        if first < 1:
+            raise CampaignError(f"--first must be >= 1, got {first}")
+        rows = [r for r in rows if r["replicate"] < first]
     campaign = store._db.execute("SELECT name, spec FROM campaign").fetchone()  # noqa: SLF001
     store.close()
     if campaign is None:
@@ -63,6 +67,8 @@ def report(directory: Path, reference: str | None, out: Path) -> str:
              f"{spec.base.name}, {spec.duration or 'the scenario'}'s duration.", ""]
     commits = sorted({r["git_commit"] for r in rows})
     lines += [f"Commits: {', '.join(commits)}. Reference level of the ratios: {reference}.", ""]
+    if first is not None:
+        lines += [f"Only replicates 0-{first - 1} of every cell (--first {first}).", ""]
     # distributions
     lines += ["## Metrics per cell and level (mean / median / p95, n)", ""]
     header = "| cell | " + spec.paired + " | " + " | ".join(spec.metrics) + " |"
@@ -159,11 +165,13 @@ def main(argv=None) -> int:
     ap.add_argument("campaign", type=Path, help="the campaign directory (results.sqlite in it)")
     ap.add_argument("--reference", default=None, help="reference level of the paired factor (default: its first)")
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--first", type=int, default=None, metavar="K",
+                    help="only the first K replicates of every cell (an interim report with balanced cells)")
     args = ap.parse_args(argv)
     out = args.out or args.campaign
     out.mkdir(parents=True, exist_ok=True)
     try:
-        md = report(args.campaign, args.reference, out)
+        md = report(args.campaign, args.reference, out, args.first)
     except CampaignError as exc:
         print(f"campaign_report: {exc}", file=sys.stderr)
         return 2

@@ -282,3 +282,23 @@ def test_mean_interval_covers_the_mean_and_narrows_with_n():
         assert iv.low < iv.estimate < iv.high and iv.low < 2.0 < iv.high
     assert large.high - large.low < 0.5 * (small.high - small.low)
     assert mean_interval([None, math.nan]).n == 0
+
+
+def test_an_interim_report_of_the_first_k_replicates_has_balanced_cells(tmp_path):
+    """campaign_report --first K reads only replicates < K of every cell, whatever else is stored."""
+    spec = load_spec(SMOKE, REPO)
+    with ResultStore(tmp_path / "results.sqlite", spec.metrics) as store:
+        store.set_campaign(spec.name, {"path": str(SMOKE), "text": SMOKE.read_text()})
+        for run in spec.expand():
+            if run.cell == 0 or run.replicate == 0:       # cell 0 ran ahead of the others
+                store.record(run.as_dict(), "ok", {m: 1.0 + run.replicate for m in spec.metrics},
+                             wall_time=1.0, git_commit="x", host="h", execution="core")
+    report = subprocess.run([sys.executable, str(REPO / "scripts" / "campaign_report.py"), str(tmp_path),
+                             "--first", "1"], capture_output=True, text=True, timeout=300)
+    assert report.returncode == 0, report.stderr
+    md = (tmp_path / "report.md").read_text()
+    assert "Only replicates 0-0 of every cell (--first 1)." in md
+    assert "(2)" not in md and "(1)" in md             # n = 1 in every cell, cell 0's second replicate left out
+    refused = subprocess.run([sys.executable, str(REPO / "scripts" / "campaign_report.py"), str(tmp_path),
+                              "--first", "0"], capture_output=True, text=True, timeout=300)
+    assert refused.returncode == 2 and "--first must be >= 1" in refused.stderr
