@@ -94,17 +94,22 @@ def _seconds_to_ns(t: float) -> int:
     return int(round(t * 1e9))
 
 
+def finite_vector(value, names, what: str, error: type[Exception]) -> np.ndarray:
+    """`value` as len(names) finite numbers; `error` naming `what` and the elements otherwise."""
+    try:
+        x = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise error(f"{what} must be {len(names)} numbers {list(names)}, got {value!r}") from None
+    if x.size != len(names):
+        raise error(f"{what} must have {len(names)} elements {list(names)}, got {x.size}")
+    if not np.all(np.isfinite(x)):
+        raise error(f"{what} must be finite, got " + ", ".join(f"{n}={v}" for n, v in zip(names, x.tolist())))
+    return x
+
+
 def validate_state(state, name: str = "initial_state") -> np.ndarray:
     """Six finite numbers [x, y, psi, u, v, r]; ConfigError naming `name` otherwise."""
-    try:
-        x = np.asarray(state, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{name} must be six numbers {list(STATE_NAMES)}, got {state!r}") from None
-    if x.size != 6:
-        raise ConfigError(f"{name} must have 6 elements {list(STATE_NAMES)}, got {x.size}")
-    if not np.all(np.isfinite(x)):
-        raise ConfigError(f"{name} must be finite, got {x.tolist()}")
-    return x
+    return finite_vector(state, STATE_NAMES, name, ConfigError)
 
 
 def validate_period(value: float, name: str = "control_period") -> float:
@@ -190,15 +195,7 @@ class PlantSimulator:
     @staticmethod
     def validated_command(command) -> np.ndarray:
         """`command` as two finite thrusts [T_l, T_r] (N); CommandError otherwise."""
-        try:
-            c = np.asarray(command, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            raise CommandError(f"thrust command must be two numbers [left, right] (N), got {command!r}") from None
-        if c.size != 2:
-            raise CommandError(f"thrust command must have 2 elements [left, right] (N), got {c.size}")
-        if not np.all(np.isfinite(c)):
-            raise CommandError(f"thrust command must be finite, got left={c[0]}, right={c[1]}")
-        return c
+        return finite_vector(command, ("left", "right"), "thrust command (N)", CommandError)
 
     def disturbance(self, t: float) -> np.ndarray:
         """tau_w (N, N, N m) at time t (s): the paper's disturbance (scaled and shifted), or zero
