@@ -112,12 +112,23 @@ def run(args, out: Path, live: bool) -> dict:
     result = {"rtf": args.duration / wall, "wall": wall, "graph_cpu": sum(cpu.values()), "viewer_cpu": viewer}
     if client is not None:
         stdout, _ = client.communicate(timeout=60)
+        if client.returncode != 0 or not stdout.strip():
+            raise SystemExit(f"benchmark_live.py: the Foxglove client (test/foxglove/js/ws_client.mjs) failed "
+                             f"with exit {client.returncode}: a live run without a watching client measures nothing")
         summary = json.loads(stdout.splitlines()[0]) if stdout.strip() else {}
         bridge = re.search(r"forwarding (\d+) messages \(([\d.]+) s cpu\)",
                            (out / "logs" / "foxglove_bridge.log").read_text())
         result.update(messages=sum(summary.get("counts", {}).values()), topics=len(summary.get("counts", {})),
                       client_cpu=summary.get("cpuSeconds", 0.0), bridge_cpu=float(bridge.group(2)) if bridge else None)
     return result
+
+
+def ensure_client() -> None:
+    """The client's npm packages (test/foxglove/js, pinned by its package-lock.json), as the tests install them."""
+    js = ROOT / "test" / "foxglove" / "js"
+    if not (js / "node_modules" / "@foxglove" / "ws-protocol").is_dir():
+        print(f"benchmark_live.py: npm ci in {js}", flush=True)
+        subprocess.run(["npm", "ci", "--no-audit", "--no-fund", "--ignore-scripts"], cwd=js, check=True)
 
 
 def main() -> int:
@@ -128,6 +139,7 @@ def main() -> int:
     ap.add_argument("--controller", default="rbf_ftc")
     ap.add_argument("--out", type=Path, help="keep the runs here (default: a temporary directory)")
     args = ap.parse_args()
+    ensure_client()
     base = args.out or Path(tempfile.mkdtemp(prefix="benchmark_live-"))
     print(f"live-view benchmark: {args.scenario} {args.controller}, {args.duration:g} s sim per run, "
           f"{args.pairs} pairs (live, plain), load {os.getloadavg()[0]:.2f}; runs in {base}", flush=True)
