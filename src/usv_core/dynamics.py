@@ -131,3 +131,11 @@ def odometry_yaw(psi: float) -> float:
     hands its controller and mission manager what the graph's nodes see, to the last bit."""
     z, w = math.sin(0.5 * psi), math.cos(0.5 * psi)
     return math.atan2(2.0 * (w * z + 0.0 * 0.0), w * w + 0.0 * 0.0 - 0.0 * 0.0 - z * z)
+
+
+def odometry_view(state) -> np.ndarray:
+    """The plant's state [x, y, psi, u, v, r] as an odometry message carries it (psi through the
+    quaternion: odometry_yaw)."""
+    x = np.array(state, dtype=float)
+    x[2] = odometry_yaw(float(x[2]))
+    return x

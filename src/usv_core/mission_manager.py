@@ -33,7 +33,7 @@ import time
 import numpy as np
 
 from usv_core.control.reference import planned_top_speed
-from usv_core.dynamics import odometry_yaw
+from usv_core.dynamics import odometry_view
 from usv_core.errors import UsvError
 from usv_core.faults import FaultState, FaultTimeline
 from usv_core.params import check_params, param
@@ -371,14 +371,6 @@ def _after_lead_in(outcome: PlanOutcome) -> np.ndarray:
 def _ns_rounded(times) -> np.ndarray:
     """Times (s) as pose stamps carry them: rounded to the nanosecond."""
     return np.array([int(round(float(t) * 1e9)) * 1e-9 for t in times])
-
-
-def odometry_view(state) -> np.ndarray:
-    """The plant's state [x, y, psi, u, v, r] as an odometry message carries it (psi through the
-    quaternion: dynamics.odometry_yaw)."""
-    x = np.array(state, dtype=float)
-    x[2] = odometry_yaw(float(x[2]))
-    return x
 
 
 class LoopMission:

@@ -21,7 +21,8 @@ from scipy.spatial import cKDTree
 
 from usv_core.campaign.spec import CampaignError
 from usv_core.maps.occupancy import OccupancyMap
-from usv_core.mission_manager import MissionConfig, MissionManager, PlanOutcome, Request, odometry_view
+from usv_core.dynamics import odometry_view
+from usv_core.mission_manager import MissionConfig, MissionManager, PlanOutcome, Request
 from usv_core.plant import PlantConfig
 from usv_core.scenario_plan import ScenarioPlanner, plan_request_of
 

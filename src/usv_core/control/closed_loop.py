@@ -31,7 +31,7 @@ from usv_core.control.controller import ControlOutput, TrackingController
 from usv_core.control.reference import PolylinePath
 from usv_core.fault_estimation import FaultEstimator
 from usv_core.fault_schedule import FaultInjector
-from usv_core.dynamics import odometry_yaw
+from usv_core.dynamics import odometry_view
 from usv_core.faults import FaultState, FaultTimeline
 from usv_core.plant import CollisionReport, PlantSimulator
 
@@ -88,7 +88,7 @@ def run_closed_loop(controller: TrackingController, plant: PlantSimulator, durat
             ref = mission.before_step(t_ns, x)
             if ref is not None:
                 controller.set_path(PolylinePath(ref.points, ref.max_speed))
-        out = controller.compute(t, _as_odometry(x))
+        out = controller.compute(t, odometry_view(x))
         if mission is not None:
             mission.after_step(t_ns, out.cross_track, out.goal_reached)
         if estimator is not None:
@@ -115,10 +115,3 @@ def run_closed_loop(controller: TrackingController, plant: PlantSimulator, durat
     return ClosedLoopLog(np.array(ts), np.array(xs), np.array(us), np.array(ds), outs, fault_time,
                          cols, announcements, estimates, plant.time, plant.state,
                          list(mission.references) if mission is not None else [])
-
-
-def _as_odometry(state: np.ndarray) -> np.ndarray:
-    """The state as the controller hears it on /usv/odom: the yaw through the odometry's quaternion."""
-    x = state.copy()
-    x[2] = odometry_yaw(float(x[2]))
-    return x
