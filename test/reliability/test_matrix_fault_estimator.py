@@ -189,7 +189,9 @@ def test_a_missing_command_stream_and_missing_odometry_are_reported_by_the_watch
         h.odometry(h.plant.time_ns, h.plant.state[3:])
         h.settle(0.1)
     h.wait_rejection(mark, "no /usv/thrust_cmd for", "while odometry comes", timeout=5.0)
-    assert any(not s.processed and "no decisions, estimate held" in s.reason for s in h.status[since:])
+    # the status is published before the log, but the two topics arrive in either order
+    assert h.spin_until(lambda: any(not s.processed and "no decisions, estimate held" in s.reason
+                                    for s in h.status[since:]))
     mark = h.mark()
     h.wait_rejection(mark, "no /usv/odom for", timeout=5.0)   # nothing at all now
     h.restart_chain()
