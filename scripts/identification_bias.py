@@ -52,7 +52,7 @@ def run_replicate(spec: ScenarioFile, design: dict, r: int, vessel) -> dict:
     if not config.uses_network:
         raise SystemExit(f"mode {design['mode']} has no network")
     controller = TrackingController(vessel, config)
-    path = config.reference.line()
+    path = config.reference.fixed_path()
     controller.set_path(path)
     plant_config = spec.config(PlantConfig, "plant_simulator")
     injector = spec.config(FaultInjectorConfig, "fault_injector").injector(vessel.thrusters)

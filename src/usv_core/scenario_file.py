@@ -133,8 +133,8 @@ def run_core(spec: ScenarioFile, mode: str | None = None, duration: float | None
     controller = TrackingController(vessel, config)
     mission, references = None, []
     planner = ScenarioPlanner(spec, vessel) if "map_loader" in spec.raw or "planner" in spec.raw else None
-    if config.reference.source == "line":
-        controller.set_path(config.reference.line())
+    if config.reference.source != "path":
+        controller.set_path(config.reference.fixed_path())
     elif path is not None:
         controller.set_path(path)
     elif "mission_manager" in spec.raw and planner is not None:

@@ -50,6 +50,24 @@ def test_horizon_advances_at_the_cruise_speed_and_reports_errors():
     assert ref.progress == pytest.approx(3.0) and not ref.goal_reached
 
 
+def test_horizon_advances_no_faster_than_the_paths_top_speed():
+    """A path planned for 0.5 m/s: the reference points advance at 0.5 m/s, as v_ref says."""
+    gen = ReferenceGenerator(PolylinePath([[0, 0], [100, 0]], max_speed=0.5), ReferenceConfig(cruise_speed=0.8))
+    ref = gen.horizon([3.0, 0.0, 0.0, 0.5, 0, 0], n_steps=20, dt=0.1)
+    np.testing.assert_allclose(ref.xy[:, 0], 3.0 + 0.05 * np.arange(1, 21))
+    np.testing.assert_allclose(ref.speed, 0.5)
+
+
+def test_waypoints_are_a_fixed_polyline():
+    cfg = ReferenceConfig(source="waypoints", waypoints=(0.0, 0.0, 80.0, 0.0, 80.0, 50.0)).validate()
+    path = cfg.fixed_path()
+    assert isinstance(path, PolylinePath) and path.length == pytest.approx(130.0)
+    np.testing.assert_allclose(path.point(np.array([100.0]))[0], [[80.0, 20.0]])
+    assert isinstance(ReferenceConfig(source="line").fixed_path(), StraightLine)
+    with pytest.raises(ReferencePathError, match="no fixed path"):
+        ReferenceConfig(source="path").fixed_path()
+
+
 def test_tangent_is_unwrapped_near_the_yaw():
     gen = ReferenceGenerator(StraightLine([0, 0], math.pi - 0.01))
     ref = gen.horizon([0.0, 0.0, -math.pi + 0.01, 0, 0, 0], 5, 0.1)
@@ -85,6 +103,11 @@ def test_wrap_angle_range():
     (lambda: ReferenceGenerator(StraightLine([0, 0], 0), ReferenceConfig(cruise_speed=0.0)), "cruise_speed"),
     (lambda: ReferenceGenerator(StraightLine([0, 0], 0), ReferenceConfig(stop_decel=0.0)), "stop_decel"),
     (lambda: ReferenceGenerator(StraightLine([0, 0], 0), ReferenceConfig(source="spline")), "source"),
+    (lambda: ReferenceConfig(source="waypoints").validate(), "at least 4 values, got 0"),
+    (lambda: ReferenceConfig(source="waypoints", waypoints=(0.0, 0.0, 1.0)).validate(), "even number"),
+    (lambda: ReferenceConfig(source="waypoints", waypoints=(0.0, 0.0, 0.0, 0.0)).validate(), "two distinct"),
+    (lambda: ReferenceConfig(source="waypoints", waypoints=(0.0, 0.0, 1.0, math.nan)).validate(),
+     "waypoints"),
 ])
 def test_invalid_references_are_refused(make, match):
     with pytest.raises(ReferencePathError, match=match):

@@ -237,7 +237,7 @@ def test_missing_odometry_in_lockstep_gives_an_error_status(harness):
     # ... the very answers of a controller that never paused: the watchdog changed no state (the
     # previous command of the MPC's rate term, the network's transition, the warm start)
     core = TrackingController(h.ctrl.core.vessel, h.ctrl.core.config)
-    core.set_path(h.ctrl.core.config.reference.line())
+    core.set_path(h.ctrl.core.config.reference.fixed_path())
     expected = [core.compute(t, ODOM_STATE).thrust for t in (0.1, 0.2)]
     assert [(c.left, c.right) for c in h.cmds] == [tuple(e) for e in expected]
 

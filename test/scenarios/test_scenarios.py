@@ -9,6 +9,7 @@ near t = 94 s, so every run has a pre-fault and a post-fault segment.
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -275,3 +276,28 @@ def test_the_core_loop_runs_the_graph_s3_with_estimated_faults_alike(s3_estimate
                           capture_output=True, text=True, timeout=240)
     assert proc.returncode == 0, proc.stderr
     assert (out / "estimate.png").stat().st_size > 10_000 and "detection delay (s)" in (out / "summary.md").read_text()
+
+
+@pytest.mark.slow
+def test_the_dog_leg_runs_on_fixed_waypoints_alike_in_the_graph_and_the_core_loop(module_env, tmp_path):
+    """S4's dog-leg (reference.source = waypoints), its turn moved to x = 15 m and the cap placed
+    at x = 10 m so a short run passes both: the graph's controller follows the waypoints as the
+    core loop's does, and the report measures the bag against the same polyline (the speed made
+    good after the fault included)."""
+    duration = 50.0
+    spec = ScenarioFile.load(REPO / "config" / "s4_dogleg.yaml").with_values({
+        "controller.reference.waypoints": [0.0, 0.0, 15.0, 0.0, 130.0, 96.4],
+        "fault_injector.schedule": ["right limiting 20 x>=10"]})
+    (tmp_path / "spec").mkdir()
+    params = spec.write(tmp_path / "spec" / "s4_dogleg.yaml")
+    run = tmp_path / "s4_dogleg-traditional"
+    proc = subprocess.run([str(SCRIPT), str(params), "traditional", "--duration", str(duration), "--out", str(run),
+                           "--no-metrics"], env=module_env, capture_output=True, text=True, timeout=280)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    graph = evaluate_run(load_run(run))
+    core = evaluate_run(core_run_data(run_core(spec, "traditional", duration), spec, "traditional"))
+    keys = ("fault_time_s", "rms_ct_after_m", "max_ct_after_m", "rms_yaw_after_rad", "speed_after_mps",
+            "path_length_m", "final_progress_m")
+    assert {k: graph[k] for k in keys} == pytest.approx({k: core[k] for k in keys}, abs=1e-6)
+    assert graph["path_length_m"] == pytest.approx(15.0 + math.hypot(115.0, 96.4))
+    assert graph["final_progress_m"] > 25.0 and 0.3 < graph["speed_after_mps"] < 0.9   # it turned and went on

@@ -7,7 +7,8 @@ parameters, nothing else.
 * `timing` = lockstep (default): each /usv/odom is answered by exactly one /usv/thrust_cmd stamped
   with that odometry's stamp (a republished odometry gets the same command again); realtime: a
   `control_rate` Hz timer on the node clock (sim time) uses the latest odometry.
-* Reference: `reference.source` = line (`reference.line_origin`, `reference.line_heading`) or path
+* Reference: `reference.source` = line (`reference.line_origin`, `reference.line_heading`), waypoints
+  (`reference.waypoints`) or path
   (/usv/reference_path, latched; read from its raw bytes, at most usv_core.limits.MAX_PATH_POSES
   poses - a longer one is refused before conversion: no reference, zero thrust; tracked no faster
   than its pose stamps' planned top speed). A path replacing the tracked one is a clean switch
@@ -120,7 +121,7 @@ class ControllerNode(Node):
             self.create_subscription(ReferenceSwitch, "/usv/reference_switch", self._guarded(self._on_switch),
                                      RELIABLE)
         else:
-            self.core.set_path(config.reference.line())
+            self.core.set_path(config.reference.fixed_path())
         # Sim time going back (a bag replayed in a loop, a restarted simulator) starts a new run.
         self._jump_handle = self.get_clock().create_jump_callback(
             JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1), on_clock_change=False),
@@ -130,8 +131,8 @@ class ControllerNode(Node):
         else:
             self.create_timer(s.odom_timeout, self._guarded(self._on_watchdog), clock=self._wall)
         r = config.reference
-        ref = (f"line through {list(r.line_origin)} heading {r.line_heading} rad"
-               if r.source == "line" else "/usv/reference_path")
+        ref = {"line": f"line through {list(r.line_origin)} heading {r.line_heading} rad",
+               "waypoints": f"waypoints {list(r.waypoints)}"}.get(r.source, "/usv/reference_path")
         self.get_logger().info(
             f"{self.mode} controller ({s.timing}): N = {config.mpc.horizon}, dt = {config.mpc.dt} s, "
             f"solver {config.mpc.solver}/{config.mpc.qpsol}, reference {ref}, cruise "

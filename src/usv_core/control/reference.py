@@ -1,7 +1,8 @@
 """Reference generation for path tracking: projection, look-ahead, speed profile, errors.
 
 A path is either a `StraightLine` (origin, heading; infinite ahead, for S3/S4) or a
-`PolylinePath` (the positions of a nav_msgs/Path, e.g. the planner's trajectory). Each control
+`PolylinePath` (the positions of a nav_msgs/Path, e.g. the planner's trajectory, or fixed
+waypoints, e.g. S4's dog-leg). Each control
 step `ReferenceGenerator.horizon(state, N, dt)`:
 
 1. projects the vessel position onto the path (arc length s_0, searched in a window ahead of the
@@ -156,17 +157,19 @@ class PolylinePath:
         return pts, self._seg_heading[i]
 
 
-SOURCES = ("path", "line")
+SOURCES = ("path", "line", "waypoints")
 
 
 @dataclasses.dataclass(frozen=True)
 class ReferenceConfig:
-    source: str = param("path", "Reference: a path (/usv/reference_path) or a straight line",
-                        choices=SOURCES)
+    source: str = param("path", "Reference: a path (/usv/reference_path), a straight line or fixed "
+                        "waypoints", choices=SOURCES)
     line_origin: tuple[float, ...] = param((0.0, 0.0), "Straight line: a point [x, y] (map)",
                                            unit="m", length=2)
     line_heading: float = param(0.0, "Straight line: direction (map, counter-clockwise from x)",
                                 unit="rad", lo=-4 * math.pi, hi=4 * math.pi)
+    waypoints: tuple[float, ...] = param((), "Waypoints: the polyline [x0, y0, x1, y1, ...] (map, at "
+                                         "least two points); the vessel stops at the last", unit="m")
     cruise_speed: float = param(0.8, "Reference speed on the path (SPEC §7 default)", unit="m/s",
                                 lo=0.01, hi=10.0)
     stop_decel: float = param(0.05, "Deceleration of the speed profile before a path end",
@@ -176,11 +179,20 @@ class ReferenceConfig:
 
     def validate(self) -> "ReferenceConfig":
         check_params(self, ReferencePathError)
+        if self.source == "waypoints":
+            self.fixed_path()
         return self
 
-    def line(self) -> "StraightLine":
-        """The straight line of source = line."""
-        return StraightLine(self.line_origin, self.line_heading)
+    def fixed_path(self) -> "StraightLine | PolylinePath":
+        """The path of source = line or waypoints (source = path: the one /usv/reference_path brings)."""
+        if self.source == "line":
+            return StraightLine(self.line_origin, self.line_heading)
+        if self.source != "waypoints":
+            raise ReferencePathError(f"reference.source = {self.source!r} has no fixed path")
+        if len(self.waypoints) < 4 or len(self.waypoints) % 2:
+            raise ReferencePathError("reference.waypoints must be [x0, y0, x1, y1, ...]: an even number "
+                                     f"of at least 4 values, got {len(self.waypoints)}")
+        return PolylinePath(np.reshape(self.waypoints, (-1, 2)))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -221,7 +233,8 @@ class ReferenceGenerator:
         self._s_hint = proj.s
         s = np.empty(n_steps)
         s_i = proj.s
-        cruise, length, decel = self.config.cruise_speed, self.path.length, self.config.stop_decel
+        cruise = min(self.config.cruise_speed, self.path.max_speed)
+        length, decel = self.path.length, self.config.stop_decel
         finite = math.isfinite(length)
         for i in range(n_steps):  # speed_profile(s_i) in plain floats (the same operations)
             v = min(cruise, math.sqrt(2.0 * decel * max(length - s_i, 0.0))) if finite else cruise

@@ -2,7 +2,8 @@
 
 * Tracking (usv_core.metrics: path_errors, metrics_from_errors = tracking_metrics): RMS and max cross-track error before the fault
   (the whole pre-fault segment, and "settled" from the scenario's settle_time) and after it, the
-  yaw deviation from the path after it, the final cross-track error.
+  yaw deviation from the path after it, the final cross-track error, the speed made good along
+  the path after it.
 * Collisions (/usv/collision, the plant's hull circle against /map): the number of contact events,
   the first contact (time, position), the minimum hull clearance over the run and after the fault.
 * Safety corridor: the planner keeps the hull `hull.radius + hull.safety_margin` from every
@@ -33,6 +34,16 @@ def _f(value) -> float | None:
         return None
     value = float(value)
     return value if math.isfinite(value) else None
+
+
+def _speed_after(t, progress, t_fault) -> float | None:
+    """The speed made good along the path from the fault to the end of the run (m/s)."""
+    if t_fault is None:
+        return None
+    i = int(np.searchsorted(t, t_fault - 1e-9))
+    if i >= len(t) - 1:
+        return None
+    return (progress[-1] - progress[i]) / (t[-1] - t[i])
 
 
 def evaluate_run(run: RunData, vessel=None) -> dict:
@@ -67,6 +78,7 @@ def evaluate_run(run: RunData, vessel=None) -> dict:
         "rms_yaw_after_rad": _f(whole.rms_yaw_after), "max_yaw_after_rad": _f(whole.max_yaw_after),
         "yaw_change_after_rad": _f(whole.yaw_deviation_after), "final_ct_m": _f(whole.final_ct),
         "path_length_m": _f(path.length), "final_progress_m": _f(progress[-1]),
+        "speed_after_mps": _f(_speed_after(t, progress, t_fault)),
     })
     # Safety corridor |e_ct| <= safety_margin (after the settle time: S3/S4 start off the line).
     corridor = float(vessel.hull.safety_margin)

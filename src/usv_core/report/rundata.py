@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from usv_core.control.reference import PolylinePath, StraightLine
+from usv_core.control.reference import PolylinePath, ReferenceConfig
 from usv_core.dynamics import odometry_yaw
 from usv_core.faults import FaultKind, FaultState, Thruster, ThrusterFault
 from usv_core.maps.occupancy import OccupancyMap
@@ -124,10 +124,12 @@ class RunData:
         return next((f for f in self.faults if f.state.faults), None)
 
     def reference_path(self):
-        """The tracked reference: the controller's straight line, else the recorded path."""
+        """The tracked reference: the controller's straight line or waypoints, else the recorded path."""
         ref = self.section("controller").get("reference") or {}
-        if ref.get("source", "path") == "line":
-            return StraightLine(ref.get("line_origin", [0.0, 0.0]), float(ref.get("line_heading", 0.0)))
+        if ref.get("source", "path") != "path":
+            return ReferenceConfig(source=ref["source"], line_origin=tuple(ref.get("line_origin", (0.0, 0.0))),
+                                   line_heading=float(ref.get("line_heading", 0.0)),
+                                   waypoints=tuple(ref.get("waypoints", ()))).fixed_path()
         if self.path_xy is None:
             raise ReportError(f"{self.run_dir}: the controller tracks /usv/reference_path but the bag has none")
         return PolylinePath(self.path_xy)
@@ -142,7 +144,7 @@ class RunData:
         """(cross-track (m), yaw deviation (rad), progress (m)) per odometry sample, computed once,
         each against the reference tracked at its time."""
         if self._errors is None:
-            if len(self.references) < 2 or self.section("controller").get("reference", {}).get("source") == "line":
+            if len(self.references) < 2 or self.section("controller").get("reference", {}).get("source") in ("line", "waypoints"):
                 self._errors = path_errors(self.odom[:, 1:3], self.odom[:, 3], self.reference_path())
             else:
                 t = self.odom[:, 0]
