@@ -144,7 +144,7 @@ def run_core(spec: ScenarioFile, mode: str | None = None, duration: float | None
         if not plan.ok:
             raise ConfigError(f"scenario {spec.name}: its plan_request failed: {plan.status}: {plan.message}")
         references = [MissionReference(0, plan.points, plan.times, "plan_request")]
-        controller.set_path(PolylinePath(plan.points, references[0].max_speed))
+        controller.set_path(PolylinePath.timed(plan.points, references[0].times))
         if duration == 0.0:
             margin = float(spec.section("scenario").get("duration_margin", 60.0))
             duration = round(plan.path_length / config.reference.cruise_speed + margin, 1)

@@ -68,6 +68,44 @@ def test_waypoints_are_a_fixed_polyline():
         ReferenceConfig(source="path").fixed_path()
 
 
+def test_time_tracking_follows_the_plans_clock_not_the_vessel():
+    """tracking = time: the reference of step i is where the plan is at t + i dt; a vessel that
+    has fallen behind the plan sees the reference ahead of it (lag > 0) at the plan's own speed."""
+    path = PolylinePath.timed([[0, 0], [10, 0], [30, 0]], [0.0, 20.0, 40.0])   # 0.5 then 1.0 m/s
+    assert path.max_speed == pytest.approx(1.0)
+    gen = ReferenceGenerator(path, ReferenceConfig(tracking="time", cruise_speed=0.8))
+    first = gen.horizon([0.0, 0.0, 0.0, 0.5, 0, 0], n_steps=10, dt=0.1, t=100.0)   # the clock starts
+    np.testing.assert_allclose(first.xy[:, 0], 0.05 * np.arange(1, 11))
+    np.testing.assert_allclose(first.speed, 0.5)
+    assert first.lag == pytest.approx(0.0)
+    late = gen.horizon([5.0, 1.0, 0.0, 0.5, 0, 0], n_steps=10, dt=0.1, t=125.0)     # plan at 15 m
+    np.testing.assert_allclose(late.xy[:, 0], 15.0 + 0.1 * np.arange(1, 11))
+    np.testing.assert_allclose(late.speed, 1.0)
+    assert late.lag == pytest.approx(10.0) and late.progress == pytest.approx(5.0)
+    assert late.cross_track == pytest.approx(1.0)
+    end = gen.horizon([29.0, 0.0, 0.0, 0.5, 0, 0], n_steps=10, dt=0.1, t=200.0)     # the plan has ended
+    np.testing.assert_allclose(end.xy[:, 0], 30.0)
+    np.testing.assert_allclose(end.speed, 0.0)
+
+
+def test_time_tracking_of_a_path_without_times_runs_at_the_cruise_speed():
+    gen = ReferenceGenerator(StraightLine([0, 0], 0.0), ReferenceConfig(tracking="time", cruise_speed=0.8))
+    gen.horizon([3.0, 0.0, 0.0, 0.5, 0, 0], 5, 0.1, t=10.0)
+    ref = gen.horizon([4.0, 0.0, 0.0, 0.5, 0, 0], 5, 0.1, t=20.0)                  # plan at 3 + 8 m
+    np.testing.assert_allclose(ref.xy[:, 0], 11.0 + 0.08 * np.arange(1, 6))
+    assert ref.lag == pytest.approx(7.0)
+    with pytest.raises(ReferencePathError, match="sim time"):
+        ReferenceGenerator(StraightLine([0, 0], 0.0), ReferenceConfig(tracking="time")).horizon(
+            [0.0, 0.0, 0.0, 0, 0, 0], 5, 0.1)
+
+
+def test_a_plan_without_increasing_times_has_no_timing():
+    path = PolylinePath.timed([[0, 0], [10, 0]], [0.0, 0.0])
+    assert path.times is None and path.max_speed == math.inf
+    with pytest.raises(ReferencePathError, match="increasing"):
+        PolylinePath([[0, 0], [10, 0]], times=[1.0, 1.0])
+
+
 def test_tangent_is_unwrapped_near_the_yaw():
     gen = ReferenceGenerator(StraightLine([0, 0], math.pi - 0.01))
     ref = gen.horizon([0.0, 0.0, -math.pi + 0.01, 0, 0, 0], 5, 0.1)

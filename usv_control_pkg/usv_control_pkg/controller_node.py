@@ -46,7 +46,7 @@ from usv_common.params import declare_config, refuse_run_time_changes, vessel_co
 from usv_common.path_cdr import PathArrays, PathMessageError, path_points
 from usv_common.qos import LATCHED, RELIABLE
 from usv_core.control.controller import ControllerConfig, ControlOutput, TrackingController
-from usv_core.control.reference import PolylinePath, planned_top_speed
+from usv_core.control.reference import PolylinePath
 from usv_core.control.reference_switch import ReferenceSwitches
 from usv_core.errors import UsvError
 from usv_core.limits import MAX_PATH_POSES
@@ -262,7 +262,7 @@ class ControllerNode(Node):
             return None
         points = arrays.points
         try:
-            return PolylinePath(points, planned_top_speed(points, arrays.stamps_ns * 1e-9))
+            return PolylinePath.timed(points, arrays.stamps_ns * 1e-9)
         except UsvError as exc:
             self.get_logger().error(f"/usv/reference_path refused: {exc}; no reference, zero thrust")
             return None

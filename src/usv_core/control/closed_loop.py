@@ -87,7 +87,7 @@ def run_closed_loop(controller: TrackingController, plant: PlantSimulator, durat
         if mission is not None:
             ref = mission.before_step(t_ns, x)
             if ref is not None:
-                controller.set_path(PolylinePath(ref.points, ref.max_speed))
+                controller.set_path(PolylinePath.timed(ref.points, ref.times))
         out = controller.compute(t, odometry_view(x))
         if mission is not None:
             mission.after_step(t_ns, out.cross_track, out.goal_reached)

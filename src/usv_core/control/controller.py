@@ -202,7 +202,7 @@ class TrackingController:
         self._train_on_transition(t, state)
 
         n, dt = self.config.mpc.horizon, self.config.mpc.dt
-        ref = self._reference.horizon(state, n, dt)
+        ref = self._reference.horizon(state, n, dt, t)
         errors = dict(cross_track=ref.cross_track, heading_error=ref.heading_error,
                       progress=ref.progress, goal_reached=ref.goal_reached)
         u_prev = self._last_mpc if self._last_mpc is not None else np.zeros(2)

@@ -53,6 +53,7 @@ class StraightLine:
 
     length = math.inf
     max_speed = math.inf
+    times = None
 
     def __init__(self, origin, heading: float):
         origin = np.asarray(origin, dtype=float).reshape(-1)
@@ -87,9 +88,20 @@ class StraightLine:
 
 class PolylinePath:
     """A path through the points (n, 2) (m), linear between them; s = arc length from the first.
-    `max_speed` (m/s): the top speed it was planned for (inf: none given)."""
+    `max_speed` (m/s): the top speed it was planned for (inf: none given). `times` (n,) s: when
+    the plan reaches each point, from its start (increasing; None: a path without timing)."""
 
-    def __init__(self, points, max_speed: float = math.inf):
+    times = None
+
+    @classmethod
+    def timed(cls, points, times) -> "PolylinePath":
+        """The path a plan gives: its points with their planned times (pose stamps), tracked no
+        faster than its top speed; a plan whose times do not increase has no timing."""
+        t = np.asarray(times, dtype=float).reshape(-1)
+        top = planned_top_speed(points, t)
+        return cls(points, top, t if math.isfinite(top) else None)
+
+    def __init__(self, points, max_speed: float = math.inf, times=None):
         pts = np.asarray(points, dtype=float)
         if pts.ndim != 2 or pts.shape[1] != 2:
             raise ReferencePathError(f"path points must be an (n, 2) array, got shape {pts.shape}")
@@ -104,6 +116,11 @@ class PolylinePath:
         # Drop repeated points (zero-length segments have no direction).
         keep = np.ones(len(pts), bool)
         keep[1:] = np.hypot(*np.diff(pts, axis=0).T) > 1e-9
+        if times is not None:
+            times = np.asarray(times, dtype=float).reshape(-1)
+            if times.shape != (len(pts),) or not np.all(np.isfinite(times)) or np.any(np.diff(times) <= 0.0):
+                raise ReferencePathError(f"path times must be {len(pts)} finite, increasing seconds")
+            self.times = times[keep]
         pts = pts[keep]
         if len(pts) < 2:
             raise ReferencePathError("a path needs at least two distinct points")
@@ -117,6 +134,11 @@ class PolylinePath:
         self._seg_heading = np.arctan2(seg[:, 1], seg[:, 0])
         self._s = np.concatenate([[0.0], np.cumsum(self._seg_len)])
         self.length = float(self._s[-1])
+
+    @property
+    def arc_lengths(self) -> np.ndarray:
+        """s (m) at each point."""
+        return self._s
 
     def project(self, xy, s_hint: float | None = None, window_back: float = 5.0,
                 window_ahead: float = 50.0) -> Projection:
@@ -158,6 +180,7 @@ class PolylinePath:
 
 
 SOURCES = ("path", "line", "waypoints")
+TRACKINGS = ("path", "time")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -170,6 +193,11 @@ class ReferenceConfig:
                                 unit="rad", lo=-4 * math.pi, hi=4 * math.pi)
     waypoints: tuple[float, ...] = param((), "Waypoints: the polyline [x0, y0, x1, y1, ...] (map, at "
                                          "least two points); the vessel stops at the last", unit="m")
+    tracking: str = param("path", "path: path following (the reference advances from the vessel's "
+                          "projection at the speed profile); time: trajectory tracking (the reference "
+                          "of step i is where the plan is at t + i dt by its pose stamps, eq. 22's "
+                          "x_ref(t); a path without stamps is timed at the cruise speed), the clock "
+                          "starting when the path is first tracked", choices=TRACKINGS)
     cruise_speed: float = param(0.8, "Reference speed on the path (SPEC §7 default)", unit="m/s",
                                 lo=0.01, hi=10.0)
     stop_decel: float = param(0.05, "Deceleration of the speed profile before a path end",
@@ -206,6 +234,7 @@ class ReferenceHorizon:
     cross_track: float      # m, signed, positive = left of the path
     heading_error: float    # rad, yaw minus path tangent at s_0, wrapped to [-pi, pi)
     goal_reached: bool
+    lag: float = 0.0        # m, tracking = time: where the plan is now minus s_0 (> 0: behind it)
 
 
 class ReferenceGenerator:
@@ -216,6 +245,19 @@ class ReferenceGenerator:
         self.config = config.validate()
         self._s_hint: float | None = None
         self._goal_reached = False
+        self._clock: tuple[float, float] | None = None   # tracking = time: (t, s_0) of the first step
+
+    def plan_progress(self, t):
+        """tracking = time: the arc length (m) where the plan is at sim time(s) t (s): by its
+        times when it has them, else at the cruise speed (no faster than the path's top speed)
+        from the first step's projection; the clock starts at the first step."""
+        t0, s0 = self._clock
+        tau = np.asarray(t, float) - t0
+        times = self.path.times
+        if times is not None:
+            return np.interp(tau + times[0], times, self.path.arc_lengths)
+        v = min(self.config.cruise_speed, self.path.max_speed)
+        return np.minimum(s0 + v * np.maximum(tau, 0.0), self.path.length)
 
     def speed_profile(self, s):
         """v_ref(s) (m/s): cruise speed, braking to a stop at the end of a finite path."""
@@ -226,11 +268,14 @@ class ReferenceGenerator:
             v = np.minimum(v, np.sqrt(2.0 * self.config.stop_decel * remaining))
         return v
 
-    def horizon(self, state, n_steps: int, dt: float) -> ReferenceHorizon:
-        """Reference points for steps 1..n_steps of dt seconds from the vessel state [X, Y, psi, ...]."""
+    def horizon(self, state, n_steps: int, dt: float, t: float | None = None) -> ReferenceHorizon:
+        """Reference points for steps 1..n_steps of dt seconds from the vessel state [X, Y, psi, ...]
+        at sim time t (s; needed by tracking = time)."""
         x, y, psi = float(state[0]), float(state[1]), float(state[2])
         proj = self.path.project((x, y), self._s_hint)
         self._s_hint = proj.s
+        if self.config.tracking == "time":
+            return self._timed_horizon(proj, psi, (x, y), n_steps, dt, t)
         s = np.empty(n_steps)
         s_i = proj.s
         cruise = min(self.config.cruise_speed, self.path.max_speed)
@@ -240,18 +285,33 @@ class ReferenceGenerator:
             v = min(cruise, math.sqrt(2.0 * decel * max(length - s_i, 0.0))) if finite else cruise
             s_i = s_i + v * dt
             s[i] = s_i
+        return self._reference(proj, psi, (x, y), s, self.speed_profile(s))
+
+    def _timed_horizon(self, proj: Projection, psi: float, xy, n_steps: int, dt: float,
+                       t: float | None) -> ReferenceHorizon:
+        """tracking = time: the plan's positions at t + i dt; v_ref,i the plan's own speed."""
+        if t is None or not math.isfinite(t):
+            raise ReferencePathError(f"reference.tracking = time needs the step's sim time, got {t}")
+        if self._clock is None:
+            self._clock = (float(t), proj.s)
+        s_all = self.plan_progress(t + dt * np.arange(n_steps + 1))
+        s = s_all[1:]
+        return self._reference(proj, psi, xy, s, np.diff(s_all) / dt, lag=float(s_all[0]) - proj.s)
+
+    def _reference(self, proj: Projection, psi: float, xy, s, speed, lag: float = 0.0) -> ReferenceHorizon:
+        """The horizon at arc lengths s with speeds `speed`; the goal check; the errors."""
         pts, tangent = self.path.point(s)
         if math.isfinite(self.path.length):
             end = self.path.point(np.array([self.path.length]))[0][0]
-            if (np.hypot(x - end[0], y - end[1]) <= self.config.goal_radius
+            if (np.hypot(xy[0] - end[0], xy[1] - end[1]) <= self.config.goal_radius
                     and proj.s >= self.path.length - self.config.goal_radius):
                 self._goal_reached = True
         # Unwrap the tangent near the current yaw so the MPC's heading error is continuous.
         tangent = psi + wrap_angle(np.asarray(tangent, float) - psi)
         return ReferenceHorizon(
-            xy=pts, tangent=tangent, speed=self.speed_profile(s), progress=proj.s,
+            xy=pts, tangent=tangent, speed=speed, progress=proj.s,
             cross_track=proj.cross_track, heading_error=float(wrap_angle(psi - proj.tangent)),
-            goal_reached=self._goal_reached)
+            goal_reached=self._goal_reached, lag=lag)
 
 
 def planned_top_speed(points, times) -> float:
