@@ -279,14 +279,17 @@ def test_the_core_loop_runs_the_graph_s3_with_estimated_faults_alike(s3_estimate
 
 
 @pytest.mark.slow
-def test_the_dog_leg_runs_on_fixed_waypoints_alike_in_the_graph_and_the_core_loop(module_env, tmp_path):
+@pytest.mark.parametrize("tracking", ["path", "time"])
+def test_the_dog_leg_runs_on_fixed_waypoints_alike_in_the_graph_and_the_core_loop(module_env, tmp_path, tracking):
     """S4's dog-leg (reference.source = waypoints), its turn moved to x = 15 m and the cap placed
     at x = 10 m so a short run passes both: the graph's controller follows the waypoints as the
-    core loop's does, and the report measures the bag against the same polyline (the speed made
-    good after the fault included)."""
+    core loop's does (path following, and trajectory tracking on the clock of the node's sim
+    time), and the report measures the bag against the same polyline (the speed made good after
+    the fault included)."""
     duration = 50.0
     spec = ScenarioFile.load(REPO / "config" / "s4_dogleg.yaml").with_values({
         "controller.reference.waypoints": [0.0, 0.0, 15.0, 0.0, 130.0, 96.4],
+        "controller.reference.tracking": tracking,
         "fault_injector.schedule": ["right limiting 20 x>=10"]})
     (tmp_path / "spec").mkdir()
     params = spec.write(tmp_path / "spec" / "s4_dogleg.yaml")
