@@ -18,9 +18,9 @@
 #   --live        also start foxglove_bridge (ws://127.0.0.1:8765; --live-port P: another port)
 #                 and print the URL to open in Foxglove with config/foxglove/usv.json
 #   --fault-source  announced (default): the controller is told the injector's /usv/fault;
-#                 estimated: the fault_estimator runs too and the controller takes its
-#                 /usv/fault_estimate instead (-r /usv/fault:=/usv/fault_estimate); the plant
-#                 always applies the true /usv/fault
+#                 estimated: the fault_estimator runs too and the controller (and the
+#                 mission_manager) take its /usv/fault_estimate instead
+#                 (-r /usv/fault:=/usv/fault_estimate); the plant always applies the true /usv/fault
 #
 # Processes, each started with `ros2 run` and torn down on exit, Ctrl-C or any failure:
 #   recorder (bag in DIR/bag); map_loader and planner when the file has sections for them, then
@@ -161,7 +161,9 @@ if has_node planner; then
 fi
 if [ "$MISSION" = 1 ]; then
   graph_wait_log planner "/map: " 120           # the planner has converted the chart
-  start mission_manager usv_planner_pkg mission_manager
+  # its fault input as the controller's: the injector's /usv/fault, or the estimator's
+  if [ "$FAULT_SOURCE" = estimated ]; then start mission_manager usv_planner_pkg mission_manager -r /usv/fault:=/usv/fault_estimate
+  else start mission_manager usv_planner_pkg mission_manager; fi
   graph_wait_log mission_manager "goal \\(" 60
 elif [ "$PLANNING" = 1 ]; then
   graph_wait_log planner "/map: " 120           # the planner has converted the chart

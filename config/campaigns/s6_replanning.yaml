@@ -1,9 +1,11 @@
 # S6 replanning comparison, pre-registered (docs/replanning.md): the same fault, onset and
-# disturbance phase run with the mission manager's replanning off and on (paired per replicate).
+# disturbance phase run with the mission manager's replanning off and on (paired per replicate),
+# with the fault announced by the injector and, in a second cell, estimated by the fault
+# estimator (the mission manager and the controller then hear /usv/fault_estimate).
 # Primary outcome: a run is unsafe if it has a collision or leaves the safety corridor; the
 # proportion of unsafe runs per arm with Wilson 95 % intervals and the paired discordant counts.
 campaign:
-  description: "S6 berth approach: left thruster at 0.25 before the tightest turn, replanning off vs on"
+  description: "S6 berth approach: left thruster at 0.25 before the tightest turn, replanning off vs on, fault announced or estimated"
   base: s6
   execution: core
   duration: 400.0
@@ -15,6 +17,7 @@ campaign:
   factors:
     mission_manager.replan: [false, true]
     controller: [traditional]
+    fault_source: [announced, estimated]
     fault: ["proportional 0.25"]
     side: [left]
     onset: {rule: tightest_turn, lead: {uniform: [20.0, 60.0]}}

@@ -56,8 +56,9 @@ def run_closed_loop(controller: TrackingController, plant: PlantSimulator, durat
                     control_period: float = 0.1, injector: FaultInjector | None = None,
                     stop: Callable[[float, np.ndarray], bool] | None = None, mission=None,
                     estimator: FaultEstimator | None = None) -> ClosedLoopLog:
-    """Run `duration` s of sim time with the faults of `injector`, told to the controller or (with
-    `estimator`) estimated, and the references of `mission`; `stop(t, state)` may end it early."""
+    """Run `duration` s of sim time with the faults of `injector`, told to the controller and the
+    mission or (with `estimator`) estimated, and the references of `mission`; `stop(t, state)` may
+    end it early."""
     steps = int(round(duration / control_period))
     timeline = FaultTimeline()
     announcements = [(0, FaultState())]   # the injector's start-up status: healthy
@@ -69,6 +70,8 @@ def run_closed_loop(controller: TrackingController, plant: PlantSimulator, durat
             if s.announcement is not None:
                 estimates.append(s.announcement)
                 believed.announce(*s.announcement)
+                if mission is not None:           # the mission manager hears what the controller does
+                    mission.on_faults(*s.announcement)
 
     if estimator is not None:
         estimator_heard(estimator.on_odometry(plant.time_ns, plant.state[3:]))
@@ -102,7 +105,7 @@ def run_closed_loop(controller: TrackingController, plant: PlantSimulator, durat
             if injector.state != before:
                 announcements.append(injector.announcement(t_ns))
                 timeline.announce(*announcements[-1])
-                if mission is not None:
+                if mission is not None and estimator is None:
                     mission.on_faults(*announcements[-1])
         ts.append(t)
         xs.append(x)
