@@ -101,6 +101,22 @@ else
 fi
 [[ $LIVE_PORT =~ ^[0-9]+$ ]] && [ "$LIVE_PORT" -le 65535 ] || {
   echo "run_scenario.sh: --live-port must be a TCP port number (0-65535), got '$LIVE_PORT'" >&2; exit 2; }
+# The scenario's `vessel` section (overrides of the vessel config, e.g. hull.safety_margin): the
+# nodes that read the vessel get the packaged config with them, written into the run directory.
+VESSEL_YAML=""
+if has_node vessel; then
+  VESSEL_YAML=$(python - "$CONFIG" <<'EOF'
+import sys, yaml
+from usv_core.errors import ConfigError
+from usv_core.scenario_file import ScenarioFile
+from usv_core.vessel import vessel_with_overrides
+try:
+    print(yaml.safe_dump(vessel_with_overrides(ScenarioFile.load(sys.argv[1]).section("vessel"))[0], sort_keys=False))
+except ConfigError as exc:
+    sys.exit(f"run_scenario.sh: {exc}")
+EOF
+) || exit 2
+fi
 DURATION=${DURATION:-$DEFAULT_DURATION}
 # as a float (ROS refuses an integer for a double parameter); 0 = from the plan (planning scenarios)
 DURATION=$(python -c "import sys; d = float(sys.argv[1]); assert d > 0 or (d == 0 and sys.argv[2] == '1' and sys.argv[3] == '0'); print(d)" \
@@ -115,15 +131,22 @@ GRAPH_PROG=run_scenario.sh
 source "$ROOT/scripts/lib/graph.sh"
 graph_setup "$RUN"
 cp "$CONFIG" "$RUN/params.yaml"
+VESSEL_ARGS=()
+if [ -n "$VESSEL_YAML" ]; then
+  printf '%s\n' "$VESSEL_YAML" >"$RUN/vessel.yaml"
+  VESSEL_ARGS=(-p "vessel_config:=$RUN/vessel.yaml")
+fi
 # One time base: with a plant, every other node takes the plant's /clock.
 SIM_TIME=()
 [ "$TRACKING" = 1 ] && SIM_TIME=(-p use_sim_time:=true)
 start() {  # start <name> <package> <executable> [ros args...]: ros2 run with the scenario's parameters
   local name=$1 pkg=$2 exe=$3
   shift 3
-  local clock=("${SIM_TIME[@]}")
+  local clock=("${SIM_TIME[@]}") vessel=()
   [ "$exe" = plant_simulator ] && clock=()  # the clock source
-  graph_start "$name" "$pkg" "$exe" --ros-args --params-file "$RUN/params.yaml" "${clock[@]}" "$@"
+  case $exe in controller|fault_estimator|fault_injector|map_loader|mission_manager|planner|plant_simulator)
+    vessel=("${VESSEL_ARGS[@]}");; esac
+  graph_start "$name" "$pkg" "$exe" --ros-args --params-file "$RUN/params.yaml" "${clock[@]}" "${vessel[@]}" "$@"
 }
 
 GIT=$(git -C "$ROOT" rev-parse --short HEAD 2>/dev/null || echo unknown)

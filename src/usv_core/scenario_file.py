@@ -29,7 +29,7 @@ from usv_core.mission_manager import LoopMission, MissionConfig, MissionManager,
 from usv_core.params import load_config, param_fields
 from usv_core.plant import PlantConfig
 from usv_core.scenario_plan import ScenarioPlanner, plan_request_of
-from usv_core.vessel import VesselConfig, load_vessel_config
+from usv_core.vessel import VesselConfig, vessel_with_overrides
 
 
 def flatten(values: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -100,6 +100,11 @@ class ScenarioFile:
         except ValueError as exc:  # a config's own error class (MPCError, RBFError...)
             raise ConfigError(f"scenario {self.name}, section {node}: {exc}") from None
 
+    def vessel(self) -> VesselConfig:
+        """The vessel of the scenario: the packaged config with the file's `vessel` section
+        (overrides such as `hull.safety_margin`; run_scenario.sh gives the nodes the same file)."""
+        return vessel_with_overrides(self.section("vessel"))[1]
+
     @property
     def duration(self) -> float:
         """The scenario's duration (s of sim time; 0 = from the plan)."""
@@ -125,7 +130,7 @@ def run_core(spec: ScenarioFile, mode: str | None = None, duration: float | None
     with the file's `fault_estimator` section)."""
     if fault_source not in FAULT_SOURCES:
         raise ConfigError(f"fault_source must be one of {list(FAULT_SOURCES)}, got {fault_source!r}")
-    vessel = vessel or load_vessel_config()
+    vessel = vessel or spec.vessel()
     config = spec.config(ControllerConfig, "controller", **({"mode": mode} if mode else {}))
     plant_config = spec.config(PlantConfig, "plant_simulator")
     faults = spec.config(FaultInjectorConfig, "fault_injector")

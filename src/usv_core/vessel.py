@@ -137,13 +137,37 @@ def vessel_config_from_dict(raw: Mapping[str, Any]) -> VesselConfig:
     ).validate()
 
 
-def load_vessel_config(path: str | Path | None = None) -> VesselConfig:
-    """Load the vessel YAML (the packaged default when `path` is None or empty)."""
+def _read(path: str | Path | None) -> dict:
     path = Path(path) if path else DEFAULT_VESSEL_CONFIG
     try:
-        raw = yaml.safe_load(path.read_text())
+        return yaml.safe_load(path.read_text())
     except FileNotFoundError:
         raise ConfigError(f"vessel config: file not found: {path}") from None
     except (OSError, yaml.YAMLError) as exc:
         raise ConfigError(f"vessel config: cannot read {path}: {exc}") from None
-    return vessel_config_from_dict(raw)
+
+
+def load_vessel_config(path: str | Path | None = None) -> VesselConfig:
+    """Load the vessel YAML (the packaged default when `path` is None or empty)."""
+    return vessel_config_from_dict(_read(path))
+
+
+def vessel_with_overrides(overrides: Mapping[str, Any]) -> tuple[dict, VesselConfig]:
+    """The packaged vessel YAML with `overrides` ({'hull.safety_margin': 1.0, ...} or
+    {'hull': {'safety_margin': 1.0}}: a scenario's `vessel` section) set: (the mapping, to write
+    as a file for the nodes, and its validated config). A key the vessel file does not have is a
+    ConfigError naming it."""
+    raw = _read(None)
+    flat = {}
+    for name, value in overrides.items():
+        if isinstance(value, Mapping):
+            flat.update({f"{name}.{k}": v for k, v in value.items()})
+        else:
+            flat[name] = value
+    for name, value in flat.items():
+        section, _, key = str(name).partition(".")
+        if not isinstance(raw.get(section), Mapping) or key not in raw[section]:
+            raise ConfigError(f"vessel.{name}: the vessel config has no such key (sections: "
+                              f"{', '.join(k for k, v in raw.items() if isinstance(v, Mapping))})")
+        raw[section][key] = value
+    return raw, vessel_config_from_dict(raw)

@@ -58,6 +58,8 @@ def spec_with(**changes):
     ({"factors.onset": {"variable": "t", "uniform": [5, 1]}}, "factors.onset.uniform"),
     ({"factors.onset": None}, "factors.onset"),
     ({"factors.disturbance_phase": {"normal": [0, 1]}}, "factors.disturbance_phase"),
+    ({"factors.vessel.hull.safety_margin": [1.0, -0.5]}, "factors.vessel.hull.safety_margin[1]: hull.safety_margin must be >= 0"),
+    ({"factors.vessel.hull.keel": [1.0]}, "factors.vessel.hull.keel[0]: vessel.hull.keel: the vessel config has no"),
     ({"execution": "cloud"}, "execution"),
     ({"master_seed": None}, "master_seed"),
     ({"duration": -1.0}, "duration"),
@@ -302,3 +304,17 @@ def test_an_interim_report_of_the_first_k_replicates_has_balanced_cells(tmp_path
     refused = subprocess.run([sys.executable, str(REPO / "scripts" / "campaign_report.py"), str(tmp_path),
                               "--first", "0"], capture_output=True, text=True, timeout=300)
     assert refused.returncode == 2 and "--first must be >= 1" in refused.stderr
+
+
+def test_a_vessel_factor_reaches_the_core_run_and_its_metrics():
+    """vessel.hull.safety_margin: the run's scenario gets a vessel section; the core loop and the
+    metrics use that vessel (the corridor is the margin)."""
+    from usv_core.campaign.execute import scenario_of
+    spec = spec_with(**{"factors.vessel.hull.safety_margin": [0.5, 1.5]})
+    runs = spec.expand()
+    margins = {r.values["vessel.hull.safety_margin"] for r in runs}
+    assert margins == {0.5, 1.5}
+    run = next(r for r in runs if r.values["vessel.hull.safety_margin"] == 0.5)
+    scenario = scenario_of(spec, run)
+    assert scenario.vessel().hull.safety_margin == 0.5
+    assert scenario.section("vessel") == {"hull.safety_margin": 0.5}

@@ -53,3 +53,19 @@ def test_missing_key_and_section(raw):
 def test_missing_file(tmp_path):
     with pytest.raises(ConfigError, match="file not found"):
         load_vessel_config(tmp_path / "nope.yaml")
+
+
+def test_a_scenarios_vessel_section_overrides_the_packaged_vessel():
+    from usv_core.vessel import vessel_with_overrides
+    base = load_vessel_config()
+    raw, vessel = vessel_with_overrides({"hull.safety_margin": 0.5})
+    assert vessel.hull.safety_margin == 0.5 and raw["hull"]["safety_margin"] == 0.5
+    assert vessel.hull.radius == base.hull.radius and vessel.thrusters == base.thrusters
+    assert vessel_with_overrides({"hull": {"safety_margin": 1.0}})[1].hull.safety_margin == 1.0
+    assert vessel_with_overrides({})[1] == base
+    with pytest.raises(ConfigError, match=r"vessel\.hull\.margin: the vessel config has no such key"):
+        vessel_with_overrides({"hull.margin": 1.0})
+    with pytest.raises(ConfigError, match=r"vessel\.keel\.depth"):
+        vessel_with_overrides({"keel.depth": 1.0})
+    with pytest.raises(ConfigError, match="safety_margin must be >= 0"):
+        vessel_with_overrides({"hull.safety_margin": -1.0})

@@ -285,12 +285,14 @@ def test_the_dog_leg_runs_on_fixed_waypoints_alike_in_the_graph_and_the_core_loo
     at x = 10 m so a short run passes both: the graph's controller follows the waypoints as the
     core loop's does (path following, and trajectory tracking on the clock of the node's sim
     time), and the report measures the bag against the same polyline (the speed made good after
-    the fault included)."""
+    the fault included). The file's vessel section (a 60 N healthy thrust maximum, which the
+    turn reaches, and a 0.5 m safety margin) reaches every node and the report alike."""
     duration = 50.0
     spec = ScenarioFile.load(REPO / "config" / "s4_dogleg.yaml").with_values({
         "controller.reference.waypoints": [0.0, 0.0, 15.0, 0.0, 130.0, 96.4],
         "controller.reference.tracking": tracking,
-        "fault_injector.schedule": ["right limiting 20 x>=10"]})
+        "fault_injector.schedule": ["right limiting 20 x>=10"],
+        "vessel.thrusters.max_thrust": 60.0, "vessel.hull.safety_margin": 0.5})
     (tmp_path / "spec").mkdir()
     params = spec.write(tmp_path / "spec" / "s4_dogleg.yaml")
     run = tmp_path / "s4_dogleg-traditional"
@@ -304,3 +306,7 @@ def test_the_dog_leg_runs_on_fixed_waypoints_alike_in_the_graph_and_the_core_loo
     assert {k: graph[k] for k in keys} == pytest.approx({k: core[k] for k in keys}, abs=1e-6)
     assert graph["path_length_m"] == pytest.approx(15.0 + math.hypot(115.0, 96.4))
     assert graph["final_progress_m"] > 25.0 and 0.3 < graph["speed_after_mps"] < 0.9   # it turned and went on
+    assert graph["corridor_half_width_m"] == core["corridor_half_width_m"] == 0.5
+    with BagReader(run / "bag") as bag:
+        left = [m.left for _, _, m in bag.decoded(["/usv/thrust_cmd"])]
+    assert max(left) == pytest.approx(60.0)          # the healthy maximum of the vessel section binds

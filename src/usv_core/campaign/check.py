@@ -15,7 +15,6 @@ from usv_core.recording.reader import BagReader
 from usv_core.report.evaluation import evaluate_run
 from usv_core.report.rundata import core_run_data
 from usv_core.scenario_file import run_core
-from usv_core.vessel import load_vessel_config
 
 COMMAND_TOLERANCE = 1e-9   # N
 METRIC_TOLERANCE = 1e-9    # relative (absolute below 1)
@@ -71,8 +70,8 @@ def _same(a, b) -> bool:
 
 
 def check_run(spec: CampaignSpec, run: RunSpec, root: Path, work_dir: Path) -> CheckedRun:
-    vessel = load_vessel_config()
     scenario = scenario_of(spec, run)
+    vessel = scenario.vessel()
     source = fault_source_of(run)
     log = run_core(scenario, duration=spec.duration, vessel=vessel, fault_source=source)
     mode = scenario.section("controller").get("mode", "")

@@ -22,7 +22,6 @@ from usv_core.campaign.spec import SIDE_RULES, CampaignError, CampaignSpec, RunS
 from usv_core.report.evaluation import evaluate_run
 from usv_core.report.rundata import core_run_data, load_run
 from usv_core.scenario_file import ScenarioFile, run_core
-from usv_core.vessel import load_vessel_config
 
 #: Metrics that measure the computer rather than the vessel (they differ between two runs of one spec).
 WALL_CLOCK_METRICS = ("run", "solve_time_mean_ms", "solve_time_p50_ms", "solve_time_p95_ms",
@@ -74,7 +73,8 @@ def scenario_of(spec: CampaignSpec, run: RunSpec) -> ScenarioFile:
     v = run.values
     if "fault" in v and str(v["fault"]).strip() != "none" and isinstance(v.get("onset"), str):
         unplaced = {k: val for k, val in run_values(run, (0.0, "left")).items() if k != "fault_injector.schedule"}
-        plan, chart = base_plan(base.with_values(unplaced), load_vessel_config())
+        unplaced = base.with_values(unplaced)
+        plan, chart = base_plan(unplaced, unplaced.vessel())
         distance, pose = onset_distance(v["onset"], float(v["onset_lead"]), plan, chart)
         side = obstacle_side(plan, chart, pose) if v["side"] in SIDE_RULES else v["side"]
         return base.with_values(run_values(run, (distance, side)))
@@ -84,7 +84,7 @@ def scenario_of(spec: CampaignSpec, run: RunSpec) -> ScenarioFile:
 def execute_core(spec: CampaignSpec, run: RunSpec) -> dict[str, Any]:
     """Run in the core loop; the metrics of evaluate_run."""
     scenario = scenario_of(spec, run)
-    vessel = load_vessel_config()
+    vessel = scenario.vessel()
     source = fault_source_of(run)
     log = run_core(scenario, duration=spec.duration, vessel=vessel, fault_source=source)
     mode = scenario.section("controller").get("mode", "")

@@ -19,6 +19,7 @@ runs of a paired design.
         onset: {variable: x, uniform: [50.0, 120.0]}    # the fault's trigger: '<variable> >= U'
         disturbance_phase: {uniform: [0.0, 125.66]}      # s (plant_simulator.disturbance_phase)
         controller.reference.cruise_speed: [0.6, 0.8]   # any <section>.<parameter> of the base
+        vessel.hull.safety_margin: [0.5, 1.0, 2.0]      # the base's vessel section (vessel config keys)
 
 A factor is a list of levels (crossed into cells: every combination is a cell), or a
 distribution drawn once per replicate: {uniform: [lo, hi]} or {choice: [...]}; `onset` also takes
@@ -46,7 +47,7 @@ from usv_core.control.controller import MODES
 from usv_core.errors import ConfigError, UsvError
 from usv_core.fault_schedule import TRIGGER_VARIABLES, parse_entry
 from usv_core.scenario_file import FAULT_SOURCES
-from usv_core.vessel import ThrusterParams, load_vessel_config
+from usv_core.vessel import ThrusterParams, load_vessel_config, vessel_with_overrides
 
 EXECUTIONS = ("core", "graph")
 ONSET_RULES = ("min_clearance", "tightest_turn")
@@ -249,6 +250,11 @@ def _check_levels(name: str, levels: tuple, field: str, thrusters: ThrusterParam
         elif name in ("planner_seed", "map_seed"):
             _require(isinstance(level, int) and not isinstance(level, bool) and level >= 0, where,
                      f"must be an integer >= 0, got {level!r}")
+        elif name.startswith("vessel."):           # the scenario's vessel section: a vessel key
+            try:
+                vessel_with_overrides({name.partition(".")[2]: level})
+            except ConfigError as exc:
+                raise CampaignError(f"{where}: {exc}") from None
 
 
 def load_spec(path: str | Path, root: Path | None = None) -> CampaignSpec:

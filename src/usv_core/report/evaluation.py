@@ -25,7 +25,6 @@ from usv_core.fault_estimation import FaultEstimatorConfig
 from usv_core.metrics import metrics_from_errors
 from usv_core.report.estimation import estimator_metrics
 from usv_core.report.rundata import RunData
-from usv_core.vessel import load_vessel_config
 
 
 def _f(value) -> float | None:
@@ -48,7 +47,7 @@ def _speed_after(t, progress, t_fault) -> float | None:
 
 def evaluate_run(run: RunData, vessel=None) -> dict:
     """The module docstring's metrics of `run`."""
-    vessel = vessel or load_vessel_config()
+    vessel = vessel or run.vessel()
     odom = run.odom
     out: dict = {"run": str(run.run_dir), "scenario": run.scenario, "controller": run.controller,
                  "label": run.label}

@@ -25,6 +25,7 @@ from usv_core.metrics import path_errors
 from usv_core.recording.errors import RecordingError
 from usv_core.recording.reader import BagReader
 from usv_core.report.errors import ReportError
+from usv_core.vessel import VesselConfig, vessel_with_overrides
 
 TOPICS = ("/usv/odom", "/usv/thrust_cmd", "/usv/thrust_actual", "/usv/fault", "/usv/fault_estimate",
           "/usv/collision", "/controller/status", "/usv/reference_path", "/map")
@@ -117,6 +118,10 @@ class RunData:
 
     def section(self, name: str) -> dict[str, Any]:
         return ((self.params.get(name) or {}).get("ros__parameters")) or {}
+
+    def vessel(self) -> VesselConfig:
+        """The run's vessel: the packaged config with its scenario's `vessel` section."""
+        return vessel_with_overrides(self.section("vessel"))[1]
 
     @property
     def fault_onset(self) -> FaultEvent | None:

@@ -20,7 +20,6 @@ from usv_core.report.errors import ReportError
 from usv_core.report.evaluation import evaluate_run
 from usv_core.report.figures import write_figures
 from usv_core.report.rundata import RunData, display_name, load_run
-from usv_core.vessel import load_vessel_config
 
 LOG = logging.getLogger(__name__)
 
@@ -190,7 +189,6 @@ def write_report(run_dirs: Sequence[str | Path], out_dir: str | Path, figures: b
         raise ReportError("no run directories given")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    vessel = load_vessel_config()
     runs = [load_run(d) for d in run_dirs]
     by_scenario: dict[str, list[RunData]] = {}
     for run in runs:
@@ -201,7 +199,7 @@ def write_report(run_dirs: Sequence[str | Path], out_dir: str | Path, figures: b
     for scenario, group in by_scenario.items():
         rows = []
         for run in group:
-            row = evaluate_run(run, vessel)
+            row = evaluate_run(run)
             row["description"] = run.section("scenario").get("description")
             if run.plan:
                 row["plan"] = {k: run.plan.get(k) for k, _, _ in PLAN_COLUMNS}
@@ -232,6 +230,7 @@ def write_report(run_dirs: Sequence[str | Path], out_dir: str | Path, figures: b
                          "applied zero thrust (command timeout; see its log)")
         if figures:
             where = out if len(by_scenario) == 1 else out / scenario
+            vessel = group[0].vessel()
             fig_files[scenario] = write_figures(group, where, vessel.thrusters.arm,
                                                 corridor=vessel.hull.safety_margin)
     all_rows = [r for rows in rows_by.values() for r in rows]
