@@ -312,3 +312,18 @@ def test_common_dither_moves_both_thrusts_alike_within_the_bounds():
             assert np.all(out >= lower - 1e-12) and np.all(out <= upper + 1e-12)
             moved.append(out[0] - thrust[0])
     assert np.std(moved) > 1.0
+
+
+def test_time_tracking_starts_its_clock_over_when_the_controller_restarts():
+    """tracking = time: a new run (sim time back to 0) starts the plan's clock at its first step
+    again, so the reference is not left at a clock of the previous run."""
+    c = TrackingController(VESSEL, ControllerConfig(mode="traditional",
+                                                    reference=ReferenceConfig(tracking="time")))
+    c.set_path(LINE)
+    c.compute(100.0, ON_LINE)
+    late = c.compute(150.0, ON_LINE)                 # the plan is 40 m ahead (0.8 m/s for 50 s)
+    assert late.ok and late.progress == pytest.approx(0.0) and c._reference.plan_progress(150.0) == pytest.approx(40.0)
+    c.restart()
+    c.compute(0.0, ON_LINE)
+    assert c._reference.plan_progress(0.0) == pytest.approx(0.0)
+    assert c._reference.plan_progress(10.0) == pytest.approx(8.0)

@@ -161,7 +161,10 @@ class TrackingController:
 
     def restart(self) -> None:
         """Start over as if new (a new run: sim time went back): forget the previous step, the
-        warm start, the shifted plan and what the network learned; the path and faults stay."""
+        warm start, the shifted plan, what the network learned and where on the path the vessel
+        was (its projection, the goal, the plan's clock); the path and faults stay."""
+        if self._reference is not None:
+            self._reference = ReferenceGenerator(self._reference.path, self.config.reference)
         self._last = None
         self._last_mpc = None
         self._plan = None
