@@ -1,13 +1,15 @@
 """Reference generation for path tracking: projection, look-ahead, speed profile, errors.
 
 A path is either a `StraightLine` (origin, heading; infinite ahead, for S3/S4) or a
-`PolylinePath` (the positions of a nav_msgs/Path, e.g. the planner's trajectory, or fixed
-waypoints, e.g. S4's dog-leg). Each control
-step `ReferenceGenerator.horizon(state, N, dt)`:
+`PolylinePath` (the positions of a nav_msgs/Path, e.g. the planner's trajectory with its planned
+times, or fixed waypoints, e.g. S4's dog-leg). Each control step
+`ReferenceGenerator.horizon(state, N, dt, t)`:
 
 1. projects the vessel position onto the path (arc length s_0, searched in a window ahead of the
    previous projection so a path that passes near itself is followed in order);
-2. advances along the path with the speed profile, s_{i+1} = s_i + v_ref(s_i) dt, giving the
+2. path following (`tracking = path`, the default): advances along the path with the speed
+   profile, s_{i+1} = s_i + v_ref(s_i) dt; trajectory tracking (`tracking = time`, eq. 22's
+   x_ref(t)): s_i is where the plan is at t + i dt by its times, v_ref,i its speed - giving the
    reference points p_i = path(s_i), the path tangents and v_ref,i for the MPC horizon;
 3. reports the signed cross-track error (positive = vessel left of the path), the heading error
    (vessel yaw minus path tangent, wrapped) and whether the goal is reached.
