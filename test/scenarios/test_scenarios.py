@@ -278,21 +278,25 @@ def test_the_core_loop_runs_the_graph_s3_with_estimated_faults_alike(s3_estimate
     assert (out / "estimate.png").stat().st_size > 10_000 and "detection delay (s)" in (out / "summary.md").read_text()
 
 
+def dog_leg(tracking: str = "path", schedule=()) -> ScenarioFile:
+    """S4's dog-leg with its turn moved to x = 15 m (a short run passes it) and a vessel section:
+    a 60 N healthy thrust maximum, which the turn reaches, and a 0.5 m safety margin."""
+    return ScenarioFile.load(REPO / "config" / "s4_dogleg.yaml").with_values({
+        "controller.reference.waypoints": [0.0, 0.0, 15.0, 0.0, 130.0, 96.4],
+        "controller.reference.tracking": tracking, "fault_injector.schedule": list(schedule),
+        "vessel.thrusters.max_thrust": 60.0, "vessel.hull.safety_margin": 0.5})
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("tracking", ["path", "time"])
 def test_the_dog_leg_runs_on_fixed_waypoints_alike_in_the_graph_and_the_core_loop(module_env, tmp_path, tracking):
-    """S4's dog-leg (reference.source = waypoints), its turn moved to x = 15 m and the cap placed
-    at x = 10 m so a short run passes both: the graph's controller follows the waypoints as the
-    core loop's does (path following, and trajectory tracking on the clock of the node's sim
-    time), and the report measures the bag against the same polyline (the speed made good after
-    the fault included). The file's vessel section (a 60 N healthy thrust maximum, which the
-    turn reaches, and a 0.5 m safety margin) reaches every node and the report alike."""
+    """reference.source = waypoints: the graph's controller follows the waypoints as the core
+    loop's does (path following, and trajectory tracking on the clock of the node's sim time), the
+    report measures the bag against the same polyline, and the file's vessel section reaches every
+    node and the report alike. Healthy: a fault's onset in the graph is exact only while the
+    injector keeps up with the lock-step plant (the S3 tests cover it)."""
     duration = 50.0
-    spec = ScenarioFile.load(REPO / "config" / "s4_dogleg.yaml").with_values({
-        "controller.reference.waypoints": [0.0, 0.0, 15.0, 0.0, 130.0, 96.4],
-        "controller.reference.tracking": tracking,
-        "fault_injector.schedule": ["right limiting 20 x>=10"],
-        "vessel.thrusters.max_thrust": 60.0, "vessel.hull.safety_margin": 0.5})
+    spec = dog_leg(tracking)
     (tmp_path / "spec").mkdir()
     params = spec.write(tmp_path / "spec" / "s4_dogleg.yaml")
     run = tmp_path / "s4_dogleg-traditional"
@@ -301,12 +305,26 @@ def test_the_dog_leg_runs_on_fixed_waypoints_alike_in_the_graph_and_the_core_loo
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     graph = evaluate_run(load_run(run))
     core = evaluate_run(core_run_data(run_core(spec, "traditional", duration), spec, "traditional"))
-    keys = ("fault_time_s", "rms_ct_after_m", "max_ct_after_m", "rms_yaw_after_rad", "speed_after_mps",
-            "path_length_m", "final_progress_m")
+    keys = ("rms_ct_before_m", "max_ct_before_m", "rms_ct_before_settled_m", "final_ct_m", "path_length_m",
+            "final_progress_m")
     assert {k: graph[k] for k in keys} == pytest.approx({k: core[k] for k in keys}, abs=1e-6)
     assert graph["path_length_m"] == pytest.approx(15.0 + math.hypot(115.0, 96.4))
-    assert graph["final_progress_m"] > 25.0 and 0.3 < graph["speed_after_mps"] < 0.9   # it turned and went on
+    assert graph["final_progress_m"] > 25.0                                    # it turned and went on
     assert graph["corridor_half_width_m"] == core["corridor_half_width_m"] == 0.5
     with BagReader(run / "bag") as bag:
         left = [m.left for _, _, m in bag.decoded(["/usv/thrust_cmd"])]
     assert max(left) == pytest.approx(60.0)          # the healthy maximum of the vessel section binds
+
+
+def test_the_speed_made_good_after_the_fault_is_the_progress_over_the_time():
+    """speed_after_mps on a core run of the dog-leg with a 20 N cap placed before its turn."""
+    spec = dog_leg(schedule=["right limiting 20 x>=10"])
+    run = core_run_data(run_core(spec, "traditional", 50.0), spec, "traditional")
+    m = evaluate_run(run)
+    t = run.odom[:, 0]
+    progress = run.path_errors()[2]
+    i = int(np.searchsorted(t, m["fault_time_s"] - 1e-9))
+    assert m["speed_after_mps"] == pytest.approx((progress[-1] - progress[i]) / (t[-1] - t[i]))
+    assert 0.3 < m["speed_after_mps"] < 0.8 and m["fault_time_s"] > 10.0
+    assert evaluate_run(core_run_data(run_core(dog_leg(), "traditional", 20.0), dog_leg(), "traditional"))[
+        "speed_after_mps"] is None                                              # no fault, no "after"
