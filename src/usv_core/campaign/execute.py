@@ -72,8 +72,8 @@ def scenario_of(spec: CampaignSpec, run: RunSpec) -> ScenarioFile:
     base = ScenarioFile.load(spec.base)
     v = run.values
     if "fault" in v and str(v["fault"]).strip() != "none" and isinstance(v.get("onset"), str):
-        unplaced = {k: val for k, val in run_values(run, (0.0, "left")).items() if k != "fault_injector.schedule"}
-        unplaced = base.with_values(unplaced)
+        unplaced = base.with_values({k: val for k, val in run_values(run, (0.0, "left")).items()
+                                     if k != "fault_injector.schedule"})
         plan, chart = base_plan(unplaced, unplaced.vessel())
         distance, pose = onset_distance(v["onset"], float(v["onset_lead"]), plan, chart)
         side = obstacle_side(plan, chart, pose) if v["side"] in SIDE_RULES else v["side"]

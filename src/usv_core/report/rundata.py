@@ -22,6 +22,7 @@ from usv_core.dynamics import odometry_yaw
 from usv_core.faults import FaultKind, FaultState, Thruster, ThrusterFault
 from usv_core.maps.occupancy import OccupancyMap
 from usv_core.metrics import path_errors
+from usv_core.params import load_config, param_fields
 from usv_core.recording.errors import RecordingError
 from usv_core.recording.reader import BagReader
 from usv_core.report.errors import ReportError
@@ -128,13 +129,19 @@ class RunData:
         """The first FaultStatus with an active fault (None: healthy run)."""
         return next((f for f in self.faults if f.state.faults), None)
 
+    def fixed_reference(self):
+        """The controller's straight line or waypoints (its `reference` section), or None when it
+        tracked /usv/reference_path."""
+        ref = self.section("controller").get("reference") or {}
+        known = {f.name for f in param_fields(ReferenceConfig)}
+        config = load_config(ReferenceConfig, {k: v for k, v in ref.items() if k in known}, ReportError)
+        return None if config.source == "path" else config.fixed_path()
+
     def reference_path(self):
         """The tracked reference: the controller's straight line or waypoints, else the recorded path."""
-        ref = self.section("controller").get("reference") or {}
-        if ref.get("source", "path") != "path":
-            return ReferenceConfig(source=ref["source"], line_origin=tuple(ref.get("line_origin", (0.0, 0.0))),
-                                   line_heading=float(ref.get("line_heading", 0.0)),
-                                   waypoints=tuple(ref.get("waypoints", ()))).fixed_path()
+        fixed = self.fixed_reference()
+        if fixed is not None:
+            return fixed
         if self.path_xy is None:
             raise ReportError(f"{self.run_dir}: the controller tracks /usv/reference_path but the bag has none")
         return PolylinePath(self.path_xy)
@@ -149,7 +156,7 @@ class RunData:
         """(cross-track (m), yaw deviation (rad), progress (m)) per odometry sample, computed once,
         each against the reference tracked at its time."""
         if self._errors is None:
-            if len(self.references) < 2 or self.section("controller").get("reference", {}).get("source") in ("line", "waypoints"):
+            if len(self.references) < 2 or self.fixed_reference() is not None:
                 self._errors = path_errors(self.odom[:, 1:3], self.odom[:, 3], self.reference_path())
             else:
                 t = self.odom[:, 0]
