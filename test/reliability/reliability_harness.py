@@ -10,6 +10,7 @@ from __future__ import annotations
 import array
 import math
 import os
+import warnings
 from typing import Callable, Iterable
 
 import numpy as np
@@ -191,6 +192,25 @@ class Peer:
         def found():
             return next((m for m in self.rejections(since, level) if all(t in m for t in texts)), None)
         assert self.spin_until(lambda: found() is not None, timeout), (
+            f"{self.watched} logged no rejection containing {texts}; it logged: {self.rejections(since, 0)}")
+        return found()
+
+    def publish_until_rejection(self, publish: Callable[[], None], *texts: str, timeout: float = 10.0) -> str:
+        """`publish()` a bad message and return the watched node's rejection containing every text.
+
+        Once in a few thousand cases a message published in this process (or the node's /rosout
+        line about it) does not arrive within `timeout` although the node took the next one at
+        once. If the node logged nothing at all in that time, the message is published once more,
+        with a warning in the test report; a node that logged something else fails at once."""
+        since = self.mark()
+        publish()
+        def found():
+            return next((m for m in self.rejections(since) if all(t in m for t in texts)), None)
+        if not self.spin_until(lambda: found() is not None, timeout) and not self.rejections(since, 0):
+            warnings.warn(f"{self.watched} logged nothing within {timeout:g} s of a bad message; published again")
+            publish()
+            self.spin_until(lambda: found() is not None, timeout)
+        assert found() is not None, (
             f"{self.watched} logged no rejection containing {texts}; it logged: {self.rejections(since, 0)}")
         return found()
 

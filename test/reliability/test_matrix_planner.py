@@ -177,9 +177,7 @@ def test_service_plan_path_goal_unreachable_then_served(planner):
 @pytest.mark.parametrize("case, grid, text", MAP_CASES, ids=ids(MAP_CASES))
 def test_message_map_refused_keeps_the_previous_map(planner, case, grid, text):
     before = planner.planner._planning  # noqa: SLF001
-    since = planner.mark()
-    planner.map_pub.publish(grid)
-    planner.wait_rejection(since, "/map refused, keeping the previous map", text)
+    planner.publish_until_rejection(lambda: planner.map_pub.publish(grid), "/map refused, keeping the previous map", text)
     assert planner.planner._planning is before  # noqa: SLF001
     planner.assert_good_answer()
 

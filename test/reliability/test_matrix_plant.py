@@ -116,9 +116,7 @@ def test_message_fault_refused_keeps_the_previous_faults(plant, case, faults, te
     publish_faults(plant, GOOD_FAULT)
     assert plant.spin_until(lambda: current().left is not None and current().left.max_thrust == 60.0)
     before = current()
-    since = plant.mark()
-    publish_faults(plant, faults)
-    plant.wait_rejection(since, "/usv/fault rejected", text)
+    plant.publish_until_rejection(lambda: publish_faults(plant, faults), "/usv/fault rejected", text)
     assert current() == before
     actual = plant.step(90.0, 90.0)      # the previous faults are still applied
     assert (actual.left, actual.right) == (60.0, 90.0)
@@ -154,9 +152,7 @@ def set_good_map(h):
 def test_message_map_refused_keeps_the_previous_map(plant, case, grid, text):
     set_good_map(plant)
     before = plant.plant.plant.occupancy
-    since = plant.mark()
-    publish_map(plant, grid)
-    plant.wait_rejection(since, text)
+    plant.publish_until_rejection(lambda: publish_map(plant, grid), text)
     assert plant.plant.plant.occupancy is before
     plant.assert_good_step()               # the plant keeps stepping, collision-checked on the old map
     publish_map(plant, good_grid())        # and takes the next good map
