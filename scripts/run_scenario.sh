@@ -231,6 +231,9 @@ EOF
 fi
 if has_node fault_injector; then start fault_injector usv_sim_pkg fault_injector; graph_wait_log fault_injector "scheduled fault" 60; fi
 CONTROLLER_ARGS=(-p "mode:=$CONTROLLER") PLANT_ARGS=(-p "max_sim_time:=$DURATION")
+# Lock-step with the injector: each step waits until it has heard the odometry (and published the
+# fault it fired), so a scheduled onset is the same control period on a loaded machine.
+if has_node fault_injector; then PLANT_ARGS+=(-p wait_for_injector:=true); fi
 if [ "$FAULT_SOURCE" = estimated ]; then
   # Up before the plant, so it hears the run's odometry and commands from t = 0; recorded from its start.
   start fault_estimator usv_control_pkg fault_estimator -p use_sim_time:=true

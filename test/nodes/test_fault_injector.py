@@ -1,5 +1,5 @@
 """fault_injector in-process: each invalid request gets its code; a position trigger
-fires once, at the right place, and the plant applies it."""
+fires once, at the right place, and the plant (waiting for the injector) applies it."""
 from __future__ import annotations
 
 import math
@@ -9,6 +9,7 @@ from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from std_msgs.msg import Header
 
 from conftest import spin_until
 from usv_common.geometry import time_to_ns
@@ -37,7 +38,8 @@ class Graph:
         if with_plant:
             self.plant = PlantSimulatorNode(context=ctx, parameter_overrides=[
                 Parameter("disturbance_enabled", value=False), Parameter("command_timeout", value=30.0),
-                Parameter("initial_state", value=[0.0, 5.0, 0.0, 0.5, 0.0, 0.0])])
+                Parameter("initial_state", value=[0.0, 5.0, 0.0, 0.5, 0.0, 0.0]),
+                Parameter("wait_for_injector", value=True)])
             self.nodes.append(self.plant)
         for n in self.nodes:
             self.executor.add_node(n)
@@ -109,7 +111,9 @@ def test_a_position_trigger_fires_once_at_the_right_place_and_the_plant_applies_
     g = Graph(ros_context, schedule=["right proportional 0.5 x>=3"], with_plant=True)
     odom: dict[int, float] = {}
     actual: list[ThrusterCommand] = []
+    heard: list[int] = []
     cmd_pub = g.peer.create_publisher(ThrusterCommand, "/usv/thrust_cmd", RELIABLE)
+    g.peer.create_subscription(Header, "/fault_injector/heard", lambda m: heard.append(time_to_ns(m.stamp)), RELIABLE)
 
     def respond(msg: Odometry):
         odom[time_to_ns(msg.header.stamp)] = msg.pose.pose.position.x
@@ -139,6 +143,8 @@ def test_a_position_trigger_fires_once_at_the_right_place_and_the_plant_applies_
     assert first_half == onset
     assert all(a.right == 30.0 for a in actual if time_to_ns(a.header.stamp) > first_half)
     assert all(a.right == 60.0 for a in actual if time_to_ns(a.header.stamp) < onset)
+    # the injector reported hearing every odometry; the plant, waiting for it, never stepped without
+    assert set(heard) >= set(stamps) - {stamps[-1]} and g.plant.peer_timeouts == {"injector": 0}
 
 
 @pytest.mark.parametrize("schedule, match", [

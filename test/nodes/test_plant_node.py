@@ -10,7 +10,9 @@ from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rcl_interfaces.msg import Log
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Header
 
 from conftest import spin_until
 from usv_common.geometry import time_to_ns
@@ -43,6 +45,9 @@ class Harness:
         self.node.create_subscription(ThrusterCommand, "/usv/thrust_actual", self.actual.append, RELIABLE)
         self.node.create_subscription(Clock, "/clock", lambda m: self.clock.append(time_to_ns(m.clock)), CLOCK)
         self.node.create_subscription(CollisionStatus, "/usv/collision", self.collision.append, RELIABLE)
+        self.logs: list[str] = []   # the plant's /rosout lines
+        self.node.create_subscription(Log, "/rosout", lambda m: m.name == self.plant.get_name() and
+                                      self.logs.append(m.msg), RELIABLE)
         self.cmd_pub = self.node.create_publisher(ThrusterCommand, "/usv/thrust_cmd", RELIABLE)
         self.executor = SingleThreadedExecutor(context=ctx)
         self.executor.add_node(self.plant)
@@ -128,10 +133,42 @@ def test_with_wait_for_estimator_a_step_waits_for_the_estimators_status_of_its_t
         assert h.spin_until(lambda: h.plant.steps == k + 1)
     h.command(4 * PERIOD_NS, 70.0, 70.0)           # the estimator falls silent
     assert h.spin_until(lambda: h.plant.steps == 5, timeout=5.0)
-    assert h.plant.estimator_timeouts == 1 and h.plant.timeouts == 0
+    assert h.plant.peer_timeouts == {"estimator": 1} and h.plant.timeouts == 0
     assert h.spin_until(lambda: len(h.actual) == 5)
     assert [(a.left, a.right) for a in h.actual] == [(50.0, 50.0), (61.0, 60.0), (62.0, 60.0), (63.0, 60.0),
                                                      (70.0, 70.0)]
+
+
+@pytest.mark.parametrize("harness", [dict(wait_for_estimator=True, wait_for_injector=True, command_timeout=1.0)],
+                         indirect=True)
+def test_with_both_peers_a_step_waits_for_the_injector_and_the_estimator(harness):
+    """A held step goes on only once every peer has heard t_k; a silent injector is named and
+    counted on its own."""
+    h = harness
+    status_pub = h.node.create_publisher(FaultEstimatorStatus, "/fault_estimator/status", RELIABLE)
+    heard_pub = h.node.create_publisher(Header, "/fault_injector/heard", RELIABLE)
+
+    def report(pub, msg, stamp_ns):
+        header = msg if isinstance(msg, Header) else msg.header
+        header.stamp.sec, header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        pub.publish(msg)
+
+    assert h.spin_until(lambda: len(h.odom) >= 1 and heard_pub.get_subscription_count() > 0)
+    h.command(0, 50.0, 50.0)
+    assert h.spin_until(lambda: h.plant.steps == 1)
+    h.command(PERIOD_NS, 60.0, 60.0)
+    report(status_pub, FaultEstimatorStatus(), PERIOD_NS)   # the estimator has heard t_1, the injector not
+    h.spin_until(lambda: False, timeout=0.3)
+    assert h.plant.steps == 1
+    report(heard_pub, Header(), PERIOD_NS)
+    assert h.spin_until(lambda: h.plant.steps == 2)
+    h.command(2 * PERIOD_NS, 70.0, 70.0)                   # now only the estimator reports
+    report(status_pub, FaultEstimatorStatus(), 2 * PERIOD_NS)
+    log_since = len(h.logs)
+    assert h.spin_until(lambda: h.plant.steps == 3, timeout=5.0)
+    assert h.plant.peer_timeouts == {"estimator": 0, "injector": 1} and h.plant.timeouts == 0
+    assert h.spin_until(lambda: any("/fault_injector/heard" in m for m in h.logs[log_since:]))
+    assert not any("/fault_estimator/status" in m for m in h.logs[log_since:])
 
 
 @pytest.mark.parametrize("harness", [dict(command_timeout=30.0)], indirect=True)

@@ -292,11 +292,11 @@ def dog_leg(tracking: str = "path", schedule=()) -> ScenarioFile:
 def test_the_dog_leg_runs_on_fixed_waypoints_alike_in_the_graph_and_the_core_loop(module_env, tmp_path, tracking):
     """reference.source = waypoints: the graph's controller follows the waypoints as the core
     loop's does (path following, and trajectory tracking on the clock of the node's sim time), the
-    report measures the bag against the same polyline, and the file's vessel section reaches every
-    node and the report alike. Healthy: a fault's onset in the graph is exact only while the
-    injector keeps up with the lock-step plant (the S3 tests cover it)."""
+    report measures the bag against the same polyline (a 20 N cap from x = 10 m, before the turn:
+    the plant waits for the injector, so the onset is the core loop's), and the file's vessel
+    section reaches every node and the report alike."""
     duration = 50.0
-    spec = dog_leg(tracking)
+    spec = dog_leg(tracking, schedule=["right limiting 20 x>=10"])
     (tmp_path / "spec").mkdir()
     params = spec.write(tmp_path / "spec" / "s4_dogleg.yaml")
     run = tmp_path / "s4_dogleg-traditional"
@@ -305,11 +305,12 @@ def test_the_dog_leg_runs_on_fixed_waypoints_alike_in_the_graph_and_the_core_loo
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     graph = evaluate_run(load_run(run))
     core = evaluate_run(core_run_data(run_core(spec, "traditional", duration), spec, "traditional"))
-    keys = ("rms_ct_before_m", "max_ct_before_m", "rms_ct_before_settled_m", "final_ct_m", "path_length_m",
+    keys = ("fault_time_s", "rms_ct_before_m", "max_ct_before_m", "rms_ct_before_settled_m", "rms_ct_after_m",
+            "max_ct_after_m", "rms_yaw_after_rad", "speed_after_mps", "final_ct_m", "path_length_m",
             "final_progress_m")
     assert {k: graph[k] for k in keys} == pytest.approx({k: core[k] for k in keys}, abs=1e-6)
     assert graph["path_length_m"] == pytest.approx(15.0 + math.hypot(115.0, 96.4))
-    assert graph["final_progress_m"] > 25.0                                    # it turned and went on
+    assert graph["final_progress_m"] > 25.0 and 0.3 < graph["speed_after_mps"] < 0.9   # it turned and went on
     assert graph["corridor_half_width_m"] == core["corridor_half_width_m"] == 0.5
     with BagReader(run / "bag") as bag:
         left = [m.left for _, _, m in bag.decoded(["/usv/thrust_cmd"])]

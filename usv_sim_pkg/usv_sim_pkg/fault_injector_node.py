@@ -6,6 +6,10 @@ usv_core.fault_schedule), e.g. ['right proportional 0.5 x>=75']. Triggers are ev
 /usv/odom sample against its header stamp (sim time) and pose, so in lock-step the onset is
 deterministic to one control period.
 
+After each odometry sample (and any status it fired) the injector reports the sample's stamp on
+/fault_injector/heard (std_msgs/Header): a lock-step plant with `wait_for_injector` steps on only
+once the injector has heard its time, so an onset cannot come late on a loaded machine.
+
 The FaultStatus stamp is when the announced faults take effect (usv_core.faults.FaultTimeline):
 the sim time of the deciding odometry (for manual injections: the latest odometry seen) plus
 `activation_delay`, so the plant and the controller, which hear of it a few milliseconds of wall
@@ -18,6 +22,7 @@ import dataclasses
 
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from std_msgs.msg import Header
 
 from usv_common.callbacks import guarded
 from usv_common.fault_msgs import fault_status_message
@@ -62,6 +67,8 @@ class FaultInjectorNode(Node):
         self.injector = config.injector(self.thrusters)
         self.published: list[FaultStatus] = []  # every status sent (for tests and the log)
         self._pub = self.create_publisher(FaultStatus, "/usv/fault", LATCHED)
+        self._heard_pub = self.create_publisher(Header, "/fault_injector/heard", RELIABLE)
+        self._heard = Header()  # reused: only the stamp changes
         self.create_subscription(Odometry, "/usv/odom", self._guarded(self._on_odom), RELIABLE)
         self.create_service(InjectFault, "/inject_fault", self._on_inject)
         self._publish(None)
@@ -85,6 +92,8 @@ class FaultInjectorNode(Node):
                                       f"travelled {self.injector.distance:.1f} m: {entry.fault.describe()}")
         if self.injector.state != before:
             self._publish(self._last_odom_ns)
+        self._heard.stamp = msg.header.stamp
+        self._heard_pub.publish(self._heard)
 
     # --- /inject_fault -------------------------------------------------------------------------------
     def _on_inject(self, request: InjectFault.Request, response: InjectFault.Response) -> InjectFault.Response:

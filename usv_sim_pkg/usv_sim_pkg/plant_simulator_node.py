@@ -6,7 +6,11 @@ stamped t_k, integrates one control period, publishes /usv/thrust_actual, /usv/d
 base_link, REP-105) at t_{k+1}. Until the
 first command it republishes the odometry every `odom_republish_period` wall seconds; afterwards a
 missing command within `command_timeout` wall seconds means zero thrust, a warning, and the next
-step. Real-time: a wall timer steps every control_period / rate_factor s with the latest command.
+step. With `wait_for_estimator` / `wait_for_injector` a step after the first also waits (at most
+`command_timeout`) until the fault estimator (/fault_estimator/status) and the fault injector
+(/fault_injector/heard) have reported hearing t_k, so what they decide on t_k reaches the plant
+and the controller at the same step on any machine. Real-time: a wall timer steps every
+control_period / rate_factor s with the latest command.
 
 The plant is the clock source: its timers run on the steady (wall) clock, never on sim time.
 The hull is drawn by /usv/hull (visualization_msgs/Marker in base_link, latched, frame-locked:
@@ -24,6 +28,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import Header
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker
 
@@ -44,6 +49,8 @@ NAME = "plant_simulator"
 #: s (wall) the plant waits at the end of a run for its readers to acknowledge what it published.
 FINAL_ACK_TIMEOUT = 10.0
 MAP_FRAME, BASE_FRAME = "map", "base_link"
+#: lock-step peer -> the topic on which it reports the sim time it has heard
+PEER_TOPICS = {"estimator": "/fault_estimator/status", "injector": "/fault_injector/heard"}
 
 
 
@@ -71,6 +78,11 @@ class PlantNodeSettings:
                                      "time (it has heard this odometry and announced what it decided), so "
                                      "its announcements reach the controller at the same step however "
                                      "loaded the machine; at most command_timeout, then the step goes on")
+    wait_for_injector: bool = param(False, "Lock-step: before each step after the first, also wait "
+                                    "for the fault injector's /fault_injector/heard of the current time "
+                                    "(it has heard this odometry and published any fault it fired), so a "
+                                    "scheduled onset is the same control period however loaded the "
+                                    "machine; at most command_timeout, then the step goes on")
 
 
 #: Everything the node declares: (config class, parameter-name prefix).
@@ -99,9 +111,12 @@ class PlantSimulatorNode(Node):
         self._got_command = False
         self._latest = None  # realtime: (command, wall ns received)
         self.wait_for_estimator = s.wait_for_estimator and self.timing == "lockstep"
-        self.estimator_timeouts = 0
-        self._estimator_ns = -1   # sim ns of the latest /fault_estimator/status
-        self._held = None         # lock-step: the command of t_k, held until the estimator has heard t_k
+        self.wait_for_injector = s.wait_for_injector and self.timing == "lockstep"
+        #: lock-step peers a step waits for -> sim ns of the latest time each has reported hearing
+        self._heard = {peer: -1 for peer, on in (("estimator", self.wait_for_estimator),
+                                                 ("injector", self.wait_for_injector)) if on}
+        self.peer_timeouts = dict.fromkeys(self._heard, 0)  # steps that went on without a peer
+        self._held = None         # lock-step: the command of t_k, held until every peer has heard t_k
 
         self._odom_pub = self.create_publisher(Odometry, "/usv/odom", RELIABLE)
         self._actual_pub = self.create_publisher(ThrusterCommand, "/usv/thrust_actual", RELIABLE)
@@ -120,7 +135,10 @@ class PlantSimulatorNode(Node):
         self.create_subscription(OccupancyGrid, "/map", self._guarded(self._on_map), LATCHED)
         if self.wait_for_estimator:
             self.create_subscription(FaultEstimatorStatus, "/fault_estimator/status",
-                                     self._guarded(self._on_estimator_status), RELIABLE)
+                                     self._guarded(lambda msg: self._on_heard("estimator", msg.header.stamp)), RELIABLE)
+        if self.wait_for_injector:
+            self.create_subscription(Header, "/fault_injector/heard",
+                                     self._guarded(lambda msg: self._on_heard("injector", msg.stamp)), RELIABLE)
 
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._timeout_timer = None
@@ -169,14 +187,19 @@ class PlantSimulatorNode(Node):
             for timer in (self._republish_timer, self._first_timer):
                 if timer is not None:
                     timer.cancel()
-        if self.wait_for_estimator and self.steps > 0 and self._estimator_ns < self.plant.time_ns:
+        if self.steps > 0 and self._missing_peers():
             self._held = (msg.left, msg.right)
             return
         self._advance((msg.left, msg.right))
 
-    def _on_estimator_status(self, msg: FaultEstimatorStatus) -> None:
-        self._estimator_ns = max(self._estimator_ns, time_to_ns(msg.header.stamp))
-        if self._held is not None and self._estimator_ns >= self.plant.time_ns and not self.finished:
+    def _missing_peers(self) -> list[str]:
+        """The lock-step peers that have not yet reported hearing the current time."""
+        return [peer for peer, ns in self._heard.items() if ns < self.plant.time_ns]
+
+    def _on_heard(self, peer: str, stamp) -> None:
+        """A peer's report of the sim time it has heard; releases a held step."""
+        self._heard[peer] = max(self._heard[peer], time_to_ns(stamp))
+        if self._held is not None and not self._missing_peers() and not self.finished:
             command, self._held = self._held, None
             self._advance(command)
 
@@ -212,9 +235,11 @@ class PlantSimulatorNode(Node):
         if self.finished:
             return
         if self._held is not None:
-            self.estimator_timeouts += 1
-            self.get_logger().warning(f"no /fault_estimator/status for t = {self.plant.time:.2f} s within "
-                                      f"{self.command_timeout} s: stepping on without it")
+            missing = self._missing_peers()
+            for peer in missing:
+                self.peer_timeouts[peer] += 1
+            self.get_logger().warning(f"no {' or '.join(PEER_TOPICS[p] for p in missing)} for t = "
+                                      f"{self.plant.time:.2f} s within {self.command_timeout} s: stepping on without it")
             command, self._held = self._held, None
             self._advance(command)
             return
@@ -260,7 +285,7 @@ class PlantSimulatorNode(Node):
                 timer.cancel()
         self.get_logger().info(f"max_sim_time {self.max_sim_time} s reached after {self.steps} steps "
                                f"({self.timeouts} timeouts, {self.rejected_commands} rejected commands, "
-                               + (f"{self.estimator_timeouts} estimator timeouts, " if self.wait_for_estimator else "") +
+                               + "".join(f"{n} {peer} timeouts, " for peer, n in self.peer_timeouts.items()) +
                                f"{self.plant.collision_count} collisions); stopping")
         # a short wall grace so the last messages reach reliable subscribers before we leave
         self._grace = self.create_timer(0.3, self._on_grace_over, clock=self._wall)
