@@ -329,3 +329,12 @@ def test_the_speed_made_good_after_the_fault_is_the_progress_over_the_time():
     assert 0.3 < m["speed_after_mps"] < 0.8 and m["fault_time_s"] > 10.0
     assert evaluate_run(core_run_data(run_core(dog_leg(), "traditional", 20.0), dog_leg(), "traditional"))[
         "speed_after_mps"] is None                                              # no fault, no "after"
+
+
+def test_a_core_run_of_s5_has_the_plan_requests_goal():
+    """A core-loop run keeps no plan.yaml: its goal is the scenario's plan_request (as the graph's plan)."""
+    spec = ScenarioFile.load(REPO / "config" / "s5.yaml")
+    m = evaluate_run(core_run_data(run_core(spec, "traditional", 5.0), spec, "traditional"))
+    request = spec.section("plan_request")
+    assert m["goal_xy_m"] == request["goal"] and m["goal_radius_m"] == request["goal_radius"]
+    assert m["goal_reached"] is False and m["final_goal_distance_m"] > 100.0

@@ -170,15 +170,17 @@ class RunData:
         return self._errors
 
     def goal(self) -> tuple[np.ndarray, float] | None:
-        """(goal xy (m), goal radius (m)) of the plan, if the run planned."""
+        """(goal xy (m), goal radius (m)) of the plan, if the run planned: the recorded plan's, else
+        the mission's, else the scenario's plan_request (a core-loop run keeps no plan.yaml)."""
         mission = self.section("mission_manager")
         if (not self.plan or "goal" not in self.plan) and "goal" in mission:
             return np.asarray(mission["goal"], float), float(mission.get("goal_radius", 10.0))
-        if not self.plan or "goal" not in self.plan:
+        request = self.plan if self.plan and "goal" in self.plan else self.section("plan_request")
+        if "goal" not in request:
             return None
-        radius = float(self.plan.get("goal_radius") or 0.0) or float(
+        radius = float(request.get("goal_radius") or 0.0) or float(
             self.section("planner").get("default_goal_radius", 10.0))
-        return np.asarray(self.plan["goal"], float), radius
+        return np.asarray(request["goal"], float)[:2], radius
 
 
 def _read_yaml(path: Path, required: bool) -> dict | None:
