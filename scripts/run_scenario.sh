@@ -239,7 +239,9 @@ if [ "$FAULT_SOURCE" = estimated ]; then
   start fault_estimator usv_control_pkg fault_estimator -p use_sim_time:=true
   graph_wait_log fault_estimator "fault estimator: " 60
   for topic in /usv/fault_estimate /fault_estimator/status; do graph_wait_log recorder "recording $topic " 60; done
-  CONTROLLER_ARGS+=(-r /usv/fault:=/usv/fault_estimate)
+  # The controller answers each odometry once the estimator has decided on it (its status), so a
+  # fault acts from the step it was decided on (announce_delay 0), as in the core loop.
+  CONTROLLER_ARGS+=(-r /usv/fault:=/usv/fault_estimate -p wait_for_estimator:=true)
   # Lock-step with the estimator too: each step waits until it has heard the odometry (and announced
   # what it decided), so a loaded machine cannot make an announcement reach the controller late.
   PLANT_ARGS+=(-p wait_for_estimator:=true)

@@ -428,3 +428,41 @@ def test_a_path_announced_for_a_later_step_waits_until_then(harness):
     assert h.answered(1) and h.ctrl.core.path_length() == pytest.approx(40.0)
     h.odom(300_000_000, (0.08, 0.0, 0.0, 0.8, 0.0, 0.0))
     assert h.answered(2) and h.ctrl.core.path_length() == pytest.approx(10.0)
+
+
+@pytest.mark.parametrize("harness", [{**LINE, "mode": "rbf_ftc", "wait_for_estimator": True,
+                                      "estimator_timeout": 0.5, "odom_timeout": 0.2}], indirect=True)
+def test_with_wait_for_estimator_an_odometry_waits_for_the_estimators_decision_on_it(harness):
+    """The first odometry is answered at once; each later one only once /fault_estimator/status
+    of its time has arrived, and a fault announced for that time (announce_delay 0) is applied at
+    that step; a silent estimator delays an answer by about estimator_timeout."""
+    from usv_interfaces.msg import FaultEstimatorStatus
+    h = harness
+    status_pub = h.peer.create_publisher(FaultEstimatorStatus, "/fault_estimator/status", RELIABLE)
+    assert h.spin_until(lambda: status_pub.get_subscription_count() > 0)
+
+    def decided(stamp_ns, faults=None):
+        if faults is not None:
+            fault = FaultStatus(faults=faults)
+            fault.header.stamp.sec, fault.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+            h.fault_pub.publish(fault)
+        status = FaultEstimatorStatus()
+        status.header.stamp.sec, status.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        status_pub.publish(status)
+
+    period = 100_000_000
+    h.odom(period)
+    assert h.answered(1)                                   # the first: nothing decided on it yet
+    h.odom(2 * period)
+    h.spin_until(lambda: False, timeout=0.2)
+    assert len(h.cmds) == 1                                # held for the estimator
+    decided(period)                                        # an older status does not release it
+    h.spin_until(lambda: False, timeout=0.1)
+    assert len(h.cmds) == 1
+    left_half = [ThrusterFault(thruster=ThrusterFault.LEFT, kind=ThrusterFault.PROPORTIONAL, effectiveness=0.5)]
+    decided(2 * period, left_half)                         # decided on this odometry: acts at this step
+    assert h.answered(2) and stamps(h.cmds) == [period, 2 * period]
+    assert h.ctrl.core.faults.left is not None and h.ctrl.core.faults.left.effectiveness == 0.5
+    h.odom(3 * period)                                     # the estimator falls silent
+    assert h.spin_until(lambda: len(h.cmds) == 3, timeout=5.0)
+    assert stamps(h.cmds)[-1] == 3 * period

@@ -200,14 +200,14 @@ class Peer:
 
         Once in a few thousand cases a message published in this process (or the node's /rosout
         line about it) does not arrive within `timeout` although the node took the next one at
-        once. If the node logged nothing at all in that time, the message is published once more,
-        with a warning in the test report; a node that logged something else fails at once."""
+        once. If the node logged no warning or error at all in that time, the message is published
+        once more, with a warning in the test report; a node that warned of something else fails."""
         since = self.mark()
         publish()
         def found():
             return next((m for m in self.rejections(since) if all(t in m for t in texts)), None)
-        if not self.spin_until(lambda: found() is not None, timeout) and not self.rejections(since, 0):
-            warnings.warn(f"{self.watched} logged nothing within {timeout:g} s of a bad message; published again")
+        if not self.spin_until(lambda: found() is not None, timeout) and not self.rejections(since):
+            warnings.warn(f"{self.watched} logged no warning within {timeout:g} s of a bad message; published again")
             publish()
             self.spin_until(lambda: found() is not None, timeout)
         assert found() is not None, (

@@ -190,9 +190,7 @@ class TestFault:
         core = lambda: line.ctrl.fault_input.timeline.state_at(2 ** 62)  # noqa: E731 - what the next step uses
         apply_good_faults(line, core)
         before = core()
-        since = line.mark()
-        publish_faults(line, faults)
-        line.wait_rejection(since, "/usv/fault rejected", text)
+        line.publish_until_rejection(lambda: publish_faults(line, faults), "/usv/fault rejected", text)
         assert core() == before
         publish_faults(line, [])  # the next good message is applied
         assert line.spin_until(lambda: not core().faults)

@@ -108,8 +108,8 @@ def test_a_fault_is_detected_and_announced_latched(harness):
         s = h.good_step()
     assert h.spin_until(lambda: len(h.estimates) >= 2)
     first, last = h.estimates[1], h.estimates[-1]
-    # decided on the first faulty transition (ending at onset + 0.1 s), announced for the next step
-    assert time_to_ns(first.header.stamp) == onset + 2 * PERIOD_NS
+    # decided on the first faulty transition (ending at onset + 0.1 s), announced for its end
+    assert time_to_ns(first.header.stamp) == onset + PERIOD_NS
     for msg in (first, last):
         assert [(f.thruster, f.kind) for f in msg.faults] == [(0, FaultKind.PROPORTIONAL)]
         assert msg.faults[0].effectiveness == pytest.approx(0.4, abs=0.03)

@@ -269,7 +269,7 @@ def test_the_core_loop_runs_the_graph_s3_with_estimated_faults_alike(s3_estimate
     core = evaluate_run(core_run_data(log, spec, "rbf_ftc", fault_source="estimated"))
     est_keys = [k for k in graph if k.startswith("est_")]
     assert est_keys and {k: graph[k] for k in est_keys} == {k: core[k] for k in est_keys}
-    assert graph["est_isolation_correct"] is True and graph["est_detection_delay_s"] == pytest.approx(0.2)
+    assert graph["est_isolation_correct"] is True and graph["est_detection_delay_s"] == pytest.approx(0.1)
     assert graph["est_lambda_error_10s"] <= 0.01 and graph["est_false_alarms"] == 0
     out = tmp_path / "report"
     proc = subprocess.run([sys.executable, str(REPO / "scripts" / "report.py"), str(run), "--out", str(out)],

@@ -17,7 +17,10 @@ parameters, nothing else.
   after t_s; in lock-step the controller answers no odometry from t_s on until that path has
   arrived (at most `switch_timeout` wall s), so a replanned reference starts at the same step
   however long the planner took (usv_core.control.reference_switch).
-* Faults: /usv/fault (latched) -> the strategy (mode rbf_ftc only).
+* Faults: /usv/fault (latched) -> the strategy (mode rbf_ftc only). Remapped to the fault
+  estimator's /usv/fault_estimate, `wait_for_estimator` makes a lock-step step wait (at most
+  `estimator_timeout` wall s) for the estimator's /fault_estimator/status of its odometry, so a
+  fault decided on that odometry acts from that very step, as in the core loop.
 * Publishes /usv/thrust_cmd, /controller/status (usv_interfaces/ControllerStatus) and
   /controller/prediction (nav_msgs/Path, the MPC's predicted horizon).
 * Safe behaviour: non-finite or implausible odometry, odometry in another frame or with a
@@ -52,7 +55,7 @@ from usv_core.errors import UsvError
 from usv_core.limits import MAX_PATH_POSES
 from usv_core.params import param
 from usv_core.vessel import load_vessel_config
-from usv_interfaces.msg import ControllerStatus, FaultStatus, ReferenceSwitch, ThrusterCommand
+from usv_interfaces.msg import ControllerStatus, FaultEstimatorStatus, FaultStatus, ReferenceSwitch, ThrusterCommand
 
 NAME = "controller"
 MAP_FRAME, BASE_FRAME = "map", "base_link"
@@ -79,6 +82,13 @@ class ControllerNodeSettings:
     switch_timeout: float = param(30.0, "Lock-step: longest wait at an announced reference switch "
                                   "for its path (then the current path is kept)", unit="s", lo=0.1,
                                   hi=3600.0)
+    wait_for_estimator: bool = param(False, "Lock-step: answer an odometry (after the first) only once "
+                                     "the fault estimator's /fault_estimator/status of its time has "
+                                     "arrived, so a fault decided on that odometry (announce_delay 0) "
+                                     "acts from that very step; the graph with estimated faults sets it")
+    estimator_timeout: float = param(2.0, "Lock-step with wait_for_estimator: longest wall-time wait for "
+                                     "the estimator's status (then the odometry is answered without it, "
+                                     "with a warning)", unit="s", lo=0.01, hi=3600.0)
 
 
 #: Everything the node declares: (config class, parameter-name prefix).
@@ -105,6 +115,9 @@ class ControllerNode(Node):
         self._answered = None           # (stamp ns, ControlOutput) of the last answered odometry
         self.switches = ReferenceSwitches()  # announced reference switches and their paths
         self._held = None               # (stamp ns, state, why refused, wall ns) waiting at a switch
+                                        # or for the estimator
+        self._estimator_ns = -1         # sim ns of the latest /fault_estimator/status (wait_for_estimator)
+        self._estimator_given_up = -1   # the odometry stamp answered without the estimator's status
         self.steps = 0
         self._outputs_ready = s.min_subscribers == 0
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -114,6 +127,10 @@ class ControllerNode(Node):
         self._pred_pub = self.create_publisher(Path, "/controller/prediction", RELIABLE)
         self.create_subscription(Odometry, "/usv/odom", self._guarded(self._on_odom), RELIABLE)
         self.create_subscription(FaultStatus, "/usv/fault", self._guarded(self._on_fault), LATCHED)
+        if s.wait_for_estimator and s.timing == "lockstep":
+            # after /usv/fault: the estimator publishes a step's announcement before its status
+            self.create_subscription(FaultEstimatorStatus, "/fault_estimator/status",
+                                     self._guarded(self._on_estimator_status), RELIABLE)
         if config.reference.source == "path":
             # raw: the positions are read from the bytes (usv_common.path_cdr), not from one
             # rclpy object per pose, and a path over MAX_PATH_POSES is refused before that
@@ -177,7 +194,12 @@ class ControllerNode(Node):
 
     def _hold(self, stamp: int, state, refused: str) -> bool:
         """Lock-step: apply the reference due at this step; True (the odometry kept unanswered)
-        while a switch announced at or before it still waits for its path."""
+        while a switch announced at or before it still waits for its path, or (wait_for_estimator)
+        while the estimator has not yet reported its decision on this odometry."""
+        if self._waits_for_estimator(stamp):
+            if self._held is None or self._held[0] != stamp:
+                self._held = (stamp, state, refused, self._wall.now().nanoseconds)
+            return True
         self._apply_due(stamp)
         waiting = self.switches.waiting(stamp)
         if waiting is None:
@@ -188,6 +210,16 @@ class ControllerNode(Node):
             self.get_logger().info(f"t = {stamp * 1e-9:.2f} s: waiting for the reference announced for "
                                    f"t = {waiting * 1e-9:.2f} s")
         return True
+
+    def _waits_for_estimator(self, stamp: int) -> bool:
+        """wait_for_estimator: the estimator has not reported this odometry's time yet (the first
+        answered odometry, and one the wait was given up on, do not wait)."""
+        return (self.settings.wait_for_estimator and self._answered is not None
+                and self._estimator_ns < stamp and self._estimator_given_up != stamp)
+
+    def _on_estimator_status(self, msg: FaultEstimatorStatus) -> None:
+        self._estimator_ns = max(self._estimator_ns, time_to_ns(msg.header.stamp))
+        self._release_held()
 
     def _release_held(self) -> None:
         """Answer the odometry kept at a switch, unless it must still wait."""
@@ -314,6 +346,15 @@ class ControllerNode(Node):
         machine) must not change the next answer, or a lock-step run would depend on the load."""
         if self._held is not None:
             waited = (self._wall.now().nanoseconds - self._held[3]) * 1e-9
+            if self._waits_for_estimator(self._held[0]):
+                if waited > self.settings.estimator_timeout:
+                    self._estimator_given_up = self._held[0]
+                    self.get_logger().warning(
+                        f"no /fault_estimator/status for t = {self._held[0] * 1e-9:.2f} s within "
+                        f"{self.settings.estimator_timeout:g} s: answering without it (a fault decided "
+                        "on it acts late: not reproducible)")
+                    self._release_held()
+                return
             waiting = self.switches.waiting(self._held[0])
             if waiting is not None and waited > self.settings.switch_timeout:
                 reason = self.switches.give_up(waiting)

@@ -6,9 +6,10 @@ usv_core.fault_schedule), e.g. ['right proportional 0.5 x>=75']. Triggers are ev
 /usv/odom sample against its header stamp (sim time) and pose, so in lock-step the onset is
 deterministic to one control period.
 
-After each odometry sample (and any status it fired) the injector reports the sample's stamp on
-/fault_injector/heard (std_msgs/Header): a lock-step plant with `wait_for_injector` steps on only
-once the injector has heard its time, so an onset cannot come late on a loaded machine.
+After each odometry sample it accepts (and any status it fired) the injector reports the sample's
+stamp on /fault_injector/heard (std_msgs/Header): a lock-step plant with `wait_for_injector` steps
+on only once the injector has heard its time, so a loaded machine does not make an onset late
+(unless the plant logs a peer timeout, or an `activation_delay` of 0 leaves no period of slack).
 
 The FaultStatus stamp is when the announced faults take effect (usv_core.faults.FaultTimeline):
 the sim time of the deciding odometry (for manual injections: the latest odometry seen) plus

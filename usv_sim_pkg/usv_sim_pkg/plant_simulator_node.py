@@ -134,10 +134,10 @@ class PlantSimulatorNode(Node):
             lambda msg: self.fault_input.on_message(msg, self.plant.time_ns)), LATCHED)
         self.create_subscription(OccupancyGrid, "/map", self._guarded(self._on_map), LATCHED)
         if self.wait_for_estimator:
-            self.create_subscription(FaultEstimatorStatus, "/fault_estimator/status",
+            self.create_subscription(FaultEstimatorStatus, PEER_TOPICS["estimator"],
                                      self._guarded(lambda msg: self._on_heard("estimator", msg.header.stamp)), RELIABLE)
         if self.wait_for_injector:
-            self.create_subscription(Header, "/fault_injector/heard",
+            self.create_subscription(Header, PEER_TOPICS["injector"],
                                      self._guarded(lambda msg: self._on_heard("injector", msg.stamp)), RELIABLE)
 
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)

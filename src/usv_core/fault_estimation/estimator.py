@@ -20,13 +20,13 @@ every thruster is believed healthy and neither CUSUM suspects a change, and is f
 
 Announcements. The decision after the transition ending at t1 is announced for t1 +
 `announce_delay` (the FaultStatus stamp: the injector's convention, usv_core.faults.FaultTimeline).
-The default, one control period, is the earliest a lock-step graph can use it deterministically:
-the estimator decides on hearing the odometry of t1, while the controller computes the command of
-t1, and the controller applies the announcement from the step of t1 + period on - the same step
-the core loop uses - provided it reaches the controller before the plant's next odometry (a few
-milliseconds of wall time here; a later arrival is applied at once and logged by the controller
-as not reproducible, and a longer delay buys margin at the price of the same delay in
-detection). Values are announced on a grid (`effectiveness_resolution`, `max_thrust_resolution`),
+The default, 0, applies it from the step of t1 itself - the earliest possible, one control period
+after the first faulty transition began. The core loop does so directly; a lock-step graph does so
+deterministically because its controller waits for the estimator's status of t1 before answering
+that odometry (the controller's `wait_for_estimator`, set with `--fault-source estimated`). Without
+that wait an announcement reaches the controller after it has answered t1, is applied at once and
+logged as not reproducible; a delay of one period (0.1 s) makes it reach the controller in time
+without the wait, at the price of the same delay in detection. Values are announced on a grid (`effectiveness_resolution`, `max_thrust_resolution`),
 again when the estimate moves by a grid step, and at most once per `min_announce_interval` s of
 sim time (one period by default: the controller takes each announcement from its depth-1 latched
 queue before the next step's odometry, so none is overwritten unread).
@@ -91,9 +91,10 @@ class FaultEstimatorConfig:
                                "(sigma^2)", lo=0.0, hi=1e6)
     window: float = param(60.0, "Samples of a segment the decision and estimate use (the latest)",
                           unit="s", lo=1.0, hi=3600.0)
-    announce_delay: float = param(0.1, "Sim time from a decision to the time it is announced for (the "
-                                  "FaultStatus stamp): one control period = from the next step", unit="s",
-                                  lo=0.0, hi=60.0)
+    announce_delay: float = param(0.0, "Sim time from a decision to the time it is announced for (the "
+                                  "FaultStatus stamp): 0 = from the step of the odometry it was decided on "
+                                  "(a lock-step controller then waits for it: its wait_for_estimator)",
+                                  unit="s", lo=0.0, hi=60.0)
     min_announce_interval: float = param(0.1, "Least sim time between two announcements", unit="s",
                                          lo=0.0, hi=60.0)
     effectiveness_resolution: float = param(0.01, "Grid of the announced lambda", lo=1e-4, hi=0.5)
