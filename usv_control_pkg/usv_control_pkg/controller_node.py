@@ -86,9 +86,11 @@ class ControllerNodeSettings:
                                      "the fault estimator's /fault_estimator/status of its time has "
                                      "arrived, so a fault decided on that odometry (announce_delay 0) "
                                      "acts from that very step; the graph with estimated faults sets it")
-    estimator_timeout: float = param(2.0, "Lock-step with wait_for_estimator: longest wall-time wait for "
+    estimator_timeout: float = param(1.0, "Lock-step with wait_for_estimator: longest wall-time wait for "
                                      "the estimator's status (then the odometry is answered without it, "
-                                     "with a warning)", unit="s", lo=0.01, hi=3600.0)
+                                     "with a warning; checked every half of it, so below the plant's "
+                                     "command_timeout it answers before the plant gives up)", unit="s",
+                                     lo=0.01, hi=3600.0)
 
 
 #: Everything the node declares: (config class, parameter-name prefix).
@@ -146,7 +148,8 @@ class ControllerNode(Node):
         if s.timing == "realtime":
             self.create_timer(1.0 / s.control_rate, self._guarded(self._on_control_tick))
         else:
-            self.create_timer(s.odom_timeout, self._guarded(self._on_watchdog), clock=self._wall)
+            period = min(s.odom_timeout, s.estimator_timeout / 2) if s.wait_for_estimator else s.odom_timeout
+            self.create_timer(period, self._guarded(self._on_watchdog), clock=self._wall)
         r = config.reference
         ref = {"line": f"line through {list(r.line_origin)} heading {r.line_heading} rad",
                "waypoints": f"waypoints {list(r.waypoints)}"}.get(r.source, "/usv/reference_path")
