@@ -107,7 +107,7 @@ def fault_table(rows: list[dict], tracking_rows: list[dict]) -> tuple[list[str],
             f"{fmt(max(finite) if finite else None)} ({len(observable)} observable) | "
             f"{interval(proportion(iso, len(detected)))} ({iso}/{len(detected)}) | {right_kind}/{len(est)} | "
             f"{fmt(float(np.median([e for e in errors if e is not None])) if any(e is not None for e in errors) else None)}"
-            f" / {fmt(p95(errors))} / {fmt(max((e for e in errors if e is not None), default=None))}"
+            f" / {fmt(p95(errors))} / {fmt(max((math.inf if e is None else e for e in errors), default=None))}"
             f" {'N' if kind == 'limiting' else ''} ({len(judged)}) | {fa} ({exposure:.2f}) | "
             f"{interval(ratio)} ({ratio.n}) |")
     iso = proportion(*pooled["iso"])
