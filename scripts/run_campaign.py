@@ -17,6 +17,7 @@ At the end the store is exported to DIR/results.csv and DIR/results.parquet.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
@@ -74,6 +75,9 @@ def main(argv=None) -> int:
         if not report.equal:
             print("run_campaign: the core and graph runs differ (see above)", file=sys.stderr)
     from usv_core.campaign.runner import run_campaign
+    # Ctrl-C / kill -INT stop the campaign even when it was started in the background of a script
+    # (a shell starts those with SIGINT ignored): the store keeps every finished run.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     with ResultStore(out / "results.sqlite", spec.metrics) as store:
         store.set_campaign(spec.name, {"path": str(spec_path(args.spec)), "text": spec_path(args.spec).read_text()})
         try:

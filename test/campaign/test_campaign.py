@@ -164,11 +164,13 @@ def _smoke_command(out) -> tuple[list[str], dict]:
     return cmd, dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
 
 
-def _start_smoke(out, stderr=subprocess.STDOUT):
-    """The smoke campaign in a session of its own (so its Ray instance can be killed with it)."""
+def _start_smoke(out, stderr=subprocess.STDOUT, sigint_ignored=False):
+    """The smoke campaign in a session of its own (so its Ray instance can be killed with it);
+    `sigint_ignored`: started as a shell starts a background job, with SIGINT ignored."""
     cmd, env = _smoke_command(out)
+    ignore = (lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)) if sigint_ignored else None
     return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=stderr, text=True,
-                            start_new_session=True), out / "results.sqlite"
+                            start_new_session=True, preexec_fn=ignore), out / "results.sqlite"
 
 
 def _wait_for_rows(proc, db, n: int, timeout: float = 300.0) -> None:
@@ -220,10 +222,11 @@ def test_a_campaign_killed_with_kill9_resumes_running_only_what_is_missing(tmp_p
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("target", ["group", "driver"])
+@pytest.mark.parametrize("target", ["group", "driver", "background"])
 def test_ctrl_c_stops_a_campaign_promptly_and_keeps_what_it_stored(tmp_path, target):
-    """SIGINT to the whole foreground group (Ctrl-C) or to the driver alone (kill -INT PID)."""
-    proc, db = _start_smoke(tmp_path / "camp", stderr=subprocess.PIPE)
+    """SIGINT to the whole foreground group (Ctrl-C) or to the driver alone (kill -INT PID), also
+    to a driver started in a script's background (which a shell starts with SIGINT ignored)."""
+    proc, db = _start_smoke(tmp_path / "camp", stderr=subprocess.PIPE, sigint_ignored=target == "background")
     try:
         _wait_for_rows(proc, db, 1)
         (os.killpg if target == "group" else os.kill)(proc.pid, signal.SIGINT)
