@@ -241,10 +241,8 @@ if [ "$FAULT_SOURCE" = estimated ]; then
   for topic in /usv/fault_estimate /fault_estimator/status; do graph_wait_log recorder "recording $topic " 60; done
   # The controller answers each odometry once the estimator has decided on it (its status), so a
   # fault acts from the step it was decided on (announce_delay 0), as in the core loop.
+  # (The plant need not wait for the estimator as well: the command it waits for comes after it.)
   CONTROLLER_ARGS+=(-r /usv/fault:=/usv/fault_estimate -p wait_for_estimator:=true)
-  # Lock-step with the estimator too: each step waits until it has heard the odometry (and announced
-  # what it decided), so a loaded machine cannot make an announcement reach the controller late.
-  PLANT_ARGS+=(-p wait_for_estimator:=true)
 fi
 start plant usv_sim_pkg plant_simulator "${PLANT_ARGS[@]}"
 graph_wait_log plant "plant: control_period" 60

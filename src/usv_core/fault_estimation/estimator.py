@@ -26,8 +26,8 @@ deterministically because its controller waits for the estimator's status of t1 
 that odometry (the controller's `wait_for_estimator`, set with `--fault-source estimated`). Without
 that wait an announcement reaches the controller after it has answered t1, is applied at once and
 logged as not reproducible; a delay of one period (0.1 s) makes it reach the controller in time
-without the wait, at the price of the same delay in detection. Values are announced on a grid (`effectiveness_resolution`, `max_thrust_resolution`),
-again when the estimate moves by a grid step, and at most once per `min_announce_interval` s of
+without the wait, at the price of the same delay in detection. Values are announced on a grid
+(`effectiveness_resolution`, `max_thrust_resolution`), again when the estimate moves by a grid step, and at most once per `min_announce_interval` s of
 sim time (one period by default: the controller takes each announcement from its depth-1 latched
 queue before the next step's odometry, so none is overwritten unread).
 
