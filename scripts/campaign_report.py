@@ -64,7 +64,7 @@ def report(directory: Path, reference: str | None, out: Path, first: int | None 
              f"{len(rows)} runs stored ({len(rows) - len(failed)} ok, {len(failed)} failed) of "
              f"{len(spec.expand())}; {len(cells)} cells x {spec.replicates} replicates, paired over "
              f"{spec.paired} {levels}; master seed {spec.master_seed}; {spec.execution} execution; base "
-             f"{spec.base.name}, {spec.duration or 'the scenario'}'s duration.", ""]
+             f"{spec.base.name}, " + (f"{spec.duration:g} s of sim time per run." if spec.duration else "the scenario's duration."), ""]
     commits = sorted({r["git_commit"] for r in rows})
     lines += [f"Commits: {', '.join(commits)}. Reference level of the ratios: {reference}.", ""]
     if first is not None:

@@ -10,6 +10,7 @@ import socket
 import subprocess
 import threading
 import time
+from pathlib import Path
 
 import pytest
 from nav_msgs.msg import Odometry
@@ -191,6 +192,24 @@ def test_exposure_warning_names_the_interfaces(host, exposed):
     assert (warning is not None) == exposed
     if exposed:
         assert "every network interface" in warning and "lo" in warning
+
+
+def _niceness(pid: int) -> int:
+    return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[16])
+
+
+def test_the_bridge_process_yields_the_cpu_to_the_graph(graph):
+    """`nice` (10 by default) is added to the bridge's own niceness, not to the graph's."""
+    group = graph.procs["bridge"].pid  # start_new_session: the process group of `ros2 run`
+    bridges = []
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            if b"usv_sim_pkg/foxglove_bridge" in cmdline.read_bytes() and os.getpgid(int(cmdline.parent.name)) == group:
+                bridges.append(int(cmdline.parent.name))
+        except (OSError, ProcessLookupError):  # a process that ended meanwhile
+            continue
+    assert bridges, "no foxglove_bridge process found"
+    assert {_niceness(pid) for pid in bridges} == {min(_niceness(graph.procs["plant"].pid) + 10, 19)}
 
 
 def test_a_port_in_use_is_refused_with_a_clear_error(ros_context):

@@ -21,6 +21,10 @@ keeps the timers and the sim clock's /clock subscription cheap. The server calls
 own thread; the node's thread follows the (un)subscriptions every WATCH_PERIOD. A client that falls `send_buffer`
 messages behind loses the oldest (foxglove-sdk's backlog).
 
+The bridge lowers its own scheduling priority (`nice`, 10 by default): a viewer is no part of
+the control loop, and on a saturated machine it should lose samples (its streams are best-effort)
+rather than slow the plant and the controller.
+
 The server binds 127.0.0.1 unless `host` says otherwise; any other address logs a warning
 naming the interfaces that then accept connections.
 """
@@ -29,6 +33,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import ipaddress
+import os
 import resource
 import socket
 import threading
@@ -79,6 +84,9 @@ class FoxgloveBridgeSettings:
                                     lo=0.05, hi=60.0)
     send_buffer: int = param(1024, "Messages queued per client before the oldest is dropped",
                              unit="messages", lo=16, hi=1_000_000)
+    nice: int = param(10, "Niceness the bridge adds to its own process at start (0 = none): on a "
+                      "busy machine the graph's lock-step loop runs first and the viewer takes "
+                      "the CPU left over", lo=0, hi=19)
 
 
 #: Everything the node declares: (config class, parameter-name prefix).
@@ -283,9 +291,17 @@ class _Listener(ServerListener):
             self._bridge.get_logger().error(f"unsubscription from {channel.topic}: {type(exc).__name__}: {exc}")
 
 
+def _lowered(node: FoxgloveBridgeNode) -> FoxgloveBridgeNode:
+    """The executable's node, its process `nice` lower in priority (a node built inside another
+    process, a test's, leaves that process's priority alone)."""
+    if node.settings.nice:
+        os.nice(node.settings.nice)
+    return node
+
+
 def main(args=None):
     from rclpy.experimental.events_executor import EventsExecutor
-    return run_node(lambda: FoxgloveBridgeNode(), NAME, args, executor_factory=EventsExecutor)
+    return run_node(lambda: _lowered(FoxgloveBridgeNode()), NAME, args, executor_factory=EventsExecutor)
 
 
 if __name__ == "__main__":
