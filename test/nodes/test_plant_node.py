@@ -171,6 +171,31 @@ def test_with_both_peers_a_step_waits_for_the_injector_and_the_estimator(harness
     assert not any("/fault_estimator/status" in m for m in h.logs[log_since:])
 
 
+@pytest.mark.parametrize("harness", [dict(wait_for_injector=True, command_timeout=1.0)], indirect=True)
+def test_a_peer_report_from_the_future_is_refused_and_the_plant_still_waits(harness):
+    """A report stamped beyond the plant's time (another graph, a replay) would release every
+    later step unheard: it is refused with a warning, and the next step still waits."""
+    h = harness
+    heard_pub = h.node.create_publisher(Header, "/fault_injector/heard", RELIABLE)
+
+    def heard(stamp_ns):
+        msg = Header()
+        msg.stamp.sec, msg.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        heard_pub.publish(msg)
+
+    assert h.spin_until(lambda: len(h.odom) >= 1 and heard_pub.get_subscription_count() > 0)
+    h.command(0, 50.0, 50.0)
+    assert h.spin_until(lambda: h.plant.steps == 1)
+    heard(1000 * PERIOD_NS)
+    assert h.spin_until(lambda: any("later than the plant's" in m for m in h.logs))
+    h.command(PERIOD_NS, 60.0, 60.0)
+    h.spin_until(lambda: False, timeout=0.3)
+    assert h.plant.steps == 1                                # still held for the injector's t_1
+    heard(PERIOD_NS)
+    assert h.spin_until(lambda: h.plant.steps == 2)
+    assert h.plant.peer_timeouts == {"injector": 0}
+
+
 @pytest.mark.parametrize("harness", [dict(command_timeout=30.0)], indirect=True)
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
 def test_non_finite_command_is_rejected_with_zero_thrust_and_the_plant_keeps_running(harness, bad):

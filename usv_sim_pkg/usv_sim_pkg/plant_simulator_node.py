@@ -197,8 +197,15 @@ class PlantSimulatorNode(Node):
         return [peer for peer, ns in self._heard.items() if ns < self.plant.time_ns]
 
     def _on_heard(self, peer: str, stamp) -> None:
-        """A peer's report of the sim time it has heard; releases a held step."""
-        self._heard[peer] = max(self._heard[peer], time_to_ns(stamp))
+        """A peer's report of the sim time it has heard; releases a held step. A report of a time
+        this plant has not reached is refused: kept, it would release every step up to it unheard."""
+        ns = time_to_ns(stamp)
+        if ns > self.plant.time_ns:
+            self.get_logger().warning(f"{PEER_TOPICS[peer]} reports t = {ns * 1e-9:.2f} s, later than the "
+                                      f"plant's t = {self.plant.time:.2f} s: ignored (another graph on this "
+                                      "domain, or a replay?)", throttle_duration_sec=5.0)
+            return
+        self._heard[peer] = max(self._heard[peer], ns)
         if self._held is not None and not self._missing_peers() and not self.finished:
             command, self._held = self._held, None
             self._advance(command)
