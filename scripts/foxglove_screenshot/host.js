@@ -1,6 +1,28 @@
 // A minimal host for @foxglove/studio-base's App (what Foxglove Studio's own web package did):
 // in-memory settings, one layout (the layout served as layout.json), the MCAP
-// data sources, and the deep link of this page (?ds=remote-file&ds.url=...&layoutId=usv).
+// data sources, and the deep link of this page (?ds=remote-file&ds.url=...&layoutId=usv, or
+// ?ds=foxglove-websocket&ds.url=ws://...&layoutId=usv for a live bridge).
+// Studio 1.48's WebSocket client offers only the protocol's old subprotocol name,
+// foxglove.websocket.v1; foxglove-sdk's server (the live bridge) accepts only the new one,
+// foxglove.sdk.v1. The messages are the same: the socket's worker is asked for the new name and
+// the client told the old one, so this Studio can open the live bridge.
+(() => {
+  const OLD = "foxglove.websocket.v1", NEW = "foxglove.sdk.v1";
+  const NativeWorker = self.Worker;
+  self.Worker = class extends NativeWorker {
+    postMessage(msg, ...rest) {
+      if (msg?.type === "open" && Array.isArray(msg.data?.protocols)) {
+        msg = { ...msg, data: { ...msg.data, protocols: msg.data.protocols.map((p) => (p === OLD ? NEW : p)) } };
+      }
+      return super.postMessage(msg, ...rest);
+    }
+    set onmessage(fn) {
+      super.onmessage = fn && ((ev) => (ev.data?.type === "open" && ev.data.protocol === NEW
+        ? fn({ data: { ...ev.data, protocol: OLD } }) : fn(ev)));
+    }
+    get onmessage() { return super.onmessage; }
+  };
+})();
 (async () => {
   const layoutData = await (await fetch("layout.json")).json();
   const settings = new Map([["colorScheme", "dark"], ["timezone", "UTC"], ["telemetry.telemetryEnabled", false],

@@ -13,11 +13,13 @@ import time
 from pathlib import Path
 
 import pytest
+from builtin_interfaces.msg import Time as BuiltinTime
 from nav_msgs.msg import Odometry
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
@@ -25,7 +27,7 @@ import rclpy
 from conftest import free_domain
 from foxglove_js import js_dir, run_js
 from usv_common.geometry import time_to_ns
-from usv_common.qos import RELIABLE
+from usv_common.qos import CLOCK, LATCHED, RELIABLE
 from usv_core.errors import ConfigError
 from usv_core.recording.typedefs import MessageDefinitions
 from usv_sim_pkg.foxglove_bridge_node import FoxgloveBridgeNode, exposure_warning
@@ -210,6 +212,55 @@ def test_the_bridge_process_yields_the_cpu_to_the_graph(graph):
             continue
     assert bridges, "no foxglove_bridge process found"
     assert {_niceness(pid) for pid in bridges} == {min(_niceness(graph.procs["plant"].pid) + 10, 19)}
+
+
+def test_latched_messages_wait_for_the_sim_clock(ros_context):
+    """A latched message that arrives before the first /clock (a sim-time node reads 0) is sent
+    once the clock runs, with that time: Foxglove Studio drew none of the chart, plan and hull it
+    was sent at time 0 in a live session."""
+    js_dir()
+    port = free_port()
+    bridge = FoxgloveBridgeNode(context=ros_context, parameter_overrides=[
+        Parameter("use_sim_time", value=True), Parameter("port", value=port),
+        Parameter("discovery_period", value=0.1), Parameter("nice", value=0)])
+    node = Node("latched_source", context=ros_context)
+    latched = node.create_publisher(String, "/test/latched", LATCHED)
+    clock = node.create_publisher(Clock, "/clock", CLOCK)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(bridge)
+    executor.add_node(node)
+    spinning = threading.Event()
+    spinning.set()
+
+    def spin():
+        while spinning.is_set():
+            executor.spin_once(timeout_sec=0.05)
+
+    def start_the_clock():
+        time.sleep(4.0)  # the client has subscribed meanwhile
+        clock.publish(Clock(clock=BuiltinTime(sec=42)))
+
+    threads = [threading.Thread(target=spin, daemon=True), threading.Thread(target=start_the_clock, daemon=True)]
+    try:
+        latched.publish(String(data="chart"))
+        threads[0].start()
+        deadline = time.monotonic() + 10
+        while "/test/latched" not in bridge.topics and time.monotonic() < deadline:
+            time.sleep(0.05)
+        threads[1].start()
+        code, clients, stderr = run_js("ws_client.mjs", f"ws://127.0.0.1:{port}", "--subscribe", "/test/latched",
+                                       "--count", "1", "--timeout", "30", timeout=60)
+    finally:
+        spinning.clear()
+        for t in threads:
+            t.join(timeout=10)
+        executor.shutdown()
+        node.destroy_node()
+        bridge.server.stop()
+        bridge.destroy_node()
+    assert code == 0, ([c["errors"] for c in clients], stderr)
+    (message,) = clients[0]["messages"]["/test/latched"]
+    assert message["message"]["data"] == "chart" and message["logTime"] == 42 * 10**9
 
 
 def test_a_port_in_use_is_refused_with_a_clear_error(ros_context):

@@ -8,7 +8,9 @@ bytes the subscription received. Message times are the node clock's: run it with
 (Foxglove's Time capability) and the stamps in them share the sim time base.
 
 Subscriptions: a latched topic (every publisher transient-local) is subscribed at once, reliable
-+ transient-local, and its last message is kept and sent to each client that subscribes later.
++ transient-local, and its last message is kept and sent to each client that subscribes later,
+at that time; one that arrives before the sim clock runs (the node clock reads 0) is sent once
+the clock does, as no viewer draws a message of time 0 beside a running clock.
 A stream is subscribed (best-effort: a slow viewer loses samples rather than slowing the
 publishers) only while a client subscribes to its channel, so an idle bridge, or one whose
 viewer shows a few topics, costs the graph only those. Streams are not spun one callback per
@@ -122,8 +124,9 @@ class FoxgloveBridgeNode(Node):
         self.topics: dict[str, Forwarded] = {}
         self.forwarded = 0
         self.discovery = TopicDiscovery(self, self.selected, "forwarding", self.topics)
-        self._lock = threading.Lock()  # guards the two below (the server's thread writes them)
-        self._latched: dict[str, tuple[bytes, int]] = {}  # topic -> (last message, log time ns)
+        self._lock = threading.Lock()  # guards the four below (the server's thread writes them)
+        self._latched: dict[str, bytes] = {}              # topic -> its last message
+        self._unsent: set[str] = set()                    # latched, received at sim time 0: not yet sent
         self._watchers: dict[str, set[int]] = {}          # topic -> ids of the subscribed clients
         self._watchers_dirty = False
         sim_time = self.get_parameter("use_sim_time").value
@@ -237,22 +240,34 @@ class FoxgloveBridgeNode(Node):
     def _on_latched(self, topic: str, channel: foxglove.Channel, data: bytes) -> None:
         now = self.get_clock().now().nanoseconds
         with self._lock:
-            self._latched[topic] = (data, now)
+            self._latched[topic] = data
+            if now == 0:  # sim time before the first /clock: sent once the clock runs
+                self._unsent.add(topic)
+                return
         channel.log(data, log_time=now)
         self.forwarded += 1
 
     def _on_time_tick(self) -> None:
         now = self.get_clock().now().nanoseconds
-        if now != self._announced:
-            self.server.broadcast_time(now)
-            self._announced = now
+        if now == 0 or now == self._announced:
+            return
+        self.server.broadcast_time(now)
+        self._announced = now
+        with self._lock:
+            unsent = [(topic, self._latched[topic]) for topic in sorted(self._unsent)]
+            self._unsent.clear()
+        for topic, data in unsent:
+            self.topics[topic].channel.log(data, log_time=now)
+            self.forwarded += 1
 
     def replay_latched(self, client_id: int, topic: str) -> None:
-        """Send a new subscriber of a latched topic its last message (as a ROS subscriber gets it)."""
+        """Send a new subscriber of a latched topic its last message, received now, as a late ROS
+        subscriber gets it (before the sim clock runs: with the others, once it does)."""
+        now = self.get_clock().now().nanoseconds
         with self._lock:
-            last = self._latched.get(topic)
+            last = self._latched.get(topic) if topic not in self._unsent and now != 0 else None
         if last is not None:
-            self.topics[topic].channel.log(last[0], log_time=last[1], sink_id=client_id)
+            self.topics[topic].channel.log(last, log_time=now, sink_id=client_id)
 
     def destroy_node(self) -> None:
         if hasattr(self, "_streams"):
