@@ -10,7 +10,7 @@ bytes the subscription received. Message times are the node clock's: run it with
 Subscriptions: a latched topic (every publisher transient-local) is subscribed at once, reliable
 + transient-local, and its last message is kept and sent to each client that subscribes later,
 at that time; one that arrives before the sim clock runs (the node clock reads 0) is sent once
-the clock does, as no viewer draws a message of time 0 beside a running clock.
+the clock does (Foxglove Studio 1.48, connected live, drew no latched message of time 0).
 A stream is subscribed (best-effort: a slow viewer loses samples rather than slowing the
 publishers) only while a client subscribes to its channel, so an idle bridge, or one whose
 viewer shows a few topics, costs the graph only those. Streams are not spun one callback per
