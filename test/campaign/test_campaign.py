@@ -243,6 +243,18 @@ def test_ctrl_c_stops_a_campaign_promptly_and_keeps_what_it_stored(tmp_path, tar
     assert 1 <= len(rows) < 16 and all(r["status"] == "ok" for r in rows), [r["error"] for r in rows]
 
 
+@pytest.mark.slow
+def test_the_built_in_check_finds_the_core_and_graph_runs_equal(tmp_path):
+    """`--check`: a run both ways (the core loop; the recorded graph of run_scenario.sh) gives the
+    same commands to 1e-9 N and the same metrics, the step counts included."""
+    from usv_core.campaign.check import check_core_vs_graph
+    spec = load_spec(REPO / "config" / "campaigns" / "smoke_s3.yaml", REPO)
+    report = check_core_vs_graph(spec, spec.expand(), 1, REPO, tmp_path / "check")
+    (run,) = report.runs
+    assert run.steps == 400 and run.max_command_difference <= 1e-9, report.markdown()
+    assert report.equal, report.markdown()
+
+
 def test_a_failing_run_is_stored_as_failed_with_its_error(tmp_path, monkeypatch):
     """A run that raises (twice: Ray retries once) is recorded as failed, never dropped."""
     from usv_core.campaign import runner

@@ -174,6 +174,7 @@ def test_a_run_leaving_the_corridor_is_reported(tmp_path):
     m = json.loads(write_report([run], tmp_path / "r", figures=False).metrics_json.read_text())["runs"][0]
     assert m["left_corridor"] is True and m["first_corridor_exit_s"] == T_FAULT
     assert m["time_outside_corridor_s"] == pytest.approx(T_END - T_FAULT + 1.0)
+    assert m["commands"] == int(T_END)  # the command answering the last odometry acts in no period
 
 
 def test_report_script_writes_the_report_and_refuses_a_non_run(runs, tmp_path):
@@ -193,6 +194,7 @@ def test_steps_without_a_recorded_command_are_told_apart(tmp_path):
     m = json.loads(report.metrics_json.read_text())["runs"][0]
     assert m["odometry_without_command"] == 2 and m["stamps_without_command_s"] == [20.0, 21.0]
     assert m["commands_missing_from_bag"] == 1 and m["zero_thrust_steps_without_command"] == 1
+    assert m["commands"] == int(T_END) - 2
     md = report.summary_md.read_text()
     assert "1 control period(s) with no command in the bag" in md and "1 step(s) without a command" in md
 

@@ -138,7 +138,11 @@ def _solver_metrics(run: RunData) -> dict:
     # timeout would be in the plant's log).
     missing = [s for s in odom_stamps[:-1] if s not in cmd_stamps]
     zero = sum(1 for s in missing if s in delivered and not np.any(delivered[s] != 0.0))
-    res = {"commands": int(len(run.cmd)), "odometry_without_command": len(missing),
+    # The commands of the run's periods: a graph's controller may also answer the last odometry,
+    # whose command no step applies (the core loop has none for it).
+    periods = set(odom_stamps[:-1])
+    res = {"commands": sum(1 for s in np.round(run.cmd[:, 0], 6).tolist() if s in periods) if len(run.cmd) else 0,
+           "odometry_without_command": len(missing),
            "zero_thrust_steps_without_command": int(zero), "commands_missing_from_bag": len(missing) - int(zero),
            "stamps_without_command_s": [float(s) for s in missing[:20]]}
     if len(st) == 0:
