@@ -7,7 +7,8 @@ Writes DIR/report.md (default: the campaign directory) and DIR/<metric>.png: per
 the paired factor, n, mean / median / p95 of every metric of the spec; the paired ratio of each
 level to the reference level (mean ratio with its paired-bootstrap 95 % interval, and the median
 of the per-replicate ratios), per cell and pooled over every cell; P(collision) and P(leaving the
-corridor) with Wilson 95 % intervals where the runs checked them; box plots per metric.
+corridor) with Wilson 95 % intervals where the runs checked them; box plots per metric, and per
+metric the paired ratios with their intervals (DIR/ratios_<metric>.png).
 """
 from __future__ import annotations
 
@@ -89,6 +90,7 @@ def report(directory: Path, reference: str | None, out: Path, first: int | None 
         lines += ["| cell | metric | " + " | ".join(str(o) for o in others) + " |",
                   "|" + "---|" * (2 + len(others))]
         pooled = {(m, o): ([], []) for m in spec.metrics for o in others}
+        ratios = {(m, o): [] for m in spec.metrics for o in others}   # (cell label, interval)
         for c, cell in enumerate(cells):
             ref = grouped.get((c,), {}).get(reference, {})
             for m in spec.metrics:
@@ -101,12 +103,14 @@ def report(directory: Path, reference: str | None, out: Path, first: int | None 
                     pooled[(m, o)][0].extend(a)
                     pooled[(m, o)][1].extend(b)
                     iv, med = paired_ratio(a, b, seed=spec.master_seed + c)
+                    ratios[(m, o)].append((cell_label(spec, cell), iv))
                     cols.append(f"{interval(iv)} ({iv.n}); {fmt(med)}")
                 lines.append(f"| {cell_label(spec, cell)} | {m} | " + " | ".join(cols) + " |")
         for m in spec.metrics:
             cols = []
             for o in others:
                 iv, med = paired_ratio(*pooled[(m, o)], seed=spec.master_seed)
+                ratios[(m, o)].append(("all cells", iv))
                 cols.append(f"**{interval(iv)}** ({iv.n}); {fmt(med)}")
             lines.append(f"| **all cells** | {m} | " + " | ".join(cols) + " |")
     # proportions
@@ -131,10 +135,39 @@ def report(directory: Path, reference: str | None, out: Path, first: int | None 
         lines += ["", "## Failed runs", ""] + [f"- {r['run_id']}: {r['error'][:300]}" for r in failed[:50]]
     lines += ["", "## Figures", ""]
     for m in spec.metrics:
-        png = boxplot(out, spec, cells, levels, grouped, m)
-        if png is not None:
-            lines.append(f"![{m}]({png.name})")
+        for png in (boxplot(out, spec, cells, levels, grouped, m),
+                    ratio_plot(out, spec, m, reference, {o: ratios[(m, o)] for o in others}) if others else None):
+            if png is not None:
+                lines.append(f"![{png.stem}]({png.name})")
     return "\n".join(lines) + "\n"
+
+
+def ratio_plot(out: Path, spec, metric: str, reference: str, ratios: dict) -> Path | None:
+    """The paired ratios of `metric` to the reference level, per cell and pooled: each level's
+    ratio of means with its 95 % interval, on a log axis (1 = as the reference)."""
+    from matplotlib.figure import Figure
+    labels = [label for label, _ in next(iter(ratios.values()))]
+    if not any(math.isfinite(iv.estimate) for series in ratios.values() for _, iv in series):
+        return None
+    fig = Figure(figsize=(7.5, 0.9 + 0.32 * len(labels)))
+    ax = fig.subplots()
+    offsets = [0.25 * ((len(ratios) - 1) / 2 - k) for k in range(len(ratios))]  # the first level on top
+    for (level, series), dy in zip(ratios.items(), offsets):
+        y = [len(labels) - 1 - i + dy for i in range(len(series))]
+        est = [iv.estimate for _, iv in series]
+        low = [iv.estimate - iv.low if math.isfinite(iv.low) else 0.0 for _, iv in series]
+        high = [iv.high - iv.estimate if math.isfinite(iv.high) else 0.0 for _, iv in series]
+        ax.errorbar(est, y, xerr=[low, high], fmt="o", markersize=3.5, capsize=2, label=str(level))
+    ax.axvline(1.0, color="0.5", linewidth=0.8)
+    ax.set_xscale("log")
+    ax.set_yticks(range(len(labels)), labels[::-1], fontsize=7)
+    ax.set_xlabel(f"{metric}: ratio of means to {reference} (95 % paired-bootstrap interval)")
+    ax.set_title(f"{spec.name}: {metric}, paired ratios to {reference}", fontsize=9)
+    ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    path = out / f"ratios_{metric}.png"
+    fig.savefig(path, dpi=110)
+    return path
 
 
 def boxplot(out: Path, spec, cells, levels, grouped, metric: str) -> Path | None:

@@ -316,6 +316,9 @@ def test_an_interim_report_of_the_first_k_replicates_has_balanced_cells(tmp_path
     md = (tmp_path / "report.md").read_text()
     assert "Only replicates 0-0 of every cell (--first 1)." in md
     assert "(2)" not in md and "(1)" in md             # n = 1 in every cell, cell 0's second replicate left out
+    for metric in spec.metrics:                         # box plots and the paired ratios' figure
+        assert (tmp_path / f"{metric}.png").is_file() and (tmp_path / f"ratios_{metric}.png").is_file()
+        assert f"![ratios_{metric}](ratios_{metric}.png)" in md
     refused = subprocess.run([sys.executable, str(REPO / "scripts" / "campaign_report.py"), str(tmp_path),
                               "--first", "0"], capture_output=True, text=True, timeout=300)
     assert refused.returncode == 2 and "--first must be >= 1" in refused.stderr
