@@ -12,7 +12,7 @@ the live view shows as cpu seconds too, which a busy machine does not blur as it
 time. Prints every pair, and min / median / max of the live / plain ratio.
 
     source scripts/env.sh && python scripts/benchmark_live.py [--pairs 4] [--duration 300]
-        [--scenario s5] [--controller rbf_ftc] [--out DIR]
+        [--scenario s5] [--controller rbf_ftc] [--out DIR] [--client-nice N]
 """
 from __future__ import annotations
 
@@ -100,7 +100,8 @@ def run(args, out: Path, live: bool) -> dict:
         if m:  # the bridge is up; the plant has not started yet
             client = subprocess.Popen(["node", str(ROOT / "test" / "foxglove" / "js" / "ws_client.mjs"), m.group(1),
                                        "--subscribe", ",".join(layout_topics()), "--summary", "--timeout", "3600"],
-                                      stdout=subprocess.PIPE, text=True)
+                                      stdout=subprocess.PIPE, text=True,
+                                      preexec_fn=(lambda: os.nice(args.client_nice)) if args.client_nice else None)
     code = proc.wait()
     sampler.running = False
     sampler.join()
@@ -138,11 +139,14 @@ def main() -> int:
     ap.add_argument("--scenario", default="s5")
     ap.add_argument("--controller", default="rbf_ftc")
     ap.add_argument("--out", type=Path, help="keep the runs here (default: a temporary directory)")
+    ap.add_argument("--client-nice", type=int, default=0, metavar="N",
+                    help="run the client N nicer (a viewer that yields the CPU to the graph, as the bridge does)")
     args = ap.parse_args()
     ensure_client()
     base = args.out or Path(tempfile.mkdtemp(prefix="benchmark_live-"))
     print(f"live-view benchmark: {args.scenario} {args.controller}, {args.duration:g} s sim per run, "
-          f"{args.pairs} pairs (live, plain), load {os.getloadavg()[0]:.2f}; runs in {base}", flush=True)
+          f"{args.pairs} pairs (live, plain), client at nice +{args.client_nice}, load {os.getloadavg()[0]:.2f}; "
+          f"runs in {base}", flush=True)
     ratios = []
     for i in range(args.pairs):
         live = run(args, base / f"live-{i}", True)
