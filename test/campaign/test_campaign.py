@@ -60,6 +60,13 @@ def spec_with(**changes):
     ({"factors.disturbance_phase": {"normal": [0, 1]}}, "factors.disturbance_phase"),
     ({"factors.vessel.hull.safety_margin": [1.0, -0.5]}, "factors.vessel.hull.safety_margin[1]: hull.safety_margin must be >= 0"),
     ({"factors.vessel.hull.keel": [1.0]}, "factors.vessel.hull.keel[0]: vessel.hull.keel: the vessel config has no"),
+    ({"factors.variant": {}}, "factors.variant: must map set names"),
+    ({"factors.variant": {"a b": {}}}, "factors.variant.a b: a set name"),
+    ({"factors.variant": {"x": {"dither": 2.0}}}, "factors.variant.x.dither: not a <section>.<parameter>"),
+    ({"factors.variant": {"x": {"vessel.hull.safety_margin": -1.0}}},
+     "factors.variant.x.vessel.hull.safety_margin[0]: hull.safety_margin must be >= 0"),
+    ({"factors.variant": {"x": {"controller.mpc.horizon": 10}}, "factors.controller.mpc.horizon": [20]},
+     "factors.variant: sets parameters that are factors too"),
     ({"execution": "cloud"}, "execution"),
     ({"master_seed": None}, "master_seed"),
     ({"duration": -1.0}, "duration"),
@@ -322,6 +329,23 @@ def test_an_interim_report_of_the_first_k_replicates_has_balanced_cells(tmp_path
     refused = subprocess.run([sys.executable, str(REPO / "scripts" / "campaign_report.py"), str(tmp_path),
                               "--first", "0"], capture_output=True, text=True, timeout=300)
     assert refused.returncode == 2 and "--first must be >= 1" in refused.stderr
+
+
+def test_a_variant_varies_its_parameters_together_as_one_paired_factor():
+    """variant: each run gets its set's parameters; the sets of a replicate share every other
+    factor (the seed, the fault, the onset, the phase); run ids name the set."""
+    from usv_core.campaign.execute import scenario_of
+    dithered = {"controller.rbf.dither": 2.0, "controller.rbf.dither_common": 2.0}
+    spec = spec_with(paired="variant", **{"factors.variant": {"plain": {}, "dithered": dithered}})
+    runs = spec.expand()
+    assert spec.factor("variant").levels == ("plain", "dithered") and len(runs) == 2 * len(spec.cells()) * spec.replicates
+    for plain, dith in zip(runs[::2], runs[1::2]):
+        assert plain.run_id.endswith("-plain") and dith.run_id.endswith("-dithered")
+        assert plain.seed == dith.seed and plain.values["onset"] == dith.values["onset"]
+        assert {k: v for k, v in dith.values.items() if k not in dithered} == {**plain.values, "variant": "dithered"}
+    controller = scenario_of(spec, runs[1]).section("controller")
+    assert (controller["rbf.dither"], controller["rbf.dither_common"]) == (2.0, 2.0)
+    assert "rbf.dither" not in scenario_of(spec, runs[0]).section("controller")
 
 
 def test_a_vessel_factor_reaches_the_core_run_and_its_metrics():

@@ -20,8 +20,13 @@ runs of a paired design.
         disturbance_phase: {uniform: [0.0, 125.66]}      # s (plant_simulator.disturbance_phase)
         controller.reference.cruise_speed: [0.6, 0.8]   # any <section>.<parameter> of the base
         vessel.hull.safety_margin: [0.5, 1.0, 2.0]      # the base's vessel section (vessel config keys)
+        variant:                                        # named sets of <section>.<parameter> values
+          plain: {}
+          dithered: {controller.rbf.dither: 2.0, controller.rbf.dither_common: 2.0}
 
-A factor is a list of levels (crossed into cells: every combination is a cell), or a
+A factor is a list of levels (crossed into cells: every combination is a cell; `variant`'s levels
+are its set names, each run getting its set's parameters, so several parameters can vary together
+as one paired factor), or a
 distribution drawn once per replicate: {uniform: [lo, hi]} or {choice: [...]}; `onset` also takes
 {variable: t|x|y|distance, levels: [...]} and the plan rules {rule: min_clearance|tightest_turn,
 lead: D} (path scenarios; the trigger is the travelled distance of the plan's point minus D m; D a
@@ -64,6 +69,7 @@ NAMED_FACTORS = {
     "disturbance_scale": "plant_simulator.disturbance_scale",
     "planner_seed": "plan_request.seed",
     "map_seed": "map_loader.map_url",
+    "variant": "the <section>.<parameter> values of the named set",
 }
 _SPEC_KEYS = {"description", "base", "execution", "duration", "replicates", "master_seed", "paired",
               "metrics", "factors", "check_runs"}
@@ -86,6 +92,7 @@ class Factor:
     rule: str = ""              # onset: min_clearance | tightest_turn; side: toward_obstacle
     lead: float = 0.0           # onset rule: m before the plan's point
     lead_uniform: tuple[float, float] | None = None   # onset rule: the lead drawn per replicate
+    sets: dict | None = None    # variant: set name -> {<section>.<parameter>: value}
 
     @property
     def crossed(self) -> bool:
@@ -160,6 +167,9 @@ class CampaignSpec:
                     values = {**cell, **drawn, **fixed}
                     if level is not None:
                         values[self.paired] = level
+                    for f in self.factors:
+                        if f.sets is not None:
+                            values.update(f.sets[values[f.name]])
                     run_id = f"c{c:03d}-r{r:04d}" + (f"-{level}" if level is not None else "")
                     runs.append(RunSpec(run_id, c, r, seed, values))
         return runs
@@ -178,6 +188,8 @@ def _number(value, field: str) -> float:
 
 def _factor(name: str, raw, thrusters: ThrusterParams) -> Factor:
     field = f"factors.{name}"
+    if name == "variant":
+        return _variant(raw, field, thrusters)
     if isinstance(raw, list):
         _require(len(raw) > 0, field, "the level list is empty")
         levels = tuple(raw)
@@ -226,6 +238,23 @@ def _factor(name: str, raw, thrusters: ThrusterParams) -> Factor:
         _check_levels(name, tuple(raw["choice"]), f"{field}.choice", thrusters)
         return Factor(name, choice=tuple(raw["choice"]), variable=raw.get("variable", ""))
     raise CampaignError(f"{field}: needs levels (a list), uniform: [lo, hi] or choice: [...]")
+
+
+def _variant(raw, field: str, thrusters: ThrusterParams) -> Factor:
+    _require(isinstance(raw, dict) and raw, field, f"must map set names to parameter values, got {raw!r}")
+    sets = {}
+    for set_name, values in raw.items():
+        where = f"{field}.{set_name}"
+        _require(isinstance(set_name, str) and set_name.replace("_", "").isalnum(), where,
+                 "a set name is letters, digits and _ (it goes into the run ids)")
+        values = {} if values is None else values
+        _require(isinstance(values, dict), where, f"must map <section>.<parameter> to a value, got {values!r}")
+        for pname, value in values.items():
+            _require(isinstance(pname, str) and _is_parameter_name(pname), f"{where}.{pname}",
+                     "not a <section>.<parameter> of the base scenario")
+            _check_levels(pname, (value,), f"{where}.{pname}", thrusters)
+        sets[set_name] = dict(values)
+    return Factor("variant", levels=tuple(sets), sets=sets)
 
 
 def _check_levels(name: str, levels: tuple, field: str, thrusters: ThrusterParams) -> None:
@@ -298,6 +327,10 @@ def spec_from_dict(c: dict, name: str, root: Path) -> CampaignSpec:
                  f"unknown factor; known: {sorted(NAMED_FACTORS)} or <section>.<parameter> of the "
                  "base scenario")
         factors.append(_factor(fname, fraw, thrusters))
+    variant = next((f for f in factors if f.sets is not None), None)
+    if variant is not None:
+        both = sorted({p for values in variant.sets.values() for p in values} & {f.name for f in factors})
+        _require(not both, "factors.variant", f"sets parameters that are factors too: {both}")
     paired = c.get("paired", "controller")
     pf = next((f for f in factors if f.name == paired), None)
     _require(pf is None or pf.crossed, "paired", f"the paired factor '{paired}' must have levels")
