@@ -98,10 +98,10 @@ def run(args, out: Path, live: bool) -> dict:
         lines.append(line)
         m = re.search(r"live view: open Foxglove on (ws://\S+)", line)
         if m:  # the bridge is up; the plant has not started yet
-            client = subprocess.Popen(["node", str(ROOT / "test" / "foxglove" / "js" / "ws_client.mjs"), m.group(1),
+            client = subprocess.Popen(["nice", "-n", str(args.client_nice), "node",
+                                       str(ROOT / "test" / "foxglove" / "js" / "ws_client.mjs"), m.group(1),
                                        "--subscribe", ",".join(layout_topics()), "--summary", "--timeout", "3600"],
-                                      stdout=subprocess.PIPE, text=True,
-                                      preexec_fn=(lambda: os.nice(args.client_nice)) if args.client_nice else None)
+                                      stdout=subprocess.PIPE, text=True)
     code = proc.wait()
     sampler.running = False
     sampler.join()
@@ -142,6 +142,8 @@ def main() -> int:
     ap.add_argument("--client-nice", type=int, default=0, metavar="N",
                     help="run the client N nicer (a viewer that yields the CPU to the graph, as the bridge does)")
     args = ap.parse_args()
+    if not 0 <= args.client_nice <= 19:
+        ap.error(f"--client-nice must be 0..19 (a nicer client), got {args.client_nice}")
     ensure_client()
     base = args.out or Path(tempfile.mkdtemp(prefix="benchmark_live-"))
     print(f"live-view benchmark: {args.scenario} {args.controller}, {args.duration:g} s sim per run, "

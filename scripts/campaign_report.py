@@ -144,7 +144,8 @@ def report(directory: Path, reference: str | None, out: Path, first: int | None 
 
 def ratio_plot(out: Path, spec, metric: str, reference: str, ratios: dict) -> Path | None:
     """The paired ratios of `metric` to the reference level, per cell and pooled: each level's
-    ratio of means with its 95 % interval, on a log axis (1 = as the reference)."""
+    ratio of means with its 95 % interval, on a log axis where every ratio is positive (1 = as the
+    reference)."""
     from matplotlib.figure import Figure
     labels = [label for label, _ in next(iter(ratios.values()))]
     if not any(math.isfinite(iv.estimate) for series in ratios.values() for _, iv in series):
@@ -155,11 +156,13 @@ def ratio_plot(out: Path, spec, metric: str, reference: str, ratios: dict) -> Pa
     for (level, series), dy in zip(ratios.items(), offsets):
         y = [len(labels) - 1 - i + dy for i in range(len(series))]
         est = [iv.estimate for _, iv in series]
-        low = [iv.estimate - iv.low if math.isfinite(iv.low) else 0.0 for _, iv in series]
-        high = [iv.high - iv.estimate if math.isfinite(iv.high) else 0.0 for _, iv in series]
+        # (a BCa interval of a discrete metric may not contain its estimate: no bar on that side)
+        low = [max(0.0, iv.estimate - iv.low) if math.isfinite(iv.low) else 0.0 for _, iv in series]
+        high = [max(0.0, iv.high - iv.estimate) if math.isfinite(iv.high) else 0.0 for _, iv in series]
         ax.errorbar(est, y, xerr=[low, high], fmt="o", markersize=3.5, capsize=2, label=str(level))
     ax.axvline(1.0, color="0.5", linewidth=0.8)
-    ax.set_xscale("log")
+    if all(iv.estimate > 0 for series in ratios.values() for _, iv in series if math.isfinite(iv.estimate)):
+        ax.set_xscale("log")  # else (a ratio <= 0, e.g. of a negative clearance) linear
     ax.set_yticks(range(len(labels)), labels[::-1], fontsize=7)
     ax.set_xlabel(f"{metric}: ratio of means to {reference} (95 % paired-bootstrap interval)")
     ax.set_title(f"{spec.name}: {metric}, paired ratios to {reference}", fontsize=9)

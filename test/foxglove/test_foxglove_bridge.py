@@ -196,12 +196,13 @@ def test_exposure_warning_names_the_interfaces(host, exposed):
         assert "every network interface" in warning and "lo" in warning
 
 
-def _niceness(pid: int) -> int:
-    return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[16])
+def _niceness(stat: Path) -> int:
+    return int(stat.read_text().rsplit(")", 1)[1].split()[16])
 
 
 def test_the_bridge_process_yields_the_cpu_to_the_graph(graph):
-    """`nice` (10 by default) is added to the bridge's own niceness, not to the graph's."""
+    """`nice` (10 by default) is added to every thread of the bridge's process (Linux keeps one
+    per thread: the DDS and WebSocket threads too), not to the graph's."""
     group = graph.procs["bridge"].pid  # start_new_session: the process group of `ros2 run`
     bridges = []
     for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
@@ -211,13 +212,16 @@ def test_the_bridge_process_yields_the_cpu_to_the_graph(graph):
         except (OSError, ProcessLookupError):  # a process that ended meanwhile
             continue
     assert bridges, "no foxglove_bridge process found"
-    assert {_niceness(pid) for pid in bridges} == {min(_niceness(graph.procs["plant"].pid) + 10, 19)}
+    threads = [task / "stat" for pid in bridges for task in Path(f"/proc/{pid}/task").iterdir()]
+    assert len(threads) > 3                                   # rclpy's, Fast DDS's and the server's
+    want = min(_niceness(Path(f"/proc/{graph.procs['plant'].pid}/stat")) + 10, 19)
+    assert {_niceness(t) for t in threads} == {want}
 
 
 def test_latched_messages_wait_for_the_sim_clock(ros_context):
     """A latched message that arrives before the first /clock (a sim-time node reads 0) is sent
-    once the clock runs, with that time: Foxglove Studio drew none of the chart, plan and hull it
-    was sent at time 0 in a live session."""
+    once the clock runs, with that time: Foxglove Studio, connected live, drew none of the chart,
+    plan and hull it was sent at time 0."""
     js_dir()
     port = free_port()
     bridge = FoxgloveBridgeNode(context=ros_context, parameter_overrides=[
@@ -237,7 +241,12 @@ def test_latched_messages_wait_for_the_sim_clock(ros_context):
             executor.spin_once(timeout_sec=0.05)
 
     def start_the_clock():
-        time.sleep(4.0)  # the client has subscribed meanwhile
+        deadline = time.monotonic() + 30   # once the client has subscribed, the clock runs
+        while time.monotonic() < deadline:
+            with bridge._lock:              # noqa: SLF001 - who watches what, as the server reported it
+                if bridge._watchers.get("/test/latched"):  # noqa: SLF001
+                    break
+            time.sleep(0.05)
         clock.publish(Clock(clock=BuiltinTime(sec=42)))
 
     threads = [threading.Thread(target=spin, daemon=True), threading.Thread(target=start_the_clock, daemon=True)]

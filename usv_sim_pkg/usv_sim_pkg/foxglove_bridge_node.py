@@ -9,8 +9,9 @@ bytes the subscription received. Message times are the node clock's: run it with
 
 Subscriptions: a latched topic (every publisher transient-local) is subscribed at once, reliable
 + transient-local, and its last message is kept and sent to each client that subscribes later,
-at that time; one that arrives before the sim clock runs (the node clock reads 0) is sent once
-the clock does (Foxglove Studio 1.48, connected live, drew no latched message of time 0).
+at that time; those that arrive before the sim clock runs (the node clock reads 0) are sent, in
+order, once the clock does (Foxglove Studio 1.48, connected live, drew no latched message of
+time 0).
 A stream is subscribed (best-effort: a slow viewer loses samples rather than slowing the
 publishers) only while a client subscribes to its channel, so an idle bridge, or one whose
 viewer shows a few topics, costs the graph only those. Streams are not spun one callback per
@@ -23,7 +24,7 @@ keeps the timers and the sim clock's /clock subscription cheap. The server calls
 own thread; the node's thread follows the (un)subscriptions every WATCH_PERIOD. A client that falls `send_buffer`
 messages behind loses the oldest (foxglove-sdk's backlog).
 
-The bridge lowers its own scheduling priority (`nice`, 10 by default): a viewer is no part of
+The bridge lowers the scheduling priority of every thread of its process (`nice`, 10 by default): a viewer is no part of
 the control loop, and on a saturated machine it should lose samples (its streams are best-effort)
 rather than slow the plant and the controller.
 
@@ -86,9 +87,9 @@ class FoxgloveBridgeSettings:
                                     lo=0.05, hi=60.0)
     send_buffer: int = param(1024, "Messages queued per client before the oldest is dropped",
                              unit="messages", lo=16, hi=1_000_000)
-    nice: int = param(10, "Niceness the bridge adds to its own process at start (0 = none): on a "
-                      "busy machine the graph's lock-step loop runs first and the viewer takes "
-                      "the CPU left over", lo=0, hi=19)
+    nice: int = param(10, "Niceness the bridge adds to every thread of its process at start (0 = "
+                      "none): on a busy machine the graph's lock-step loop runs first and the viewer "
+                      "takes the CPU left over", lo=0, hi=19)
 
 
 #: Everything the node declares: (config class, parameter-name prefix).
@@ -126,7 +127,7 @@ class FoxgloveBridgeNode(Node):
         self.discovery = TopicDiscovery(self, self.selected, "forwarding", self.topics)
         self._lock = threading.Lock()  # guards the four below (the server's thread writes them)
         self._latched: dict[str, bytes] = {}              # topic -> its last message
-        self._unsent: set[str] = set()                    # latched, received at sim time 0: not yet sent
+        self._unsent: list[tuple[str, bytes]] = []        # latched, received at sim time 0: not yet sent
         self._watchers: dict[str, set[int]] = {}          # topic -> ids of the subscribed clients
         self._watchers_dirty = False
         sim_time = self.get_parameter("use_sim_time").value
@@ -241,8 +242,8 @@ class FoxgloveBridgeNode(Node):
         now = self.get_clock().now().nanoseconds
         with self._lock:
             self._latched[topic] = data
-            if now == 0:  # sim time before the first /clock: sent once the clock runs
-                self._unsent.add(topic)
+            if now == 0:  # sim time before the first /clock: sent, every one in order, once the clock runs
+                self._unsent.append((topic, data))
                 return
         channel.log(data, log_time=now)
         self.forwarded += 1
@@ -253,21 +254,21 @@ class FoxgloveBridgeNode(Node):
             return
         self.server.broadcast_time(now)
         self._announced = now
-        with self._lock:
-            unsent = [(topic, self._latched[topic]) for topic in sorted(self._unsent)]
+        with self._lock:  # held while sending, so a replay to a new subscriber cannot come between
+            for topic, data in self._unsent:
+                self.topics[topic].channel.log(data, log_time=now)
+                self.forwarded += 1
             self._unsent.clear()
-        for topic, data in unsent:
-            self.topics[topic].channel.log(data, log_time=now)
-            self.forwarded += 1
 
     def replay_latched(self, client_id: int, topic: str) -> None:
         """Send a new subscriber of a latched topic its last message, received now, as a late ROS
         subscriber gets it (before the sim clock runs: with the others, once it does)."""
         now = self.get_clock().now().nanoseconds
         with self._lock:
-            last = self._latched.get(topic) if topic not in self._unsent and now != 0 else None
-        if last is not None:
-            self.topics[topic].channel.log(last, log_time=now, sink_id=client_id)
+            waiting = any(t == topic for t, _ in self._unsent)
+            last = self._latched.get(topic) if not waiting and now != 0 else None
+            if last is not None:
+                self.topics[topic].channel.log(last, log_time=now, sink_id=client_id)
 
     def destroy_node(self) -> None:
         if hasattr(self, "_streams"):
@@ -307,10 +308,16 @@ class _Listener(ServerListener):
 
 
 def _lowered(node: FoxgloveBridgeNode) -> FoxgloveBridgeNode:
-    """The executable's node, its process `nice` lower in priority (a node built inside another
-    process, a test's, leaves that process's priority alone)."""
+    """The executable's node, every thread of its process `nice` lower in priority (Linux keeps a
+    niceness per thread: the DDS and WebSocket threads already run; later ones inherit the main
+    thread's). A node built inside another process, a test's, leaves that process alone."""
     if node.settings.nice:
-        os.nice(node.settings.nice)
+        for task in os.listdir("/proc/self/task"):
+            tid = int(task)
+            try:
+                os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + node.settings.nice))
+            except ProcessLookupError:  # a thread that ended meanwhile
+                continue
     return node
 
 

@@ -22,7 +22,7 @@ runs of a paired design.
         vessel.hull.safety_margin: [0.5, 1.0, 2.0]      # the base's vessel section (vessel config keys)
         variant:                                        # named sets of <section>.<parameter> values
           plain: {}
-          dithered: {controller.rbf.dither: 2.0, controller.rbf.dither_common: 2.0}
+          dithered: {controller.rbf.dither: 2.0, controller.rbf.dither_common: 2.0}   # N
 
 A factor is a list of levels (crossed into cells: every combination is a cell; `variant`'s levels
 are its set names, each run getting its set's parameters, so several parameters can vary together
@@ -329,8 +329,9 @@ def spec_from_dict(c: dict, name: str, root: Path) -> CampaignSpec:
         factors.append(_factor(fname, fraw, thrusters))
     variant = next((f for f in factors if f.sets is not None), None)
     if variant is not None:
-        both = sorted({p for values in variant.sets.values() for p in values} & {f.name for f in factors})
-        _require(not both, "factors.variant", f"sets parameters that are factors too: {both}")
+        named = {NAMED_FACTORS[f.name] for f in factors if f.name in NAMED_FACTORS and f.name != "variant"}
+        both = sorted({p for values in variant.sets.values() for p in values} & ({f.name for f in factors} | named))
+        _require(not both, "factors.variant", f"sets parameters that other factors set: {both}")
     paired = c.get("paired", "controller")
     pf = next((f for f in factors if f.name == paired), None)
     _require(pf is None or pf.crossed, "paired", f"the paired factor '{paired}' must have levels")
