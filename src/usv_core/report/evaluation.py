@@ -129,7 +129,8 @@ def _goal_metrics(run: RunData, t, xy) -> dict:
 def _solver_metrics(run: RunData) -> dict:
     st = run.status
     odom_stamps = np.round(run.odom[:, 0], 6).tolist()
-    cmd_stamps = set(np.round(run.cmd[:, 0], 6).tolist()) if len(run.cmd) else set()
+    cmd_list = np.round(run.cmd[:, 0], 6).tolist() if len(run.cmd) else []
+    cmd_stamps = set(cmd_list)
     delivered = {round(float(r[0]), 6): r[1:] for r in run.actual}
     # An odometry stamp without a recorded command (the last sample has no period: the run ended
     # there): zero delivered thrust recorded for that period = the plant's command timeout (or a
@@ -141,7 +142,7 @@ def _solver_metrics(run: RunData) -> dict:
     # The commands of the run's periods: a graph's controller may also answer the last odometry,
     # whose command no step applies (the core loop has none for it).
     periods = set(odom_stamps[:-1])
-    res = {"commands": sum(1 for s in np.round(run.cmd[:, 0], 6).tolist() if s in periods) if len(run.cmd) else 0,
+    res = {"commands": sum(1 for s in cmd_list if s in periods),
            "odometry_without_command": len(missing),
            "zero_thrust_steps_without_command": int(zero), "commands_missing_from_bag": len(missing) - int(zero),
            "stamps_without_command_s": [float(s) for s in missing[:20]]}
