@@ -14,7 +14,9 @@ solution shifted by a step, which tracks the optimum when it moves slowly (the u
 `max_iter > 1` iterates to convergence (step norm below `tol`).
 
 The linearisation is one expanded (SX) CasADi Function; the QP is solved by a CasADi conic
-plugin (`qpsol`: "qrqp", "osqp", "qpoases", "daqp", ...).
+plugin (`qpsol`: "qrqp", "osqp", "qpoases", "daqp", ...). For the real-time iteration the
+linearisation, the QP, the step and the cost at the new iterate are one MX Function (`gn_step`):
+one call per control period instead of three, with the same operations in the same order.
 """
 from __future__ import annotations
 
@@ -39,6 +41,7 @@ class GNResult:
     solve_time: float    # s
     lam_x: np.ndarray    # multipliers of the last QP's bounds (warm start of the next active set)
     lam_a: np.ndarray    # multipliers of the last QP's linear constraints
+    cost_next: float     # ||r||^2 at the returned iterate (nan if a QP failed)
 
 
 def vector(dm) -> np.ndarray:
@@ -75,11 +78,31 @@ class GaussNewtonRTI:
         self.qpsol = qpsol
         self.max_iter = max_iter
         self.tol = tol
+        self._step = self._rti_step(w, p) if max_iter == 1 else None
+
+    def _rti_step(self, w: ca.MX, p: ca.MX) -> ca.Function:
+        """One real-time iteration as one Function: (w, p, lbx, ubx, lam_x0, lam_a0) ->
+        (w + d, |r(w)|^2, max |g(w)|, max |d|, lam_x, lam_a, |r(w + d)|^2). Its stats() are the QP's."""
+        wk, pk = ca.MX.sym("w", w.sparsity()), ca.MX.sym("p", p.sparsity())
+        lbx, ubx = ca.MX.sym("lbx", w.sparsity()), ca.MX.sym("ubx", w.sparsity())
+        h, b, a, g, cost = self._lin(wk, pk)
+        lam_x0 = ca.MX.sym("lam_x0", w.sparsity())
+        lam_a0 = ca.MX.sym("lam_a0", g.sparsity())
+        sol = self._qp(h=h, g=b, a=a, lba=-g, uba=-g, lbx=lbx - wk, ubx=ubx - wk,
+                       lam_x0=lam_x0, lam_a0=lam_a0)
+        d = sol["x"]
+        w_next = wk + d
+        viol = ca.mmax(ca.fabs(g)) if g.numel() else ca.MX(0.0)
+        return ca.Function("gn_step", [wk, pk, lbx, ubx, lam_x0, lam_a0],
+                           [w_next, cost, viol, ca.mmax(ca.fabs(d)), sol["lam_x"], sol["lam_a"],
+                            self._cost(w_next, pk)])
 
     def solve(self, w0, p, lbx, ubx, lam_x0=None, lam_a0=None) -> GNResult:
         """Iterate from w0; lam_x0 / lam_a0 (e.g. the previous step's, shifted) warm-start the
         QP's active set, which is what makes an active-set QP solver cheap in an RTI loop."""
         t0 = time.perf_counter()
+        if self._step is not None:
+            return self._solve_rti(w0, p, lbx, ubx, lam_x0, lam_a0, t0)
         w = np.array(w0, dtype=float)
         status, success, step, cost, viol, it = "not run", True, np.inf, np.nan, np.nan, 0
         lam_x, lam_a = lam_x0, lam_a0
@@ -105,9 +128,27 @@ class GaussNewtonRTI:
                 break
         return GNResult(w=w, cost=float(cost), constraint_violation=viol, step_norm=step,
                         iterations=it, qp_status=status, success=success,
+                        cost_next=self.cost(w, p) if success else np.nan,
                         solve_time=time.perf_counter() - t0,
                         lam_x=lam_x if lam_x is not None else np.zeros(0),
                         lam_a=lam_a if lam_a is not None else np.zeros(0))
+
+    def _solve_rti(self, w0, p, lbx, ubx, lam_x0, lam_a0, t0) -> GNResult:
+        if lam_x0 is None or lam_a0 is None:
+            lam_x0, lam_a0 = 0.0, 0.0  # the QP's own defaults: no warm start
+        w, cost, viol, step, lam_x, lam_a, cost_next = self._step(w0, p, lbx, ubx, lam_x0, lam_a0)
+        st = self._step.stats()
+        status = str(st.get("return_status", ""))
+        if not st.get("success", False):  # the step is not taken
+            return GNResult(w=np.array(w0, dtype=float), cost=float(cost),
+                            constraint_violation=float(viol), step_norm=np.inf, iterations=1,
+                            qp_status=status, success=False,
+                            solve_time=time.perf_counter() - t0, lam_x=np.zeros(0),
+                            lam_a=np.zeros(0), cost_next=np.nan)
+        return GNResult(w=vector(w), cost=float(cost), constraint_violation=float(viol),
+                        step_norm=float(step), iterations=1, qp_status=status, success=True,
+                        solve_time=time.perf_counter() - t0, lam_x=vector(lam_x),
+                        lam_a=vector(lam_a), cost_next=float(cost_next))
 
     def cost(self, w, p) -> float:
         return float(self._cost(w, p))

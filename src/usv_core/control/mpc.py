@@ -279,8 +279,7 @@ class TrackingMPC:
             res = self._gn.solve(w0, p, lbx, ubx, lam_x0, lam_g0)
             w_opt, solve_time, iters = res.w, res.solve_time, res.iterations
             status = res.qp_status
-            # The cost of the applied plan (re-evaluated at the new iterate).
-            cost = self._gn.cost(w_opt, p) if res.success else float("nan")
+            cost = res.cost_next  # the cost of the applied plan, at the new iterate
             ok = res.success
             g_viol = res.constraint_violation
             if ok:
