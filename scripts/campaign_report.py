@@ -6,7 +6,8 @@
 Writes DIR/report.md (default: the campaign directory) and DIR/<metric>.png: per cell and level of
 the paired factor, n, mean / median / p95 of every metric of the spec; the paired ratio of each
 level to the reference level (mean ratio with its paired-bootstrap 95 % interval, and the median
-of the per-replicate ratios), per cell and pooled over every cell; P(collision) and P(leaving the
+of the per-replicate ratios), per cell and pooled over every cell (and, with `--pool-by FACTOR`,
+over the cells of each level of that factor); P(collision) and P(leaving the
 corridor) with Wilson 95 % intervals where the runs checked them; box plots per metric, and per
 metric the paired ratios with their intervals (DIR/ratios_<metric>.png).
 """
@@ -42,7 +43,8 @@ def cell_label(spec, cell_values: dict) -> str:
     return ", ".join(f"{k} {cell_values[k]}" for k in cell_values) or "all"
 
 
-def report(directory: Path, reference: str | None, out: Path, first: int | None = None) -> str:
+def report(directory: Path, reference: str | None, out: Path, first: int | None = None,
+           pool_by: str | None = None) -> str:
     store = ResultStore(directory / "results.sqlite")
     rows = store.rows()
     if first is not None:
@@ -57,6 +59,12 @@ def report(directory: Path, reference: str | None, out: Path, first: int | None 
     text = json.loads(campaign[1])["text"]
     spec = spec_from_dict(yaml.safe_load(text)["campaign"], campaign[0], ROOT)
     levels = list(spec.factor(spec.paired).levels) if spec.factor(spec.paired) else [None]
+    if pool_by is not None:
+        f = spec.factor(pool_by)
+        if f is None or not f.crossed or pool_by == spec.paired:
+            crossed = [g.name for g in spec.factors if g.crossed and g.name != spec.paired]
+            raise CampaignError(f"--pool-by {pool_by}: not a crossed factor of the cells "
+                                f"(they are {crossed})")
     reference = reference or levels[0]
     cells = spec.cells()
     grouped = by_cell(rows, spec.paired)
@@ -89,7 +97,9 @@ def report(directory: Path, reference: str | None, out: Path, first: int | None 
                   "median of per-replicate ratios", ""]
         lines += ["| cell | metric | " + " | ".join(str(o) for o in others) + " |",
                   "|" + "---|" * (2 + len(others))]
-        pooled = {(m, o): ([], []) for m in spec.metrics for o in others}
+        groups = [("all cells", None)] + ([(f"{pool_by} {lv}", lv) for lv in spec.factor(pool_by).levels]
+                                          if pool_by else [])
+        pooled = {(g, m, o): ([], []) for g, _ in groups for m in spec.metrics for o in others}
         ratios = {(m, o): [] for m in spec.metrics for o in others}   # (cell label, interval)
         for c, cell in enumerate(cells):
             ref = grouped.get((c,), {}).get(reference, {})
@@ -100,19 +110,22 @@ def report(directory: Path, reference: str | None, out: Path, first: int | None 
                     common = sorted(set(ref) & set(lv))
                     a = [metric_of(lv[r], m) for r in common]
                     b = [metric_of(ref[r], m) for r in common]
-                    pooled[(m, o)][0].extend(a)
-                    pooled[(m, o)][1].extend(b)
+                    for g, lv in groups:
+                        if lv is None or cell[pool_by] == lv:
+                            pooled[(g, m, o)][0].extend(a)
+                            pooled[(g, m, o)][1].extend(b)
                     iv, med = paired_ratio(a, b, seed=spec.master_seed + c)
                     ratios[(m, o)].append((cell_label(spec, cell), iv))
                     cols.append(f"{interval(iv)} ({iv.n}); {fmt(med)}")
                 lines.append(f"| {cell_label(spec, cell)} | {m} | " + " | ".join(cols) + " |")
-        for m in spec.metrics:
-            cols = []
-            for o in others:
-                iv, med = paired_ratio(*pooled[(m, o)], seed=spec.master_seed)
-                ratios[(m, o)].append(("all cells", iv))
-                cols.append(f"**{interval(iv)}** ({iv.n}); {fmt(med)}")
-            lines.append(f"| **all cells** | {m} | " + " | ".join(cols) + " |")
+        for g, _ in groups:
+            for m in spec.metrics:
+                cols = []
+                for o in others:
+                    iv, med = paired_ratio(*pooled[(g, m, o)], seed=spec.master_seed)
+                    ratios[(m, o)].append((g, iv))
+                    cols.append(f"**{interval(iv)}** ({iv.n}); {fmt(med)}")
+                lines.append(f"| **{g}** | {m} | " + " | ".join(cols) + " |")
     # proportions
     props = [("collisions", lambda v: (v.get("collisions") or 0) > 0, "P(collision)"),
              ("left_corridor", lambda v: bool(v.get("left_corridor")), "P(leaving the corridor)"),
@@ -203,11 +216,13 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--first", type=int, default=None, metavar="K",
                     help="only the first K replicates of every cell (an interim report with balanced cells)")
+    ap.add_argument("--pool-by", default=None, metavar="FACTOR",
+                    help="also pool the ratios over the cells of each level of this crossed factor")
     args = ap.parse_args(argv)
     out = args.out or args.campaign
     out.mkdir(parents=True, exist_ok=True)
     try:
-        md = report(args.campaign, args.reference, out, args.first)
+        md = report(args.campaign, args.reference, out, args.first, args.pool_by)
     except CampaignError as exc:
         print(f"campaign_report: {exc}", file=sys.stderr)
         return 2

@@ -334,6 +334,28 @@ def test_an_interim_report_of_the_first_k_replicates_has_balanced_cells(tmp_path
     assert refused.returncode == 2 and "--first must be >= 1" in refused.stderr
 
 
+def test_pool_by_pools_the_ratios_over_the_cells_of_each_level(tmp_path):
+    """--pool-by side adds a pooled ratio per side; an unknown or the paired factor is refused."""
+    spec = load_spec(SMOKE, REPO)
+    with ResultStore(tmp_path / "results.sqlite", spec.metrics) as store:
+        store.set_campaign(spec.name, {"path": str(SMOKE), "text": SMOKE.read_text()})
+        for run in spec.expand():  # rbf_ftc: 2x traditional's on the left, 4x on the right
+            v = run.values
+            value = 1.0 if v["controller"] == "traditional" else (2.0 if v["side"] == "left" else 4.0)
+            store.record(run.as_dict(), "ok", {m: value for m in spec.metrics},
+                         wall_time=1.0, git_commit="x", host="h", execution="core")
+    script = [sys.executable, str(REPO / "scripts" / "campaign_report.py"), str(tmp_path)]
+    report = subprocess.run(script + ["--pool-by", "side"], capture_output=True, text=True, timeout=300)
+    assert report.returncode == 0, report.stderr
+    md = (tmp_path / "report.md").read_text()
+    assert "| **side left** | rms_ct_after_m | **2** (4); 2 |" in md
+    assert "| **side right** | rms_ct_after_m | **4** (4); 4 |" in md
+    assert "| **all cells** | rms_ct_after_m | **3 [" in md  # ratio of the means, 24 / 8
+    for bad in ("controller", "planet"):
+        refused = subprocess.run(script + ["--pool-by", bad], capture_output=True, text=True, timeout=300)
+        assert refused.returncode == 2 and f"--pool-by {bad}: not a crossed factor" in refused.stderr
+
+
 def test_a_variant_varies_its_parameters_together_as_one_paired_factor():
     """variant: each run gets its set's parameters; the sets of a replicate share every other
     factor (the seed, the fault, the onset, the phase); run ids name the set."""
