@@ -177,7 +177,7 @@ def ratio_plot(out: Path, spec, metric: str, reference: str, ratios: dict) -> Pa
     if all(iv.estimate > 0 for series in ratios.values() for _, iv in series if math.isfinite(iv.estimate)):
         ax.set_xscale("log")  # else (a ratio <= 0, e.g. of a negative clearance) linear
     ax.set_yticks(range(len(labels)), labels[::-1], fontsize=7)
-    ax.set_xlabel(f"{metric}: ratio of means to {reference} (95 % paired-bootstrap interval)")
+    ax.set_xlabel(f"{metric}: ratio of means to {reference}\n(95 % paired-bootstrap interval)")
     ax.set_title(f"{spec.name}: {metric}, paired ratios to {reference}", fontsize=9)
     ax.legend(fontsize=7, loc="best")
     fig.tight_layout()
