@@ -278,6 +278,35 @@ def test_round_trip_with_map_loader_in_one_executor(ros_context):
         h.close()
 
 
+def test_with_sim_time_the_stamps_follow_clock_without_a_clock_callback(ros_context):
+    """use_sim_time: the planner and the map loader have no /clock subscription of their own (no
+    Python per /clock message), yet /usv/reference_path and /map carry the latest sim time."""
+    from builtin_interfaces.msg import Time as TimeMsg
+    from nav_msgs.msg import OccupancyGrid
+    from rosgraph_msgs.msg import Clock
+    h = Harness(ros_context, params={"use_sim_time": True},
+                loader_params={"map_url": "benchmark:1", "use_sim_time": True})
+    try:
+        for node in (h.planner, h.loader):
+            assert not [sub for sub in node.subscriptions if sub.topic_name == "/clock"], node.get_name()
+        clock = h.peer.create_publisher(Clock, "/clock", 10)
+        maps = []
+        h.peer.create_subscription(OccupancyGrid, "/map", maps.append, LATCHED)
+        assert spin_until(h.executor, lambda: h.planner._planning is not None and maps, 20.0)
+        assert maps[0].header.stamp == TimeMsg()  # loaded before any /clock: time 0
+        for sec in (40, 41, 42):
+            clock.publish(Clock(clock=TimeMsg(sec=sec, nanosec=500_000_000)))
+        spin_until(h.executor, lambda: False, 0.5)
+        m = h.planner._planning.map
+        resp = h.call(plan_request(start=(m.origin[0] + 20.0, m.origin[1] + 20.0),
+                                   goal=(m.origin[0] + 60.0, m.origin[1] + 20.0), time_limit=5.0))
+        assert resp.error_code == R.SUCCESS, resp.error_msg
+        assert resp.path.header.stamp == TimeMsg(sec=42, nanosec=500_000_000)
+        assert h.loader._sim_clock.now().nanoseconds == 42_500_000_000
+    finally:
+        h.close()
+
+
 def test_bad_parameters_refuse_to_start(ros_context):
     with pytest.raises(InvalidParameterValueException):
         PlannerNode(context=ros_context, parameter_overrides=[Parameter("default_planner", value="a_star")])

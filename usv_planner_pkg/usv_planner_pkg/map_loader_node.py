@@ -18,6 +18,7 @@ from usv_common.map_msgs import map_to_grid
 from usv_common.node_main import run_node
 from usv_common.params import declare_config, vessel_config_param
 from usv_common.qos import LATCHED
+from usv_common.sampled_clock import SampledSimClock
 from usv_core.maps.enc import ChartWindow, EncOptions
 from usv_core.maps.errors import (MapDataError, MapError, MapMetadataError, MapNotFoundError,
                                   MapTooLargeError, MapUrlError, MapWindowError)
@@ -71,6 +72,7 @@ class MapLoaderNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NAME, **kwargs)
+        self._sim_clock = SampledSimClock(self)  # stamps: the latest /clock, read on demand
         s = declare_config(self, MapLoaderSettings)
         self.hull = load_vessel_config(s.vessel_config or None).hull
         self.publish_inflated = s.publish_inflated
@@ -136,7 +138,7 @@ class MapLoaderNode(Node):
     # --- helpers ------------------------------------------------------------------------------------
     def _install(self, loaded: LoadedMap) -> None:
         """Make `loaded` the current map and publish it (and its inflated copy)."""
-        stamp = self.get_clock().now().to_msg()
+        stamp = self._sim_clock.now().to_msg()
         grid = map_to_grid(loaded.map, stamp)
         grid.info.map_load_time = stamp
         inflated = None
@@ -152,6 +154,10 @@ class MapLoaderNode(Node):
         self._map_pub.publish(grid)
         if inflated is not None:
             self._inflated_pub.publish(inflated)
+
+    def destroy_node(self) -> None:
+        self._sim_clock.destroy()
+        super().destroy_node()
 
 
 def main(args=None):

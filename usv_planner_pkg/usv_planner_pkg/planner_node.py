@@ -39,6 +39,7 @@ from usv_common.node_main import run_node
 from usv_common.params import declare_config, vessel_config_param
 from usv_common.planning_msgs import limits_message
 from usv_common.qos import LATCHED
+from usv_common.sampled_clock import SampledSimClock
 from usv_core.errors import UsvError
 from usv_core.faults import FaultError, fault_state_of
 from usv_core.maps.occupancy import MapError
@@ -89,6 +90,7 @@ PARAMETERS = ((PlannerSettings, ""), (PlanRequestDefaults, ""), (PlannerNodeSett
 class PlannerNode(Node):
     def __init__(self, **kwargs):
         super().__init__(NAME, **kwargs)
+        self._sim_clock = SampledSimClock(self)  # stamps: the latest /clock, read on demand
         self.planner_settings = declare_config(self, PlannerSettings).validate()
         self.defaults = d = declare_config(self, PlanRequestDefaults)
         self.settings = s = declare_config(self, PlannerNodeSettings)
@@ -212,7 +214,7 @@ class PlannerNode(Node):
         frame = self._planning.map.frame_id
         path = Path()
         path.header.frame_id = frame
-        path.header.stamp = self.get_clock().now().to_msg()
+        path.header.stamp = self._sim_clock.now().to_msg()
         for t, s in zip(times, states):
             pose = PoseStamped()
             pose.header.frame_id = frame
@@ -234,7 +236,7 @@ class PlannerNode(Node):
 
     def _publish_tree(self, result: PlanResult) -> None:
         frame = self._planning.map.frame_id if self._planning else "map"
-        stamp = self.get_clock().now().to_msg()
+        stamp = self._sim_clock.now().to_msg()
         markers = MarkerArray()
         clear = Marker(action=Marker.DELETEALL)
         clear.header.frame_id = frame
@@ -264,6 +266,10 @@ class PlannerNode(Node):
             line.points = [Point(x=float(s[0]), y=float(s[1])) for s in states]
             markers.markers.append(line)
         self._tree_pub.publish(markers)
+
+    def destroy_node(self) -> None:
+        self._sim_clock.destroy()
+        super().destroy_node()
 
 
 def main(args=None):
