@@ -39,6 +39,7 @@ from usv_common.node_main import run_node
 from usv_common.params import declare_config, vessel_config_param
 from usv_common.planning_msgs import limits_message, limits_of_message
 from usv_common.qos import LATCHED, RELIABLE
+from usv_common.sampled_clock import SampledSimClock
 from usv_core.faults import FaultError, FaultKind
 from usv_core.mission_manager import (Announce, MissionConfig, MissionErrorCode, MissionManager, MissionReference,
                                       PlanOutcome, Publish, Request)
@@ -74,6 +75,8 @@ PARAMETERS = ((MissionConfig, ""), (MissionNodeSettings, ""))
 class MissionManagerNode(Node):
     def __init__(self, **kwargs):
         super().__init__(NAME, **kwargs)
+        # its stamps come from the messages it reads: no Python per /clock message (sampled_clock)
+        self._sim_clock = SampledSimClock(self)
         config = declare_config(self, MissionConfig).validate()
         self.settings = s = declare_config(self, MissionNodeSettings)
         self.vessel = load_vessel_config(s.vessel_config or None)
@@ -201,6 +204,10 @@ class MissionManagerNode(Node):
             msg.limits = limits_message(st.limits)
         self._status_pub.publish(msg)
         self._last_status_ns = self._wall.now().nanoseconds
+
+    def destroy_node(self) -> None:
+        self._sim_clock.destroy()
+        super().destroy_node()
 
 
 # --- conversions -------------------------------------------------------------------------------------------
