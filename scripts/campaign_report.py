@@ -110,8 +110,8 @@ def report(directory: Path, reference: str | None, out: Path, first: int | None 
                     common = sorted(set(ref) & set(lv))
                     a = [metric_of(lv[r], m) for r in common]
                     b = [metric_of(ref[r], m) for r in common]
-                    for g, lv in groups:
-                        if lv is None or cell[pool_by] == lv:
+                    for g, level in groups:
+                        if level is None or cell[pool_by] == level:
                             pooled[(g, m, o)][0].extend(a)
                             pooled[(g, m, o)][1].extend(b)
                     iv, med = paired_ratio(a, b, seed=spec.master_seed + c)

@@ -8,9 +8,9 @@ On a terminal the line is rewritten in place (\\r) twice a second; otherwise a p
 printed every 10 % of the duration or every 30 s, whichever comes first. Ends at the duration,
 on SIGINT / SIGTERM, or when its parent (the scenario script) is gone.
 
-Cheap by construction: a hidden node with no rosout and no parameter services, a best-effort
-depth-1 /clock subscription that is never spun - the latest sample is taken twice a second
-(Subscription.take_message), so no Python runs per /clock message.
+Cheap by construction: a `usv_common.sampled_clock.ClockReader` (a hidden node whose depth-1
+/clock subscription is never spun) gives the latest sample twice a second, so no Python runs per
+/clock message.
 """
 from __future__ import annotations
 
@@ -44,28 +44,24 @@ def main(argv=None) -> int:
     ap.add_argument("--label", default="", help="prefix, e.g. 'controller 1/2 (traditional): '")
     args = ap.parse_args(argv)
     import rclpy
-    from rclpy.node import Node
-    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-    from rosgraph_msgs.msg import Clock
+
+    from usv_common.sampled_clock import ClockReader
 
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
     parent = os.getppid()
     tty = sys.stdout.isatty()
     rclpy.init()
-    node = Node("_run_progress", enable_rosout=False, start_parameter_services=False)
-    qos = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
-    sub = node.create_subscription(Clock, "/clock", lambda _msg: None, qos)
+    reader = ClockReader("_run_progress")
     start = None          # (wall s, sim s) of the first sim time seen
     last_plain = (0.0, -1.0)  # (wall s, progress fraction) of the last plain line
     t = 0.0
     try:
         while os.getppid() == parent:
             time.sleep(POLL_S)
-            taken = sub.handle.take_message(Clock, False)
-            if taken is None:
+            stamp = reader.latest()
+            if stamp is None:
                 continue
-            msg = taken[0]
-            t = msg.clock.sec + msg.clock.nanosec * 1e-9
+            t = stamp.nanoseconds * 1e-9
             now = time.monotonic()
             if start is None:
                 start = (now, t)
@@ -84,7 +80,7 @@ def main(argv=None) -> int:
     finally:
         if tty and start is not None:
             print(flush=True)
-        node.destroy_node()
+        reader.destroy()
         rclpy.try_shutdown()
     return 0
 
