@@ -131,6 +131,17 @@ def test_network_trains_on_the_delivered_thrust_under_the_strategy():
     np.testing.assert_allclose(c.network.buffer[-1][0][3:], [second.thrust[0], 0.5 * second.thrust[1]])
 
 
+def test_with_commanded_features_the_network_trains_on_the_command_under_the_strategy():
+    c = TrackingController(VESSEL, ControllerConfig(mode="rbf_ftc", rbf=RBFConfig(thrust_feature="commanded")))
+    c.set_path(LINE)
+    c.compute(0.0, ON_LINE)
+    c.set_faults(FaultState().with_fault(HALF_RIGHT))
+    second = c.compute(0.1, ON_LINE + [0.08, 0.0, 0.0, 0.0, 0.0, 0.0])
+    c.compute(0.2, ON_LINE + [0.16, 0.0, 0.0, 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(c.network.buffer[-1][0][3:], second.thrust)
+    assert c.mpc.network.config.thrust_feature == "commanded"
+
+
 def test_without_the_strategy_the_network_trains_on_the_commanded_thrust():
     c = controller("rbf")
     c.set_faults(FaultState().with_fault(HALF_RIGHT))   # rbf does not use what it is told

@@ -105,10 +105,12 @@ def test_network_weights_enter_the_prediction():
     assert slower.states[-1, 3] < zero.states[-1, 3] + 1e-3
 
 
-def test_network_sees_the_delivered_thrust_under_a_proportional_fault():
-    """Eq. 31 makes u_f = lam .* u the model's input: the network is evaluated on it too, so its
-    correction stays where it was learned (on delivered thrust) when a fault halves a thruster."""
-    net = RBFNetwork()
+@pytest.mark.parametrize("feature", ["delivered", "commanded"])
+def test_network_sees_the_thrust_of_its_feature_choice_under_a_proportional_fault(feature):
+    """Eq. 31 makes u_f = lam .* u the model's input: by default the network is evaluated on it
+    too, so its correction stays where it was learned (on delivered thrust) when a fault halves a
+    thruster; `thrust_feature: commanded` evaluates it on the command instead."""
+    net = RBFNetwork(RBFConfig(thrust_feature=feature))
     net.W = np.random.default_rng(3).normal(0.0, 0.05, net.W.shape)
     mpc = TrackingMPC(MODEL, MPCConfig(solver="gn_sqp", max_iter=50), net)
     state = np.array([0.0, 0.5, 0.0, 0.8, 0.0, 0.0])
@@ -119,8 +121,9 @@ def test_network_sees_the_delivered_thrust_under_a_proportional_fault():
     nominal = np.asarray(MODEL.step(x0, u0, lam, dt)).reshape(-1)
     delivered = nominal[3:] + dt * net.predict(np.concatenate([x0[3:], lam * u0]))
     commanded = nominal[3:] + dt * net.predict(np.concatenate([x0[3:], u0]))
-    np.testing.assert_allclose(sol.states[1, 3:], delivered, atol=1e-6)
-    assert np.max(np.abs(sol.states[1, 3:] - commanded)) > 1e-4
+    used, other = (delivered, commanded) if feature == "delivered" else (commanded, delivered)
+    np.testing.assert_allclose(sol.states[1, 3:], used, atol=1e-6)
+    assert np.max(np.abs(sol.states[1, 3:] - other)) > 1e-4
 
 
 def test_missing_network_weights_and_non_finite_inputs_are_refused():

@@ -261,8 +261,9 @@ class TrackingController:
 
     # --- online learning -------------------------------------------------------------------
     def _train_on_transition(self, t: float, state: np.ndarray) -> None:
-        """Feed (previous state, thrust delivered then = lam .* command, with the lam in force then)
-        -> state to the network: y = (nu - F_nom(x_prev, lam .* command)_nu) / dt."""
+        """Feed (previous state, thrust delivered then = lam .* command, with the lam in force then,
+        or the command with `rbf.thrust_feature: commanded`) -> state to the network:
+        y = (nu - F_nom(x_prev, lam .* command)_nu) / dt."""
         if self.network is None or not self.config.rbf.train or self._last is None:
             return
         t_prev, x_prev, command, lam = self._last
@@ -272,7 +273,8 @@ class TrackingController:
         predicted = vector(self.model.step(x_prev, command, lam, dt))
         target = (state[3:] - predicted[3:]) / dt
         try:
-            self.network.train(np.concatenate([x_prev[3:], lam * command]), target, dt)
+            thrust = lam * command if self.config.rbf.thrust_feature == "delivered" else command
+            self.network.train(np.concatenate([x_prev[3:], thrust]), target, dt)
         except RBFError:
             self.training_errors += 1
 

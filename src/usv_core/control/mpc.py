@@ -8,7 +8,8 @@ u = [T_l, T_r] in N). Problem, for the reference of `reference.ReferenceHorizon`
         + sum_{i=0..N-1} ( w_T ||u_i||^2 + w_dT ||u_i - u_{i-1}||^2 )   (u_{-1}: last command)
     s.t.  x_0 = measured state
           x_{i+1} = F_nom(x_i, lam .* u_i; dt) + dt B_d nn(q_i; W)    (eq. 21, 31)
-          q_i = [x_i[3:6], lam .* u_i]  (surge, sway, yaw rate; the delivered thrust)
+          q_i = [x_i[3:6], lam .* u_i]  (surge, sway, yaw rate; the delivered thrust, or u_i with
+                                        rbf.thrust_feature: commanded)
           u_min <= u_i <= u_max                                       (eq. 23, 34)
 
 e_ct / e_at: the position error to reference point i in the path frame (cross / along track);
@@ -180,9 +181,10 @@ class TrackingMPC:
         step = model.step(xk, uk, lk, dt)
         if network is not None:
             Wk = ca.SX.sym("W", network.num_weights, N_OUTPUTS)
-            # The network's thrust features are the delivered thrust lam .* u: the plant input
-            # the network learned its corrections against (eq. 31 makes u_f the model's input).
-            qk = ca.vertcat(xk[3], xk[4], xk[5], lk[0] * uk[0], lk[1] * uk[1])
+            # The network's thrust features are by default the delivered thrust lam .* u: the plant
+            # input the network learned its corrections against (eq. 31 makes u_f the model's input).
+            thrust = lk * uk if network.config.thrust_feature == "delivered" else uk
+            qk = ca.vertcat(xk[3], xk[4], xk[5], thrust)
             step = step + ca.vertcat(0, 0, 0, dt * nn_fun(qk, Wk))
             step_fun = ca.Function("F", [xk, uk, lk, Wk], [step])
         else:

@@ -1,7 +1,8 @@
 """RBF neural network that learns the nominal model's error online (SPEC §5; paper eq. 21-27).
 
 Features q = [u, v, r, T_l, T_r] (m/s, m/s, rad/s, N, N; the thrusts as delivered, lam .* T,
-which the controller and the MPC pass in under the fault-tolerant strategy). Each feature is normalised to
+which the controller and the MPC pass in under the fault-tolerant strategy, or as commanded with
+`thrust_feature: commanded`). Each feature is normalised to
 z = (q - mid) / half_range over the operating box `feature_low .. feature_high`, and
 
     h_j(q) = exp(-||z - c_j||^2 / (2 sigma_j^2)),   j = 1..m        (eq. 25, Gaussian units)
@@ -49,6 +50,7 @@ from usv_core.params import check_params, param
 N_FEATURES = 5
 N_OUTPUTS = 3
 FEATURE_NAMES = ("u", "v", "r", "T_l", "T_r")
+THRUST_FEATURES = ("delivered", "commanded")
 RULES = ("rls", "gradient")
 
 
@@ -93,6 +95,10 @@ class RBFConfig:
                                  "a seeded white dither c added to both thrusts (T_l + c, T_r + c), "
                                  "the surge force (0 = none)", unit="N", lo=0.0, hi=50.0)
     dither_seed: int = param(0, "Seed of the dither sequence", lo=0, hi=2 ** 31 - 1)
+    thrust_feature: str = param("delivered", "The network's thrust features under the fault-tolerant "
+                                "strategy, in training and in the prediction model alike: delivered = "
+                                "lam .* command (what the thrusters produce), commanded = the command "
+                                "sent (the same without a proportional fault)", choices=THRUST_FEATURES)
 
     def validate(self) -> "RBFConfig":
         check_params(self, RBFError)

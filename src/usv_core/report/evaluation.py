@@ -11,6 +11,12 @@
   avoided. Reported: whether and for how long the vessel was outside that corridor.
 * Goal: the first time the vessel is within the plan's goal radius of the goal (S2/S5), and the
   distance to the goal at the end.
+* Commands at the onset (the `ONSET_WINDOW_S` after the fault, and as a control the same span
+  before it): the least and largest command of either thruster, the commands' total variation
+  (sum of |T_k+1 - T_k| over both thrusters, N: chatter), and `thrust_reversal_after_fault`, a
+  command below 0 N in the window. At cruise both thrusters push forward (~36 N), so a negative
+  command there is the MPC reversing a thruster; on a failed thruster (lam = 0) it delivers
+  nothing, yet it shows a model that credits that thruster with authority.
 * Solver: solve-time statistics of /controller/status (ms), fallback steps, commands vs odometry.
 * Fault estimator (only when the run has /usv/fault_estimate): detection delay, isolation,
   estimate errors 10 s on, false alarms and their exposure (usv_core.report.estimation).
@@ -25,6 +31,8 @@ from usv_core.fault_estimation import FaultEstimatorConfig
 from usv_core.metrics import metrics_from_errors
 from usv_core.report.estimation import estimator_metrics
 from usv_core.report.rundata import RunData
+
+ONSET_WINDOW_S = 10.0   # s after (and before) the fault's onset judged by the command metrics
 
 
 def _f(value) -> float | None:
@@ -89,6 +97,7 @@ def evaluate_run(run: RunData, vessel=None) -> dict:
                 "first_corridor_exit_s": _f(t[outside][0]) if outside.any() else None})
     out.update(_collision_metrics(run, t_fault))
     out.update(_goal_metrics(run, t, xy))
+    out.update(onset_command_metrics(run.cmd, t_fault))
     out.update(_solver_metrics(run))
     warmup = float(run.section("fault_estimator").get("warmup", FaultEstimatorConfig().warmup))
     out.update(estimator_metrics(run, warmup))
@@ -124,6 +133,25 @@ def _goal_metrics(run: RunData, t, xy) -> dict:
     return {"goal_xy_m": centre.tolist(), "goal_radius_m": radius, "goal_reached": bool(inside.any()),
             "time_to_goal_s": _f(t[inside][0] - t[0]) if inside.any() else None,
             "final_goal_distance_m": _f(d[-1])}
+
+
+def onset_command_metrics(cmd: np.ndarray, t_fault) -> dict:
+    """The module docstring's onset command metrics of `cmd` ((n, 3): t s, T_l, T_r N; None = not
+    applicable: no fault, or no command in the window)."""
+    res = dict.fromkeys(("min_cmd_before_fault_n", "min_cmd_after_fault_n", "max_cmd_after_fault_n",
+                         "cmd_variation_after_fault_n", "thrust_reversal_after_fault"))
+    if t_fault is None or len(cmd) == 0:
+        return res
+    t, thrust = cmd[:, 0], cmd[:, 1:3]
+    before = thrust[(t >= t_fault - ONSET_WINDOW_S) & (t < t_fault)]
+    after = thrust[(t >= t_fault) & (t < t_fault + ONSET_WINDOW_S)]
+    if len(before):
+        res["min_cmd_before_fault_n"] = _f(before.min())
+    if len(after):
+        res.update({"min_cmd_after_fault_n": _f(after.min()), "max_cmd_after_fault_n": _f(after.max()),
+                    "cmd_variation_after_fault_n": _f(np.abs(np.diff(after, axis=0)).sum()),
+                    "thrust_reversal_after_fault": bool(after.min() < 0.0)})
+    return res
 
 
 def _solver_metrics(run: RunData) -> dict:
