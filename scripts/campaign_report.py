@@ -21,7 +21,7 @@ from pathlib import Path
 import yaml
 
 from usv_core.campaign.spec import CampaignError, spec_from_dict
-from usv_core.campaign.stats import by_cell, metric_of, paired_ratio, proportion, summary
+from usv_core.campaign.stats import by_cell, discordant, metric_of, paired_ratio, proportion, summary
 from usv_core.campaign.store import ResultStore
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -129,7 +129,9 @@ def report(directory: Path, reference: str | None, out: Path, first: int | None 
     # proportions
     props = [("collisions", lambda v: (v.get("collisions") or 0) > 0, "P(collision)"),
              ("left_corridor", lambda v: bool(v.get("left_corridor")), "P(leaving the corridor)"),
-             ("goal_reached", lambda v: bool(v.get("goal_reached")), "P(goal reached)")]
+             ("goal_reached", lambda v: bool(v.get("goal_reached")), "P(goal reached)"),
+             ("thrust_reversal_after_fault", lambda v: bool(v.get("thrust_reversal_after_fault")),
+              "P(thrust reversal after the fault)")]
     present = [(k, f, t) for k, f, t in props if any(r["metrics"].get(k) is not None for r in rows)]
     if present:
         lines += ["", "## Proportions [Wilson 95 % interval] (n)", "",
@@ -144,6 +146,16 @@ def report(directory: Path, reference: str | None, out: Path, first: int | None 
                     cols.append(interval(proportion(sum(1 for v in judged if test(v)), len(judged)))
                                 + f" ({len(judged)})")
                 lines.append(f"| {cell_label(spec, cell)} | {level} | " + " | ".join(cols) + " |")
+        for level in levels:
+            cols = []
+            for key, test, _ in present:
+                judged = [v for c in range(len(cells)) for v in grouped.get((c,), {}).get(level, {}).values()
+                          if v.get(key) is not None]
+                cols.append(interval(proportion(sum(1 for v in judged if test(v)), len(judged)))
+                            + f" ({len(judged)})")
+            lines.append(f"| **all cells** | {level} | " + " | ".join(cols) + " |")
+        if others:
+            lines += discordant_lines(spec, cells, grouped, reference, others, present)
     if failed:
         lines += ["", "## Failed runs", ""] + [f"- {r['run_id']}: {r['error'][:300]}" for r in failed[:50]]
     lines += ["", "## Figures", ""]
@@ -153,6 +165,23 @@ def report(directory: Path, reference: str | None, out: Path, first: int | None 
             if png is not None:
                 lines.append(f"![{png.stem}]({png.name})")
     return "\n".join(lines) + "\n"
+
+
+def discordant_lines(spec, cells, grouped, reference, others, present) -> list[str]:
+    """Each proportion's paired discordant counts of every level against the reference, pooled
+    over the cells (the replicates where both ran and both have the outcome)."""
+    lines = ["", f"## Paired discordant counts against {reference}, all cells (exact McNemar p)", "",
+             "| outcome | level | level only | " + f"{reference} only | both | neither | p |", "|" + "---|" * 7]
+    for key, test, title in present:
+        for o in others:
+            pairs = []
+            for c in range(len(cells)):
+                mine, ref = grouped.get((c,), {}).get(o, {}), grouped.get((c,), {}).get(reference, {})
+                pairs += [(test(mine[r]), test(ref[r])) for r in sorted(set(mine) & set(ref))
+                          if mine[r].get(key) is not None and ref[r].get(key) is not None]
+            d = discordant(pairs)
+            lines.append(f"| {title} | {o} | {d.only_a} | {d.only_b} | {d.both} | {d.neither} | {d.p_value:.3g} |")
+    return lines
 
 
 def ratio_plot(out: Path, spec, metric: str, reference: str, ratios: dict) -> Path | None:

@@ -19,7 +19,7 @@ import yaml
 from conftest import REPO
 from usv_core.campaign import runner
 from usv_core.campaign.spec import CampaignError, load_spec, spec_from_dict
-from usv_core.campaign.stats import mean_interval, paired_ratio, proportion
+from usv_core.campaign.stats import discordant, mean_interval, paired_ratio, proportion
 from usv_core.campaign.store import ResultStore
 
 SMOKE = REPO / "config" / "campaigns" / "smoke_s3.yaml"
@@ -302,6 +302,15 @@ def test_wilson_interval():
     assert iv.low == pytest.approx(0.404, abs=0.001) and iv.high == pytest.approx(0.596, abs=0.001)
 
 
+def test_discordant_counts_and_the_exact_mcnemar_test():
+    d = discordant([(False, True)] * 10 + [(True, True)] * 3 + [(False, False)] * 7)
+    assert (d.only_a, d.only_b, d.both, d.neither) == (0, 10, 3, 7)
+    assert d.p_value == pytest.approx(2 * 0.5 ** 10)
+    assert discordant([(True, False)] * 100).p_value == pytest.approx(1.6e-30, rel=0.02)
+    assert discordant([(True, False), (False, True)]).p_value == 1.0
+    assert discordant([(True, True), (False, False)]).p_value == 1.0   # no discordant pair
+
+
 def test_mean_interval_covers_the_mean_and_narrows_with_n():
     rng = np.random.default_rng(5)
     small, large = mean_interval(rng.normal(2.0, 1.0, 20), seed=1), mean_interval(rng.normal(2.0, 1.0, 500), seed=1)
@@ -354,6 +363,24 @@ def test_pool_by_pools_the_ratios_over_the_cells_of_each_level(tmp_path):
     for bad in ("controller", "planet"):
         refused = subprocess.run(script + ["--pool-by", bad], capture_output=True, text=True, timeout=300)
         assert refused.returncode == 2 and f"--pool-by {bad}: not a crossed factor" in refused.stderr
+
+
+def test_proportions_are_pooled_and_their_paired_discordant_counts_reported(tmp_path):
+    """traditional collides in every left-side run, rbf_ftc only in cell 0's replicate 0."""
+    spec = load_spec(SMOKE, REPO)
+    with ResultStore(tmp_path / "results.sqlite", spec.metrics) as store:
+        store.set_campaign(spec.name, {"path": str(SMOKE), "text": SMOKE.read_text()})
+        for run in spec.expand():
+            v = run.values
+            hit = v["side"] == "left" and (v["controller"] == "traditional" or (run.cell, run.replicate) == (0, 0))
+            store.record(run.as_dict(), "ok", {**{m: 1.0 for m in spec.metrics}, "collisions": int(hit)},
+                         wall_time=1.0, git_commit="x", host="h", execution="core")
+    report = subprocess.run([sys.executable, str(REPO / "scripts" / "campaign_report.py"), str(tmp_path)],
+                            capture_output=True, text=True, timeout=300)
+    assert report.returncode == 0, report.stderr
+    md = (tmp_path / "report.md").read_text()
+    assert "| **all cells** | traditional | 0.5 [" in md and "| **all cells** | rbf_ftc | 0.125 [" in md
+    assert "| P(collision) | rbf_ftc | 0 | 3 | 1 | 4 | 0.25 |" in md
 
 
 def test_a_variant_varies_its_parameters_together_as_one_paired_factor():

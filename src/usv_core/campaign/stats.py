@@ -1,6 +1,7 @@
 """Statistics of a campaign's results: per cell and level, the distribution of each metric; paired
 ratios between levels of the paired factor with bootstrap 95 % intervals; means with bootstrap 95 %
-intervals; proportions (collision, corridor exit) with Wilson 95 % intervals.
+intervals; proportions (collision, corridor exit) with Wilson 95 % intervals, and between two
+paired levels the discordant counts with the exact McNemar test.
 
 Paired ratio of a metric between level A and the reference level B in one cell: over the
 replicates i where both ran, mean(A_i) / mean(B_i), its 95 % interval by the paired bootstrap
@@ -93,6 +94,28 @@ def proportion(successes: int, n: int) -> Interval:
     low = 0.0 if successes == 0 else max(0.0, centre - half)
     high = 1.0 if successes == n else min(1.0, centre + half)
     return Interval(p, low, high, n)
+
+
+@dataclasses.dataclass(frozen=True)
+class Discordant:
+    """Paired yes / no outcomes of a level A against the reference B over the same replicates."""
+    only_a: int        # A yes, B no
+    only_b: int        # B yes, A no
+    both: int
+    neither: int
+    p_value: float     # exact two-sided McNemar (binomial on the discordant pairs; 1 without any)
+
+
+def discordant(pairs: Iterable[tuple[bool, bool]]) -> Discordant:
+    """The discordant counts of (A, B) outcome pairs and the exact McNemar p-value: twice the
+    binomial(only_a + only_b, 1/2) tail of the smaller count, capped at 1."""
+    pairs = [(bool(a), bool(b)) for a, b in pairs]
+    only_a = sum(a and not b for a, b in pairs)
+    only_b = sum(b and not a for a, b in pairs)
+    both = sum(a and b for a, b in pairs)
+    n = only_a + only_b
+    p = 1.0 if n == 0 else min(1.0, 2.0 * float(sps.binom.cdf(min(only_a, only_b), n, 0.5)))
+    return Discordant(only_a, only_b, both, len(pairs) - n - both, p)
 
 
 def by_cell(rows: list[dict[str, Any]], paired: str) -> dict[tuple, dict[Any, dict[int, dict]]]:
