@@ -155,7 +155,7 @@ def report(directory: Path, reference: str | None, out: Path, first: int | None 
                             + f" ({len(judged)})")
             lines.append(f"| **all cells** | {level} | " + " | ".join(cols) + " |")
         if others:
-            lines += discordant_lines(spec, cells, grouped, reference, others, present)
+            lines += discordant_lines(cells, grouped, reference, others, present)
     if failed:
         lines += ["", "## Failed runs", ""] + [f"- {r['run_id']}: {r['error'][:300]}" for r in failed[:50]]
     lines += ["", "## Figures", ""]
@@ -167,7 +167,7 @@ def report(directory: Path, reference: str | None, out: Path, first: int | None 
     return "\n".join(lines) + "\n"
 
 
-def discordant_lines(spec, cells, grouped, reference, others, present) -> list[str]:
+def discordant_lines(cells, grouped, reference, others, present) -> list[str]:
     """Each proportion's paired discordant counts of every level against the reference, pooled
     over the cells (the replicates where both ran and both have the outcome)."""
     lines = ["", f"## Paired discordant counts against {reference}, all cells (exact McNemar p)", "",
