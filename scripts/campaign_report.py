@@ -7,8 +7,9 @@ Writes DIR/report.md (default: the campaign directory) and DIR/<metric>.png: per
 the paired factor, n, mean / median / p95 of every metric of the spec; the paired ratio of each
 level to the reference level (mean ratio with its paired-bootstrap 95 % interval, and the median
 of the per-replicate ratios), per cell and pooled over every cell (and, with `--pool-by FACTOR`,
-over the cells of each level of that factor); P(collision) and P(leaving the
-corridor) with Wilson 95 % intervals where the runs checked them; box plots per metric, and per
+over the cells of each level of that factor); P(collision), P(leaving the corridor), P(goal
+reached) and P(thrust reversal) with Wilson 95 % intervals where the runs checked them, per cell
+and pooled, and their paired discordant counts against the reference with the exact McNemar p; box plots per metric, and per
 metric the paired ratios with their intervals (DIR/ratios_<metric>.png).
 """
 from __future__ import annotations
@@ -139,21 +140,11 @@ def report(directory: Path, reference: str | None, out: Path, first: int | None 
                   "|" + "---|" * (2 + len(present))]
         for c, cell in enumerate(cells):
             for level in levels:
-                reps = grouped.get((c,), {}).get(level, {})
-                cols = []
-                for key, test, _ in present:
-                    judged = [v for v in reps.values() if v.get(key) is not None]
-                    cols.append(interval(proportion(sum(1 for v in judged if test(v)), len(judged)))
-                                + f" ({len(judged)})")
-                lines.append(f"| {cell_label(spec, cell)} | {level} | " + " | ".join(cols) + " |")
+                runs = grouped.get((c,), {}).get(level, {}).values()
+                lines.append(f"| {cell_label(spec, cell)} | {level} | " + proportion_cols(runs, present) + " |")
         for level in levels:
-            cols = []
-            for key, test, _ in present:
-                judged = [v for c in range(len(cells)) for v in grouped.get((c,), {}).get(level, {}).values()
-                          if v.get(key) is not None]
-                cols.append(interval(proportion(sum(1 for v in judged if test(v)), len(judged)))
-                            + f" ({len(judged)})")
-            lines.append(f"| **all cells** | {level} | " + " | ".join(cols) + " |")
+            runs = [v for c in range(len(cells)) for v in grouped.get((c,), {}).get(level, {}).values()]
+            lines.append(f"| **all cells** | {level} | " + proportion_cols(runs, present) + " |")
         if others:
             lines += discordant_lines(cells, grouped, reference, others, present)
     if failed:
@@ -165,6 +156,16 @@ def report(directory: Path, reference: str | None, out: Path, first: int | None 
             if png is not None:
                 lines.append(f"![{png.stem}]({png.name})")
     return "\n".join(lines) + "\n"
+
+
+def proportion_cols(runs, present) -> str:
+    """One table row's cells: each outcome's proportion over the runs that judged it, with its
+    Wilson interval and n."""
+    cols = []
+    for key, test, _ in present:
+        judged = [v for v in runs if v.get(key) is not None]
+        cols.append(interval(proportion(sum(1 for v in judged if test(v)), len(judged))) + f" ({len(judged)})")
+    return " | ".join(cols)
 
 
 def discordant_lines(cells, grouped, reference, others, present) -> list[str]:

@@ -273,8 +273,8 @@ class TrackingController:
         predicted = vector(self.model.step(x_prev, command, lam, dt))
         target = (state[3:] - predicted[3:]) / dt
         try:
-            thrust = lam * command if self.config.rbf.thrust_feature == "delivered" else command
-            self.network.train(np.concatenate([x_prev[3:], thrust]), target, dt)
+            self.network.train(np.concatenate([x_prev[3:], self.network.thrust_features(command, lam)]),
+                               target, dt)
         except RBFError:
             self.training_errors += 1
 

@@ -183,8 +183,7 @@ class TrackingMPC:
             Wk = ca.SX.sym("W", network.num_weights, N_OUTPUTS)
             # The network's thrust features are by default the delivered thrust lam .* u: the plant
             # input the network learned its corrections against (eq. 31 makes u_f the model's input).
-            thrust = lk * uk if network.config.thrust_feature == "delivered" else uk
-            qk = ca.vertcat(xk[3], xk[4], xk[5], thrust)
+            qk = ca.vertcat(xk[3], xk[4], xk[5], network.thrust_features(uk, lk))
             step = step + ca.vertcat(0, 0, 0, dt * nn_fun(qk, Wk))
             step_fun = ca.Function("F", [xk, uk, lk, Wk], [step])
         else:

@@ -158,6 +158,11 @@ class RBFNetwork:
         h = np.exp(-d2 * self._inv_2s2)
         return np.concatenate([h, np.ones(h.shape[:-1] + (1,))], axis=-1)
 
+    def thrust_features(self, command, lam):
+        """The thrust features of `command` (N) under effectiveness `lam`, per `thrust_feature`:
+        lam .* command (delivered) or the command itself; numpy arrays or CasADi symbols alike."""
+        return lam * command if self.config.thrust_feature == "delivered" else command
+
     def predict(self, q) -> np.ndarray:
         """nn(q) (m/s^2, m/s^2, rad/s^2) for q (5,) or (k, 5)."""
         return self.regressor(q) @ self.W
