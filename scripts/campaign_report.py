@@ -8,7 +8,7 @@ the paired factor, n, mean / median / p95 of every metric of the spec; the paire
 level to the reference level (mean ratio with its paired-bootstrap 95 % interval, and the median
 of the per-replicate ratios), per cell and pooled over every cell (and, with `--pool-by FACTOR`,
 over the cells of each level of that factor); P(collision), P(leaving the corridor), P(goal
-reached) and P(thrust reversal) with Wilson 95 % intervals where the runs checked them, per cell
+reached) and P(thrust reversal) (also by side: on a faulted / a healthy thruster) with Wilson 95 % intervals where the runs checked them, per cell
 and pooled, and their paired discordant counts against the reference with the exact McNemar p; box plots per metric, and per
 metric the paired ratios with their intervals (DIR/ratios_<metric>.png).
 """
@@ -132,7 +132,11 @@ def report(directory: Path, reference: str | None, out: Path, first: int | None 
              ("left_corridor", lambda v: bool(v.get("left_corridor")), "P(leaving the corridor)"),
              ("goal_reached", lambda v: bool(v.get("goal_reached")), "P(goal reached)"),
              ("thrust_reversal_after_fault", lambda v: bool(v.get("thrust_reversal_after_fault")),
-              "P(thrust reversal after the fault)")]
+              "P(thrust reversal after the fault)"),
+             ("reversal_faulted_after_fault", lambda v: bool(v.get("reversal_faulted_after_fault")),
+              "P(reversal on a faulted thruster)"),
+             ("reversal_healthy_after_fault", lambda v: bool(v.get("reversal_healthy_after_fault")),
+              "P(reversal on a healthy thruster)")]
     present = [(k, f, t) for k, f, t in props if any(r["metrics"].get(k) is not None for r in rows)]
     if present:
         lines += ["", "## Proportions [Wilson 95 % interval] (n)", "",

@@ -373,7 +373,8 @@ def test_proportions_are_pooled_and_their_paired_discordant_counts_reported(tmp_
         for run in spec.expand():
             v = run.values
             hit = v["side"] == "left" and (v["controller"] == "traditional" or (run.cell, run.replicate) == (0, 0))
-            store.record(run.as_dict(), "ok", {**{m: 1.0 for m in spec.metrics}, "collisions": int(hit)},
+            store.record(run.as_dict(), "ok", {**{m: 1.0 for m in spec.metrics}, "collisions": int(hit),
+                                               "reversal_healthy_after_fault": hit},
                          wall_time=1.0, git_commit="x", host="h", execution="core")
     report = subprocess.run([sys.executable, str(REPO / "scripts" / "campaign_report.py"), str(tmp_path)],
                             capture_output=True, text=True, timeout=300)
@@ -381,6 +382,8 @@ def test_proportions_are_pooled_and_their_paired_discordant_counts_reported(tmp_
     md = (tmp_path / "report.md").read_text()
     assert "| **all cells** | traditional | 0.5 [" in md and "| **all cells** | rbf_ftc | 0.125 [" in md
     assert "| P(collision) | rbf_ftc | 0 | 3 | 1 | 4 | 0.25 |" in md
+    assert "| P(reversal on a healthy thruster) | rbf_ftc | 0 | 3 | 1 | 4 | 0.25 |" in md
+    assert "P(reversal on a faulted thruster)" not in md      # no run judged it
 
 
 def test_a_variant_varies_its_parameters_together_as_one_paired_factor():

@@ -16,7 +16,9 @@
   (sum of |T_k+1 - T_k| over both thrusters, N: chatter), and `thrust_reversal_after_fault`, a
   command below 0 N in the window. At cruise both thrusters push forward (~36 N), so a negative
   command there is the MPC reversing a thruster; on a failed thruster (lam = 0) it delivers
-  nothing, yet it shows a model that credits that thruster with authority.
+  nothing, yet it shows a model that credits that thruster with authority. The same split by
+  side: `reversal_faulted_after_fault` on a thruster with a fault, `reversal_healthy_after_fault`
+  on one without (with one thruster lost, the other going astern to turn is a healthy reversal).
 * Solver: solve-time statistics of /controller/status (ms), fallback steps, commands vs odometry.
 * Fault estimator (only when the run has /usv/fault_estimate): detection delay, isolation,
   estimate errors 10 s on, false alarms and their exposure (usv_core.report.estimation).
@@ -28,6 +30,7 @@ import math
 import numpy as np
 
 from usv_core.fault_estimation import FaultEstimatorConfig
+from usv_core.faults import FaultState, Thruster
 from usv_core.metrics import metrics_from_errors
 from usv_core.report.estimation import estimator_metrics
 from usv_core.report.rundata import RunData
@@ -97,7 +100,7 @@ def evaluate_run(run: RunData, vessel=None) -> dict:
                 "first_corridor_exit_s": _f(t[outside][0]) if outside.any() else None})
     out.update(_collision_metrics(run, t_fault))
     out.update(_goal_metrics(run, t, xy))
-    out.update(onset_command_metrics(run.cmd, t_fault))
+    out.update(onset_command_metrics(run.cmd, t_fault, onset.state if onset else None))
     out.update(_solver_metrics(run))
     warmup = float(run.section("fault_estimator").get("warmup", FaultEstimatorConfig().warmup))
     out.update(estimator_metrics(run, warmup))
@@ -135,11 +138,13 @@ def _goal_metrics(run: RunData, t, xy) -> dict:
             "final_goal_distance_m": _f(d[-1])}
 
 
-def onset_command_metrics(cmd: np.ndarray, t_fault) -> dict:
+def onset_command_metrics(cmd: np.ndarray, t_fault, faults: FaultState | None = None) -> dict:
     """The module docstring's onset command metrics of `cmd` ((n, 3): t s, T_l, T_r N; None = not
-    applicable: no fault, or no command in the window)."""
+    applicable: no fault, or no command in the window); `faults`, the onset's, splits the reversal
+    by side (without it the split is None)."""
     res = dict.fromkeys(("min_cmd_before_fault_n", "min_cmd_after_fault_n", "max_cmd_after_fault_n",
-                         "cmd_variation_after_fault_n", "thrust_reversal_after_fault"))
+                         "cmd_variation_after_fault_n", "thrust_reversal_after_fault",
+                         "reversal_faulted_after_fault", "reversal_healthy_after_fault"))
     if t_fault is None or len(cmd) == 0:
         return res
     t, thrust = cmd[:, 0], cmd[:, 1:3]
@@ -151,6 +156,11 @@ def onset_command_metrics(cmd: np.ndarray, t_fault) -> dict:
         res.update({"min_cmd_after_fault_n": _f(after.min()), "max_cmd_after_fault_n": _f(after.max()),
                     "cmd_variation_after_fault_n": _f(np.abs(np.diff(after, axis=0)).sum()),
                     "thrust_reversal_after_fault": bool(after.min() < 0.0)})
+        if faults is not None:
+            faulted = np.array([faults[side] is not None for side in Thruster])
+            reversed_ = after.min(axis=0) < 0.0
+            res["reversal_faulted_after_fault"] = bool((reversed_ & faulted).any())
+            res["reversal_healthy_after_fault"] = bool((reversed_ & ~faulted).any())
     return res
 
 
