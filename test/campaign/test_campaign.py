@@ -415,3 +415,11 @@ def test_a_vessel_factor_reaches_the_core_run_and_its_metrics():
     scenario = scenario_of(spec, run)
     assert scenario.vessel().hull.safety_margin == 0.5
     assert scenario.section("vessel") == {"hull.safety_margin": 0.5}
+
+
+def test_onset_slopes_names_a_run_the_spec_does_not_have():
+    """The diagnostic refuses an unknown run id before it runs anything (exit 2, the id named)."""
+    out = subprocess.run([sys.executable, str(REPO / "scripts" / "onset_slopes.py"),
+                          str(REPO / "config" / "campaigns" / "s5_onset_features.yaml"), "c999-r0000-nothing"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2 and "no run ['c999-r0000-nothing'] in s5_onset_features" in out.stderr
