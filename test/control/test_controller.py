@@ -334,6 +334,7 @@ def test_time_tracking_starts_its_clock_over_when_the_controller_restarts():
     c.compute(100.0, ON_LINE)
     late = c.compute(150.0, ON_LINE)                 # the plan is 40 m ahead (0.8 m/s for 50 s)
     assert late.ok and late.progress == pytest.approx(0.0) and c._reference.plan_progress(150.0) == pytest.approx(40.0)
+    assert late.lag == pytest.approx(40.0)           # the output says how far behind the clock
     c.restart()
     c.compute(0.0, ON_LINE)
     assert c._reference.plan_progress(0.0) == pytest.approx(0.0)

@@ -17,8 +17,9 @@ from usv_common.qos import CLOCK, LATCHED, RELIABLE
 from usv_core.errors import ConfigError
 from usv_core.recording.errors import RecordingError
 from usv_core.recording.metadata import qos_dict
+from usv_core.recording.typedefs import MessageDefinitions, default_search_prefixes
 from usv_core.recording.writer import BagWriter
-from usv_interfaces.msg import FaultStatus
+from usv_interfaces.msg import ControllerStatus, FaultStatus
 from usv_sim_pkg.bag_player_node import BagPlayerNode
 
 TS = get_typestore(Stores.ROS2_JAZZY)
@@ -94,7 +95,7 @@ def test_replays_every_message_in_order_with_clock_and_rate(ros_context, bag):
         listener.node.destroy_node()
     assert listener.beat == list(range(N))
     assert [int(m.frame_id) for m in listener.other] == [1000 + i for i in range(N)]
-    assert player.published == 2 * N + 1
+    assert player.published == 2 * N + 1 and player._converted == {}   # unchanged types: raw CDR
     # /clock from the bag's log times (the bag has no /clock topic), monotonic
     assert listener.clock[0] == T0 and listener.clock == sorted(listener.clock)
     assert listener.clock[-1] == T0 + (N - 1) * STEP_NS + 1
@@ -149,3 +150,45 @@ def test_a_recorded_clock_is_replayed_as_the_clock(ros_context, tmp_path):
         listener.node.destroy_node()
     assert listener.clock == [k * 100_000_000 for k in range(10)]
     assert listener.beat == list(range(10))
+
+
+def test_a_type_changed_since_the_recording_is_replayed_field_by_field(ros_context, tmp_path):
+    """A bag whose ControllerStatus predates a field (its type hash differs from the installed
+    one's): each message is decoded with the bag's definition and republished as the installed
+    type; the field the bag lacks takes its default (0), the others arrive as recorded."""
+    installed = MessageDefinitions().get("usv_interfaces/msg/ControllerStatus")
+    old_prefix = tmp_path / "old"
+    msg_dir = old_prefix / "share" / "usv_interfaces" / "msg"
+    msg_dir.mkdir(parents=True)
+    current = next(p / "share/usv_interfaces/msg/ControllerStatus.msg" for p in default_search_prefixes()
+                   if (p / "share/usv_interfaces/msg/ControllerStatus.msg").is_file()).read_text()
+    (msg_dir / "ControllerStatus.msg").write_text(
+        "".join(line for line in current.splitlines(keepends=True) if not line.startswith("float64 lag")))
+    definitions = MessageDefinitions([old_prefix, *default_search_prefixes()])
+    assert definitions.get("usv_interfaces/msg/ControllerStatus").rihs01 != installed.rihs01
+    path = tmp_path / "bag"
+    with BagWriter(path, definitions=definitions) as w:
+        w.add_topic("/controller/status", "usv_interfaces/msg/ControllerStatus", [qos_dict(depth=100)])
+        ts = w.definitions.typestore
+        H, T = ts.types["std_msgs/msg/Header"], ts.types["builtin_interfaces/msg/Time"]
+        Old = ts.types["usv_interfaces/msg/ControllerStatus"]
+        assert "lag" not in Old.__dataclass_fields__
+        for i in range(5):
+            old = Old(header=H(stamp=T(sec=i, nanosec=0), frame_id="map"), mode="rbf_ftc", ok=True, message="",
+                      solve_time=0.001, cost=1.0, cross_track_error=0.1 * i, heading_error=0.0, nn_residual=0.0,
+                      solver_status="ok", fallback=0, progress=float(i), goal_reached=False,
+                      commanded_left=30.0, commanded_right=31.0)
+            w.write("/controller/status", T0 + i * STEP_NS, bytes(ts.serialize_cdr(old, Old.__msgtype__)))
+    got = []
+    player, listener, executor, done = _play(ros_context, path)
+    listener.node.create_subscription(ControllerStatus, "/controller/status", got.append, RELIABLE)
+    try:
+        assert spin_until(executor, lambda: bool(done) and len(got) == 5, timeout=20.0)
+    finally:
+        executor.shutdown()
+        player.destroy_node()
+        listener.node.destroy_node()
+    assert set(player._converted) == {"/controller/status"}
+    assert [m.progress for m in got] == [0.0, 1.0, 2.0, 3.0, 4.0] and [m.header.stamp.sec for m in got] == list(range(5))
+    assert got[3].cross_track_error == pytest.approx(0.3) and got[0].commanded_right == 31.0
+    assert got[0].mode == "rbf_ftc" and all(m.lag == 0.0 for m in got)

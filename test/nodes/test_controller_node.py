@@ -177,7 +177,7 @@ def test_path_reference_no_path_bad_path_and_goal(harness):
     assert h.answered(2)
     s = h.status[1]
     assert s.ok and s.cross_track_error == pytest.approx(1.0) and s.progress == pytest.approx(5.0)
-    assert not s.goal_reached
+    assert not s.goal_reached and s.lag == 0.0       # path following: no clock to lag behind
     h.odom(300_000_000, (19.5, 0.2, 0.0, 0.1, 0.0, 0.0))
     assert h.answered(3) and h.status[2].goal_reached
 
@@ -188,6 +188,25 @@ def test_path_reference_no_path_bad_path_and_goal(harness):
     assert h.spin_until(lambda: not h.ctrl.core.has_path)
     h.odom(400_000_000)
     assert h.answered(4) and "no reference" in h.status[3].message
+
+
+@pytest.mark.parametrize("harness", [{"reference.source": "path", "reference.tracking": "time"}], indirect=True)
+def test_time_tracking_reports_its_lag_behind_the_plans_clock(harness):
+    """A path without stamps is timed at the cruise speed (0.8 m/s) from the first step: a vessel
+    that stays put is 8 m behind the clock 10 s later, and the status says so."""
+    h = harness
+    path = Path()
+    path.header.frame_id = "map"
+    for x in np.linspace(0.0, 40.0, 21):
+        ps = PoseStamped()
+        ps.pose.position.x = float(x)
+        path.poses.append(ps)
+    h.path_pub.publish(path)
+    assert h.spin_until(lambda: h.ctrl.core.has_path)
+    h.odom(200_000_000, (5.0, 0.0, 0.0, 0.8, 0.0, 0.0))
+    h.odom(10_200_000_000, (5.0, 0.0, 0.0, 0.8, 0.0, 0.0))
+    assert h.answered(2)
+    assert h.status[0].lag == pytest.approx(0.0) and h.status[1].lag == pytest.approx(8.0)
 
 
 def test_fault_messages_set_the_strategy_and_invalid_ones_are_rejected(harness):

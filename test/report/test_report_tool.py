@@ -117,7 +117,7 @@ def make_run(root, label: str, y_after: float, collide: bool, gaps: bool = False
             _write(w, "/controller/status", types["/controller/status"], t, T[types["/controller/status"]](
                 header=_header(ts, t), mode=label, ok=True, message="", solve_time=0.003 if k == 10 else 0.001,
                 cost=1.0, cross_track_error=y, heading_error=0.0, nn_residual=0.0, solver_status="ok", fallback=0,
-                progress=t, goal_reached=False, commanded_left=40.0, commanded_right=40.0))
+                progress=t, goal_reached=False, commanded_left=40.0, commanded_right=40.0, lag=0.0))
     return run
 
 

@@ -307,7 +307,7 @@ def test_the_dog_leg_runs_on_fixed_waypoints_alike_in_the_graph_and_the_core_loo
     core = evaluate_run(core_run_data(run_core(spec, "traditional", duration), spec, "traditional"))
     keys = ("fault_time_s", "rms_ct_before_m", "max_ct_before_m", "rms_ct_before_settled_m", "rms_ct_after_m",
             "max_ct_after_m", "rms_yaw_after_rad", "speed_after_mps", "final_ct_m", "path_length_m",
-            "final_progress_m")
+            "final_progress_m", "max_lag_after_fault_m")
     assert {k: graph[k] for k in keys} == pytest.approx({k: core[k] for k in keys}, abs=1e-6)
     assert graph["path_length_m"] == pytest.approx(15.0 + math.hypot(115.0, 96.4))
     assert graph["final_progress_m"] > 25.0 and 0.3 < graph["speed_after_mps"] < 0.9   # it turned and went on
@@ -329,6 +329,17 @@ def test_the_speed_made_good_after_the_fault_is_the_progress_over_the_time():
     assert 0.3 < m["speed_after_mps"] < 0.8 and m["fault_time_s"] > 10.0
     assert evaluate_run(core_run_data(run_core(dog_leg(), "traditional", 20.0), dog_leg(), "traditional"))[
         "speed_after_mps"] is None                                              # no fault, no "after"
+
+
+def test_the_lag_behind_the_plans_clock_after_the_fault():
+    """max_lag_after_fault_m: a vessel capped at 20 N falls behind the clock of time tracking (the
+    status's lag, its largest after the fault); path following has no clock, so 0."""
+    lags = {}
+    for tracking in ("path", "time"):
+        spec = dog_leg(tracking, schedule=["right limiting 20 x>=10"])
+        lags[tracking] = evaluate_run(core_run_data(run_core(spec, "traditional", 50.0), spec, "traditional"))[
+            "max_lag_after_fault_m"]
+    assert lags["path"] == 0.0 and lags["time"] > 1.0, lags
 
 
 def test_a_core_run_of_s5_has_the_plan_requests_goal():

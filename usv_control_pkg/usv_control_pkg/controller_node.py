@@ -413,6 +413,7 @@ class ControllerNode(Node):
         status.fallback = int(out.fallback)
         status.progress = float(out.progress)
         status.goal_reached = bool(out.goal_reached)
+        status.lag = float(out.lag)
         status.commanded_left, status.commanded_right = cmd.left, cmd.right
         self._status_pub.publish(status)
         if not out.ok:

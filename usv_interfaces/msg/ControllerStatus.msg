@@ -18,3 +18,4 @@ float64 progress            # m, arc length of the projection onto the reference
 bool goal_reached           # true once the vessel is within the goal radius of the path end
 float64 commanded_left      # N, the command sent (equals /usv/thrust_cmd)
 float64 commanded_right     # N
+float64 lag                 # m, reference.tracking = time: arc length where the plan is now minus progress (> 0: behind the plan's clock); 0 with path following

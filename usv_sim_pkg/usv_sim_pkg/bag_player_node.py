@@ -5,8 +5,12 @@ depth of the first offered profile), so latched topics are latched again. With `
 (default) the player is the clock source: the bag's own /clock messages are replayed as the
 clock when it has them, otherwise a rosgraph_msgs/Clock with the bag's log time is published
 before each message whose log time advanced. `loop` restarts at the end; without it the player
-logs a summary and exits 0. Raw CDR is republished as recorded (no deserialisation). A damaged
-bag is played up to the damage, then the player logs the error and stops (it does not loop).
+logs a summary and exits 0. Raw CDR is republished as recorded (no deserialisation), unless a
+topic's type has changed since the bag was recorded (its recorded RIHS01 type hash differs from
+the installed type's): those messages are decoded with the bag's own definition and republished
+as the installed type, field by field (usv_common.msg_convert; fields the bag lacks take their
+defaults), with a warning naming the topic. A damaged bag is played up to the damage, then the
+player logs the error and stops (it does not loop).
 """
 from __future__ import annotations
 
@@ -22,11 +26,13 @@ from usv_common.callbacks import guarded
 from usv_common.node_main import run_node
 from usv_common.params import declare_config
 from usv_common.qos import CLOCK, recorded_qos
+from usv_common.msg_convert import to_installed
 from usv_common.topics import message_class
 from usv_core.errors import ConfigError
 from usv_core.params import param
 from usv_core.recording.errors import RecordingError
 from usv_core.recording.reader import BagReader
+from usv_core.recording.typedefs import MessageDefinitions
 
 NAME = "bag_player"
 CLOCK_TOPIC = "/clock"
@@ -69,6 +75,8 @@ class BagPlayerNode(Node):
         if self.publish_clock:
             selected = [t for t in selected if t != CLOCK_TOPIC]
         self._topic_pubs = {}
+        self._converted = {}   # topic -> installed class, for the topics whose type has changed
+        definitions = MessageDefinitions()
         for name in selected:
             info = topics[name]
             try:
@@ -76,6 +84,11 @@ class BagPlayerNode(Node):
             except (ImportError, AttributeError, ValueError) as exc:
                 raise ConfigError(f"cannot replay {name}: type {info.type} is not installed ({exc})") from None
             self._topic_pubs[name] = self.create_publisher(cls, name, recorded_qos(info.qos_profiles))
+            if self._type_changed(info, definitions):
+                self._converted[name] = cls
+                self.get_logger().warning(f"{name}: the bag's {info.type} is not the installed one (type hash "
+                                          f"{info.type_hash}); replayed field by field, fields the bag lacks "
+                                          "take their defaults")
         self._clock_pub = self.create_publisher(ClockMsg, CLOCK_TOPIC, CLOCK) if self.publish_clock else None
         self._play_topics = selected + ([CLOCK_TOPIC] if self._clock_from_bag else [])
         self._on_finished = on_finished or (lambda: rclpy.try_shutdown(context=self.context))
@@ -94,6 +107,17 @@ class BagPlayerNode(Node):
         self.get_logger().info(f"playing {bag} ({len(selected)} topics, clock "
                                f"{'recorded' if self._clock_from_bag else 'from log times' if self.publish_clock else 'off'})"
                                f" at rate {self.rate}{', looping' if self.loop else ''}")
+
+    @staticmethod
+    def _type_changed(info, definitions: MessageDefinitions) -> bool:
+        """The bag recorded a type hash and the installed type's differs (no hash recorded, or a
+        type without a .msg to hash: replayed raw, as recorded)."""
+        if not info.type_hash:
+            return False
+        try:
+            return definitions.get(info.type).rihs01 != info.type_hash
+        except RecordingError:
+            return False
 
     def _guarded(self, callback):
         return guarded(self.get_logger(), callback)
@@ -134,7 +158,15 @@ class BagPlayerNode(Node):
                 self._last_clock_ns = m.log_time_ns
                 self._clock_pub.publish(ClockMsg(clock=Time(sec=m.log_time_ns // 1_000_000_000,
                                                             nanosec=m.log_time_ns % 1_000_000_000)))
-            self._topic_pubs[m.topic].publish(m.data)
+            if m.topic in self._converted:
+                try:
+                    msg = to_installed(self._reader.decode(m), self._converted[m.topic])
+                except RecordingError as exc:    # one damaged message: skipped, the rest played
+                    self.get_logger().error(f"{exc}; skipped")
+                    return
+                self._topic_pubs[m.topic].publish(msg)
+            else:
+                self._topic_pubs[m.topic].publish(m.data)
         self.published += 1
 
     def _end_of_bag(self, now: int) -> None:

@@ -104,6 +104,7 @@ class ControlOutput:
     progress: float = math.nan    # m
     goal_reached: bool = False
     nn_residual: float = 0.0      # m/s, rad/s: RMS one-step velocity prediction error
+    lag: float = 0.0              # m, tracking = time: where the plan is now minus progress (> 0: behind it)
 
 
 class TrackingController:
@@ -207,7 +208,7 @@ class TrackingController:
         n, dt = self.config.mpc.horizon, self.config.mpc.dt
         ref = self._reference.horizon(state, n, dt, t)
         errors = dict(cross_track=ref.cross_track, heading_error=ref.heading_error,
-                      progress=ref.progress, goal_reached=ref.goal_reached)
+                      progress=ref.progress, goal_reached=ref.goal_reached, lag=ref.lag)
         u_prev = self._last_mpc if self._last_mpc is not None else np.zeros(2)
         weights = self.network.weights_flat() if self.network is not None else None
         sol = self.mpc.solve(state, ref.xy, ref.tangent, ref.speed, strat.effectiveness,

@@ -23,6 +23,7 @@ class BagTopic:
     type: str
     message_count: int
     qos_profiles: list[dict[str, Any]]  # rosbag2 v9 form (see metadata.qos_dict)
+    type_hash: str = ""                 # RIHS01 type description hash as recorded ("" if none)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -77,7 +78,8 @@ class BagReader:
             qos = [_qos_to_dict(q) for q in getattr(c.ext, "offered_qos_profiles", [])]
             prev = out.get(c.topic)
             count = c.msgcount + (prev.message_count if prev else 0)
-            out[c.topic] = BagTopic(c.topic, c.msgtype, count, qos or (prev.qos_profiles if prev else []))
+            out[c.topic] = BagTopic(c.topic, c.msgtype, count, qos or (prev.qos_profiles if prev else []),
+                                    c.digest if str(c.digest).startswith("RIHS01_") else "")
         return out
 
     def _connections(self, topics: Sequence[str] | None):
@@ -95,15 +97,18 @@ class BagReader:
         for conn, t, data in self._messages(topics):
             yield RawMessage(conn.topic, conn.msgtype, t, bytes(data))
 
+    def decode(self, raw: RawMessage) -> Any:
+        """`raw` decoded with the bag's own definition of its type; RecordingError if it cannot be."""
+        try:
+            return self._reader.deserialize(raw.data, raw.type)
+        except Exception as exc:  # noqa: BLE001 - a damaged message
+            raise RecordingError(f"bag {self.path}: cannot decode a {raw.type} on {raw.topic} at "
+                                 f"log time {raw.log_time_ns} ns: {type(exc).__name__}: {exc}") from exc
+
     def decoded(self, topics: Sequence[str] | None = None) -> Iterator[tuple[str, int, Any]]:
         """(topic, log time ns, message object) in log-time order; RecordingError as raw()."""
         for conn, t, data in self._messages(topics):
-            try:
-                msg = self._reader.deserialize(data, conn.msgtype)
-            except Exception as exc:  # noqa: BLE001 - a damaged message
-                raise RecordingError(f"bag {self.path}: cannot decode a {conn.msgtype} on {conn.topic} at "
-                                     f"log time {t} ns: {type(exc).__name__}: {exc}") from exc
-            yield conn.topic, t, msg
+            yield conn.topic, t, self.decode(RawMessage(conn.topic, conn.msgtype, t, data))
 
     def _messages(self, topics):
         """The reader's messages; a damaged chunk (checksum, compression, record layout) fails in

@@ -11,6 +11,8 @@
   avoided. Reported: whether and for how long the vessel was outside that corridor.
 * Goal: the first time the vessel is within the plan's goal radius of the goal (S2/S5), and the
   distance to the goal at the end.
+* Lag behind the plan's clock (`reference.tracking: time`; 0 with path following): the largest
+  lag after the fault (m, the controller status's `lag`).
 * Commands at the onset (the `ONSET_WINDOW_S` after the fault, and as a control the same span
   before it): the least and largest command of either thruster, the commands' total variation
   (sum of |T_k+1 - T_k| over both thrusters, N: chatter), and `thrust_reversal_after_fault`, a
@@ -100,11 +102,23 @@ def evaluate_run(run: RunData, vessel=None) -> dict:
                 "first_corridor_exit_s": _f(t[outside][0]) if outside.any() else None})
     out.update(_collision_metrics(run, t_fault))
     out.update(_goal_metrics(run, t, xy))
+    out["max_lag_after_fault_m"] = _max_lag_after(run.status, t_fault, t[-1])
     out.update(onset_command_metrics(run.cmd, t_fault, onset.state if onset else None))
     out.update(_solver_metrics(run))
     warmup = float(run.section("fault_estimator").get("warmup", FaultEstimatorConfig().warmup))
     out.update(estimator_metrics(run, warmup))
     return out
+
+
+def _max_lag_after(status: np.ndarray, t_fault, t_last: float) -> float | None:
+    """The largest status lag (m) of the periods from the fault on (the last odometry sample, at
+    t_last, has no period: a graph's controller may answer it all the same); None without a fault
+    or a recorded lag."""
+    if t_fault is None or len(status) == 0:
+        return None
+    lag = status[(status[:, 0] >= t_fault) & (status[:, 0] < t_last), 6]
+    lag = lag[np.isfinite(lag)]
+    return _f(lag.max()) if len(lag) else None
 
 
 def _collision_metrics(run: RunData, t_fault) -> dict:

@@ -87,7 +87,8 @@ class RunData:
     cmd: np.ndarray          # (n, 3) t, T_l, T_r (N) commanded (the MPC output)
     actual: np.ndarray       # (n, 3) t, T_l, T_r (N) delivered (after saturation and faults)
     collision: np.ndarray    # (n, 4) t, in_collision (0/1), hull clearance (m), collision_count
-    status: np.ndarray       # (n, 6) t, solve_time (s), fallback, ok (0/1), goal_reached (0/1), nn_residual
+    status: np.ndarray       # (n, 7) t, solve_time (s), fallback, ok (0/1), goal_reached (0/1), nn_residual,
+                             # lag (m; NaN in a bag recorded before the status had it)
     faults: list[FaultEvent]
     path_xy: np.ndarray | None   # (m, 2) the last /usv/reference_path's positions
     path_t: np.ndarray | None    # (m,) its planned times (s)
@@ -228,7 +229,8 @@ def load_run(run_dir: str | Path) -> RunData:
                                         msg.clearance, float(msg.collision_count)))
                 elif topic == "/controller/status":
                     rows[topic].append((_stamp_ns(msg.header.stamp), msg.solve_time, float(msg.fallback),
-                                        float(msg.ok), float(msg.goal_reached), msg.nn_residual))
+                                        float(msg.ok), float(msg.goal_reached), msg.nn_residual,
+                                        float(getattr(msg, "lag", math.nan))))
                 elif topic in ("/usv/fault", "/usv/fault_estimate"):
                     (faults if topic == "/usv/fault" else estimates).append(
                         FaultEvent(stamp_s(msg.header.stamp), _recorded_faults(msg.faults)))
@@ -249,7 +251,7 @@ def load_run(run_dir: str | Path) -> RunData:
         odom=_first_per_stamp(rows["/usv/odom"], 7), cmd=_first_per_stamp(rows["/usv/thrust_cmd"], 3),
         actual=_first_per_stamp(rows["/usv/thrust_actual"], 3),
         collision=_first_per_stamp(rows["/usv/collision"], 4),
-        status=_first_per_stamp(rows["/controller/status"], 6),
+        status=_first_per_stamp(rows["/controller/status"], 7),
         faults=faults, path_xy=path_xy, path_t=path_t, chart=chart, references=references,
         estimates=estimates)
 
@@ -273,7 +275,7 @@ def core_run_data(log, spec, mode: str, *, plan: dict | None = None, path_xy=Non
     collision = np.array([(tk, float(c.in_collision), c.clearance, float(c.collision_count))
                           for tk, c in zip(steps, log.collisions) if c is not None]).reshape(-1, 4)
     status = np.array([(tk, o.solve_time, float(o.fallback), float(o.ok), float(o.goal_reached),
-                        o.nn_residual) for tk, o in zip(steps, log.outputs)]).reshape(-1, 6)
+                        o.nn_residual, o.lag) for tk, o in zip(steps, log.outputs)]).reshape(-1, 7)
     faults = [FaultEvent(ns / 1e9, state) for ns, state in log.announcements]
     references = [(r.switch_ns / 1e9, np.asarray(r.points)) for r in log.references]
     if path_xy is None and log.references:
