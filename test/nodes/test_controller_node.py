@@ -157,6 +157,17 @@ def test_non_finite_odometry_gets_zero_thrust_and_the_node_keeps_running(harness
     assert h.answered(3) and h.status[2].ok
 
 
+def straight_path(length: float, poses: int) -> Path:
+    """A Path along the map's x axis from 0 to `length` m, without stamps."""
+    path = Path()
+    path.header.frame_id = "map"
+    for x in np.linspace(0.0, length, poses):
+        ps = PoseStamped()
+        ps.pose.position.x = float(x)
+        path.poses.append(ps)
+    return path
+
+
 @pytest.mark.parametrize("harness", [{"reference.source": "path"}], indirect=True)
 def test_path_reference_no_path_bad_path_and_goal(harness):
     h = harness
@@ -165,12 +176,7 @@ def test_path_reference_no_path_bad_path_and_goal(harness):
     assert not h.status[0].ok and "no reference" in h.status[0].message
     assert (h.cmds[0].left, h.cmds[0].right) == (0.0, 0.0)
 
-    path = Path()
-    path.header.frame_id = "map"
-    for x in np.linspace(0.0, 20.0, 11):
-        ps = PoseStamped()
-        ps.pose.position.x = float(x)
-        path.poses.append(ps)
+    path = straight_path(20.0, 11)
     h.path_pub.publish(path)
     assert h.spin_until(lambda: h.ctrl.core.has_path)
     h.odom(200_000_000, (5.0, 1.0, 0.0, 0.8, 0.0, 0.0))
@@ -195,13 +201,7 @@ def test_time_tracking_reports_its_lag_behind_the_plans_clock(harness):
     """A path without stamps is timed at the cruise speed (0.8 m/s) from the first step: a vessel
     that stays put is 8 m behind the clock 10 s later, and the status says so."""
     h = harness
-    path = Path()
-    path.header.frame_id = "map"
-    for x in np.linspace(0.0, 40.0, 21):
-        ps = PoseStamped()
-        ps.pose.position.x = float(x)
-        path.poses.append(ps)
-    h.path_pub.publish(path)
+    h.path_pub.publish(straight_path(40.0, 21))
     assert h.spin_until(lambda: h.ctrl.core.has_path)
     h.odom(200_000_000, (5.0, 0.0, 0.0, 0.8, 0.0, 0.0))
     h.odom(10_200_000_000, (5.0, 0.0, 0.0, 0.8, 0.0, 0.0))
