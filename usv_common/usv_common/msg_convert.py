@@ -39,4 +39,3 @@ def to_installed(decoded, cls):
             value = value.tolist()
         setattr(msg, name, value)
     return msg
-

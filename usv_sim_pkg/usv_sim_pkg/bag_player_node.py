@@ -23,10 +23,10 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from usv_common.callbacks import guarded
+from usv_common.msg_convert import to_installed
 from usv_common.node_main import run_node
 from usv_common.params import declare_config
 from usv_common.qos import CLOCK, recorded_qos
-from usv_common.msg_convert import to_installed
 from usv_common.topics import message_class
 from usv_core.errors import ConfigError
 from usv_core.params import param
