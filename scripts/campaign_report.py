@@ -129,14 +129,12 @@ def report(directory: Path, reference: str | None, out: Path, first: int | None 
                 lines.append(f"| **{g}** | {m} | " + " | ".join(cols) + " |")
     # proportions
     props = [("collisions", lambda v: (v.get("collisions") or 0) > 0, "P(collision)"),
-             ("left_corridor", lambda v: bool(v.get("left_corridor")), "P(leaving the corridor)"),
-             ("goal_reached", lambda v: bool(v.get("goal_reached")), "P(goal reached)"),
-             ("thrust_reversal_after_fault", lambda v: bool(v.get("thrust_reversal_after_fault")),
-              "P(thrust reversal after the fault)"),
-             ("reversal_faulted_after_fault", lambda v: bool(v.get("reversal_faulted_after_fault")),
-              "P(reversal on a faulted thruster)"),
-             ("reversal_healthy_after_fault", lambda v: bool(v.get("reversal_healthy_after_fault")),
-              "P(reversal on a healthy thruster)")]
+             *((key, lambda v, key=key: bool(v.get(key)), title) for key, title in (
+                 ("left_corridor", "P(leaving the corridor)"),
+                 ("goal_reached", "P(goal reached)"),
+                 ("thrust_reversal_after_fault", "P(thrust reversal after the fault)"),
+                 ("reversal_faulted_after_fault", "P(reversal on a faulted thruster)"),
+                 ("reversal_healthy_after_fault", "P(reversal on a healthy thruster)")))]
     present = [(k, f, t) for k, f, t in props if any(r["metrics"].get(k) is not None for r in rows)]
     if present:
         lines += ["", "## Proportions [Wilson 95 % interval] (n)", "",

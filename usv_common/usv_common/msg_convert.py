@@ -7,6 +7,7 @@ installed class no longer has are dropped.
 """
 from __future__ import annotations
 
+import functools
 import re
 
 import numpy as np
@@ -16,6 +17,7 @@ from usv_common.topics import message_class
 _NESTED = re.compile(r"^(?:sequence<)?([a-z0-9_]+)/([A-Za-z0-9_]+)(?:,\s*\d+)?>?(\[\d*\])?$")
 
 
+@functools.lru_cache(maxsize=None)
 def _element_class(type_string: str):
     """The message class of a field type string ('std_msgs/Header', 'sequence<pkg/Type>',
     'pkg/Type[3]'), None for a primitive or a string."""

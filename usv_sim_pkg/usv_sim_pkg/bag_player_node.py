@@ -84,7 +84,7 @@ class BagPlayerNode(Node):
             except (ImportError, AttributeError, ValueError) as exc:
                 raise ConfigError(f"cannot replay {name}: type {info.type} is not installed ({exc})") from None
             self._topic_pubs[name] = self.create_publisher(cls, name, recorded_qos(info.qos_profiles))
-            if self._type_changed(info, definitions):
+            if definitions.changed(info.type, info.type_hash):
                 self._converted[name] = cls
                 self.get_logger().warning(f"{name}: the bag's {info.type} is not the installed one (type hash "
                                           f"{info.type_hash}); replayed field by field, fields the bag lacks "
@@ -107,17 +107,6 @@ class BagPlayerNode(Node):
         self.get_logger().info(f"playing {bag} ({len(selected)} topics, clock "
                                f"{'recorded' if self._clock_from_bag else 'from log times' if self.publish_clock else 'off'})"
                                f" at rate {self.rate}{', looping' if self.loop else ''}")
-
-    @staticmethod
-    def _type_changed(info, definitions: MessageDefinitions) -> bool:
-        """The bag recorded a type hash and the installed type's differs (no hash recorded, or a
-        type without a .msg to hash: replayed raw, as recorded)."""
-        if not info.type_hash:
-            return False
-        try:
-            return definitions.get(info.type).rihs01 != info.type_hash
-        except RecordingError:
-            return False
 
     def _guarded(self, callback):
         return guarded(self.get_logger(), callback)

@@ -97,3 +97,13 @@ class MessageDefinitions:
         definition = TypeDefinition(type_name, "ros2msg", text, rihs01)
         self._cache[type_name] = definition
         return definition
+
+    def changed(self, type_name: str, recorded_hash: str) -> bool:
+        """A bag recorded `type_name` with a RIHS01 hash that is not the installed type's (no
+        hash recorded, or a type without a .msg to hash: False, nothing to tell)."""
+        if not recorded_hash:
+            return False
+        try:
+            return self.get(type_name).rihs01 != recorded_hash
+        except RecordingError:
+            return False
