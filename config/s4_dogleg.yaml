@@ -26,7 +26,7 @@ controller:
   ros__parameters:
     use_sim_time: true
     timing: lockstep
-    min_subscribers: 1          # start answering once the recorder listens
+    wait_for_subscriber: recorder   # start answering once the recorder hears the commands
     reference:
       source: waypoints
       waypoints: [0.0, 0.0, 80.0, 0.0, 194.90666646784672, 96.41814145298089]

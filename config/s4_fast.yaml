@@ -23,7 +23,7 @@ controller:
   ros__parameters:
     use_sim_time: true
     timing: lockstep
-    min_subscribers: 1          # start answering once the recorder listens
+    wait_for_subscriber: recorder   # start answering once the recorder hears the commands
     reference:
       source: line
       line_origin: [0.0, 0.0]

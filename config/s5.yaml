@@ -50,7 +50,7 @@ controller:
   ros__parameters:
     use_sim_time: true
     timing: lockstep
-    min_subscribers: 1          # start answering once the recorder listens
+    wait_for_subscriber: recorder   # start answering once the recorder hears the commands
     wait_for_reference: true    # and once the planned path is known
     reference:
       source: path

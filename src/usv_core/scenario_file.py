@@ -7,7 +7,7 @@
 
 Each node section is flattened to dotted names (`reference: {cruise_speed: 0.8}` ->
 `reference.cruise_speed`) and the names the core's config classes declare are taken from it; the
-rest are the node's own settings (timing, min_subscribers, use_sim_time...), which the core loop
+rest are the node's own settings (timing, wait_for_subscriber, use_sim_time...), which the core loop
 has no use for. The controller's mode is the caller's (as `scripts/run_scenario.sh` passes it).
 """
 from __future__ import annotations

@@ -181,7 +181,7 @@ def test_replaying_the_odometry_into_a_fresh_controller_reproduces_the_commands(
     executor.add_node(listener)
     log_file = open(tmp_path / "replay_controller.log", "w")
     controller = subprocess.Popen(["ros2", "run", "usv_control_pkg", "controller", "--ros-args", "--params-file",
-                                   str(run / "params.yaml"), "-p", "mode:=rbf_ftc", "-p", "min_subscribers:=0"],
+                                   str(run / "params.yaml"), "-p", "mode:=rbf_ftc", "-p", "wait_for_subscriber:=''"],
                                   env=ros_env, stdout=log_file, stderr=subprocess.STDOUT)
     player = None
     try:

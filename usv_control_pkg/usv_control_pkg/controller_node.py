@@ -73,9 +73,11 @@ class ControllerNodeSettings:
                                 lo=0.1, hi=1000.0)
     odom_timeout: float = param(1.0, "Odometry older than this is stale (sim time in realtime "
                                 "timing, wall time in lock-step)", unit="s", lo=1e-3, hi=3600.0)
-    min_subscribers: int = param(0, "Answer odometry only once /usv/thrust_cmd, /controller/status "
-                                 "and /controller/prediction each have this many subscribers (e.g. "
-                                 "1: wait for the recorder; lock-step only)", lo=0, hi=100)
+    wait_for_subscriber: str = param("", "Lock-step: answer odometry only once the node of this "
+                                     "name (the scenario files: recorder) subscribes to "
+                                     "/usv/thrust_cmd, /controller/status and /controller/prediction "
+                                     "and each of them is matched with every subscriber it has, so "
+                                     "that node hears the first command ('' = answer at once)")
     wait_for_reference: bool = param(False, "Lock-step: answer odometry only once a reference is "
                                      "set (the plant republishes its first odometry meanwhile), so "
                                      "a run starts on the path, not with zero-thrust steps")
@@ -121,7 +123,7 @@ class ControllerNode(Node):
         self._estimator_ns = -1         # sim ns of the latest /fault_estimator/status (wait_for_estimator)
         self._estimator_given_up = -1   # the odometry stamp answered without the estimator's status
         self.steps = 0
-        self._outputs_ready = s.min_subscribers == 0
+        self._outputs_ready = not s.wait_for_subscriber
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
 
         self._cmd_pub = self.create_publisher(ThrusterCommand, "/usv/thrust_cmd", RELIABLE)
@@ -243,17 +245,24 @@ class ControllerNode(Node):
         self.core.restart()
 
     def _outputs_subscribed(self) -> bool:
-        """True once every output has `min_subscribers` subscribers (checked until it holds)."""
+        """True once `wait_for_subscriber` subscribes to every output and every output is matched
+        with all its subscribers (checked until it holds). Both: the graph names the node, the
+        match count says the messages reach it; another subscriber (the plant on /usv/thrust_cmd)
+        must not stand in for it."""
         if self._outputs_ready:
             return True
-        need = self.settings.min_subscribers
-        counts = [pub.get_subscription_count() for pub in (self._cmd_pub, self._status_pub, self._pred_pub)]
-        self._outputs_ready = min(counts) >= need
-        if not self._outputs_ready:
-            self.get_logger().info(f"waiting for {need} subscriber(s) on every output (have {counts})",
-                                   throttle_duration_sec=5.0)
+        name = self.settings.wait_for_subscriber
+        waiting = []
+        for pub in (self._cmd_pub, self._status_pub, self._pred_pub):
+            subscribers = self.get_subscriptions_info_by_topic(pub.topic_name)
+            if (not any(info.node_name == name for info in subscribers)
+                    or pub.get_subscription_count() < len(subscribers)):
+                waiting.append(pub.topic_name)
+        self._outputs_ready = not waiting
+        if waiting:
+            self.get_logger().info(f"waiting for '{name}' to subscribe to {waiting}", throttle_duration_sec=5.0)
         else:
-            self.get_logger().info(f"outputs subscribed ({counts}): answering odometry")
+            self.get_logger().info(f"'{name}' subscribes to every output: answering odometry")
         return self._outputs_ready
 
     def _on_fault(self, msg: FaultStatus) -> None:
