@@ -156,6 +156,9 @@ def start_tracking_graph(g: Graph, bag: Path, max_sim_time: float, realtime: boo
                               "-p", f"command_timeout:={COMMAND_TIMEOUT}", *plant_mode))
     assert g.spin_until(lambda: "recording /usv/odom " in g.procs["recorder"].log()
                         and "recording /clock " in g.procs["recorder"].log(), 60.0), g.procs["recorder"].log()
+    # and this observer hears the plant (its republished first odometry): a lock-step run of 40 s
+    # takes a few wall seconds, over before a late discovery would let the observer see any of it
+    assert g.spin_until(lambda: bool(g.odom), 60.0), "the observer heard no odometry: " + g.procs["plant"].log()[-1500:]
     g.start("controller", *s3_args("usv_control_pkg", "controller", "-p", "mode:=traditional", *ctrl_mode))
 
 
