@@ -423,3 +423,20 @@ def test_onset_slopes_names_a_run_the_spec_does_not_have():
                           str(REPO / "config" / "campaigns" / "s5_onset_features.yaml"), "c999-r0000-nothing"],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 2 and "no run ['c999-r0000-nothing'] in s5_onset_features" in out.stderr
+
+
+def test_cruise_speed_prints_the_model_slopes_and_refuses_a_malformed_override():
+    """The cruise diagnostic: per window the speed, and the thrust per m/s of the real plant, the
+    nominal model and (RBF modes) the network-corrected model; a --set without '=' is refused."""
+    script = str(REPO / "scripts" / "cruise_speed.py")
+    bad = subprocess.run([sys.executable, script, str(REPO / "config" / "s3.yaml"), "rbf_ftc", "--set",
+                          "controller.mpc.weights.thrust"], capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 2 and "'controller.mpc.weights.thrust' is not SECTION.PARAM=VALUE" in bad.stderr
+    for mode, network in (("traditional", False), ("rbf_ftc", True)):
+        out = subprocess.run([sys.executable, script, str(REPO / "config" / "s3.yaml"), mode, "--duration", "20",
+                              "--windows", "5,20"], capture_output=True, text=True, timeout=300)
+        assert out.returncode == 0, out.stderr
+        lines = out.stdout.splitlines()
+        assert lines[0] == f"s3 {mode}: fault at None s" and lines[1].startswith("  5-20 s: u 0.")
+        assert "real plant:" in lines[2] and "nominal:" in lines[3]
+        assert ("the model:" in out.stdout) is network

@@ -1,0 +1,98 @@
+#!/usr/bin/env python3
+"""The cruise speed a controller settles at, and the surge slopes its prediction model holds there.
+
+    source scripts/env.sh && python scripts/cruise_speed.py SCENARIO MODE [--duration 600]
+        [--windows 100,400,600] [--set section.param=value ...]
+
+Runs the scenario file in the core loop (no fault before `duration`, as S5's onset rule places
+it) and prints, per time window: the mean surge speed u (m/s) and thrust per thruster (N), and the
+surge slopes of the prediction model at the commands sent, sampled every 1 s: d u'/d u (1/s) and
+d u'/d T per thruster (m/s^2 per N) of the nominal model plus, for the RBF modes, the network's
+d nn_u/d u and d nn_u/d T_l, d nn_u/d T_r; and the thrust per thruster that one more m/s of steady
+speed costs in that model, -(d u'/d u) / (d u'/d T_l + d u'/d T_r) (N s/m), beside the nominal and
+the real plant's. A diagnostic; `--set` changes the scenario (e.g.
+`controller.mpc.weights.thrust=0`).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+import yaml
+
+from usv_core.control import controller as controller_module
+from usv_core.errors import UsvError
+from usv_core.scenario_file import ScenarioFile, run_core
+from usv_core.vessel import HydroParams
+
+SAMPLE_PERIOD_S = 1.0
+
+
+def surge_slopes(p: HydroParams, u: float) -> tuple[float, float]:
+    """(d u'/d u in 1/s, d u'/d T in m/s^2 per N of one thruster) of the 3-DOF model on a straight course."""
+    return (p.Xu + 2.0 * p.Xuu * abs(u)) / p.m11, 1.0 / p.m11
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("scenario", help="a scenario file, e.g. config/s5.yaml")
+    ap.add_argument("mode", choices=controller_module.MODES)
+    ap.add_argument("--duration", type=float, default=600.0, help="s of sim time (default 600)")
+    ap.add_argument("--windows", default="100,400,600", help="window edges in s (default 100,400,600)")
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.PARAM=VALUE")
+    args = ap.parse_args()
+    try:
+        spec = ScenarioFile.load(args.scenario)
+        values = {}
+        for item in args.set:
+            name, sep, value = item.partition("=")
+            if not sep:
+                raise UsvError(f"--set {item!r} is not SECTION.PARAM=VALUE")
+            values[name] = yaml.safe_load(value)
+        spec = spec.with_values(values)
+        edges = [float(x) for x in args.windows.split(",")]
+    except (UsvError, ValueError) as exc:
+        print(f"cruise_speed: {exc}", file=sys.stderr)
+        return 2
+    samples = []  # (t, q, d nn_u / d q) at the command sent
+    compute = controller_module.TrackingController.compute
+
+    def observed(self, t, state):
+        out = compute(self, t, state)
+        if self.network is not None and abs(t / SAMPLE_PERIOD_S - round(t / SAMPLE_PERIOD_S)) < 1e-6:
+            q = np.concatenate([np.asarray(state, float)[3:6],
+                                self.network.thrust_features(out.thrust, self.strategy().effectiveness)])
+            samples.append((t, q, self.network.jacobian(q)[0]))
+        return out
+
+    controller_module.TrackingController.compute = observed
+    log = run_core(spec, args.mode, args.duration)
+    vessel = spec.vessel()
+    t, u, thrust = np.asarray(log.t), np.asarray(log.state)[:, 3], np.asarray(log.command)
+    st = np.array([s[0] for s in samples])
+    print(f"{spec.name} {args.mode}" + (f" ({', '.join(args.set)})" if args.set else "") +
+          f": fault at {log.fault_time} s")
+    for lo, hi in zip(edges, edges[1:]):
+        m = (t >= lo) & (t < hi)
+        if not m.any():
+            continue
+        u_mean = float(u[m].mean())
+        print(f"  {lo:g}-{hi:g} s: u {u_mean:.4f} m/s, T {thrust[m, 0].mean():.2f} {thrust[m, 1].mean():.2f} N")
+        du_nom, dt_nom = surge_slopes(vessel.nominal_model, u_mean)
+        du_real, dt_real = surge_slopes(vessel.real_plant, u_mean)
+        print(f"    real plant: d u'/d u {du_real:+.4f}, d u'/d T {dt_real:+.5f}; "
+              f"{-du_real / (2 * dt_real):.1f} N s/m")
+        line = f"    nominal:    d u'/d u {du_nom:+.4f}, d u'/d T {dt_nom:+.5f}; {-du_nom / (2 * dt_nom):.1f} N s/m"
+        print(line)
+        k = (st >= lo) & (st < hi)
+        if k.any():
+            jac = np.array([s[2] for s in samples])[k].mean(axis=0)
+            du, dtl, dtr = du_nom + jac[0], dt_nom + jac[3], dt_nom + jac[4]
+            print(f"    network:    d nn_u/d u {jac[0]:+.4f}, d nn_u/d T {jac[3]:+.5f} {jac[4]:+.5f}; "
+                  f"the model: {-du / (dtl + dtr):.1f} N s/m")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
