@@ -169,6 +169,11 @@ def test_with_both_peers_a_step_waits_for_the_injector_and_the_estimator(harness
     assert h.plant.peer_timeouts == {"estimator": 0, "injector": 1} and h.plant.timeouts == 0
     assert h.spin_until(lambda: any("/fault_injector/heard" in m for m in h.logs[log_since:]))
     assert not any("/fault_estimator/status" in m for m in h.logs[log_since:])
+    # no command and no injector report for t_3: a zero-thrust step that went on without the injector too
+    report(status_pub, FaultEstimatorStatus(), 3 * PERIOD_NS)
+    assert h.spin_until(lambda: h.plant.steps == 4, timeout=5.0)
+    assert h.plant.peer_timeouts == {"estimator": 0, "injector": 2} and h.plant.timeouts == 1
+    assert h.spin_until(lambda: any("no command or /fault_injector/heard for t = 0.30 s" in m for m in h.logs))
 
 
 @pytest.mark.parametrize("harness", [dict(wait_for_injector=True, command_timeout=1.0)], indirect=True)

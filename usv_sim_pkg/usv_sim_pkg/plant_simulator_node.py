@@ -241,18 +241,19 @@ class PlantSimulatorNode(Node):
     def _on_command_timeout(self) -> None:
         if self.finished:
             return
+        # the step goes on without every peer that has not heard t_k (none wait at the first step)
+        missing = self._missing_peers() if self.steps > 0 else []
+        for peer in missing:
+            self.peer_timeouts[peer] += 1
         if self._held is not None:
-            missing = self._missing_peers()
-            for peer in missing:
-                self.peer_timeouts[peer] += 1
             self.get_logger().warning(f"no {' or '.join(PEER_TOPICS[p] for p in missing)} for t = "
                                       f"{self.plant.time:.2f} s within {self.command_timeout} s: stepping on without it")
             command, self._held = self._held, None
             self._advance(command)
             return
         self.timeouts += 1
-        self.get_logger().warning(f"no command for t = {self.plant.time:.2f} s within {self.command_timeout} s: "
-                                  "applying zero thrust")
+        self.get_logger().warning(f"no command{''.join(f' or {PEER_TOPICS[p]}' for p in missing)} for t = "
+                                  f"{self.plant.time:.2f} s within {self.command_timeout} s: applying zero thrust")
         self._advance((0.0, 0.0))
 
     def _on_realtime_tick(self) -> None:
