@@ -250,8 +250,8 @@ graph_wait_log plant "plant: control_period" 60
 # /map (a large message; under load it can take seconds) before the controller makes it step.
 if has_node map_loader; then graph_wait_log plant "collision checking against" 120; fi
 # The plant waits for the first command (republishing its odometry); the controller answers only
-# once the recorder subscribes to its outputs (wait_for_subscriber). Start it once the recorder records
-# the plant's topics, so the bag holds the run from t = 0.
+# once the recorder hears its outputs (wait_for_subscriber). Start it once the recorder
+# records the plant's topics, so the bag holds the run from t = 0.
 for topic in /clock /usv/odom /usv/thrust_actual; do graph_wait_log recorder "recording $topic " 60; done
 start controller usv_control_pkg controller "${CONTROLLER_ARGS[@]}"
 graph_wait_log controller "controller \\(" 60

@@ -425,18 +425,23 @@ def test_onset_slopes_names_a_run_the_spec_does_not_have():
     assert out.returncode == 2 and "no run ['c999-r0000-nothing'] in s5_onset_features" in out.stderr
 
 
-def test_cruise_speed_prints_the_model_slopes_and_refuses_a_malformed_override():
+def test_cruise_speed_prints_the_model_slopes_and_refuses_bad_overrides():
     """The cruise diagnostic: per window the speed, and the thrust per m/s of the real plant, the
-    nominal model and (RBF modes) the network-corrected model; a --set without '=' is refused."""
-    script = str(REPO / "scripts" / "cruise_speed.py")
-    bad = subprocess.run([sys.executable, script, str(REPO / "config" / "s3.yaml"), "rbf_ftc", "--set",
-                          "controller.mpc.weights.thrust"], capture_output=True, text=True, timeout=300)
-    assert bad.returncode == 2 and "'controller.mpc.weights.thrust' is not SECTION.PARAM=VALUE" in bad.stderr
+    nominal model and (RBF modes) the network-corrected model; a --set without '=' or naming no
+    parameter is refused before anything runs."""
+    script, s3 = str(REPO / "scripts" / "cruise_speed.py"), str(REPO / "config" / "s3.yaml")
+    for bad, text in (("controller.mpc.weights.thrust", "is not SECTION.PARAM=VALUE"),
+                      ("controller.mpc.weight.thrust=0", "'controller.mpc.weight.thrust': not a parameter")):
+        out = subprocess.run([sys.executable, script, s3, "rbf_ftc", "--set", bad], capture_output=True, text=True,
+                             timeout=300)
+        assert out.returncode == 2 and text in out.stderr, out.stderr
     for mode, network in (("traditional", False), ("rbf_ftc", True)):
-        out = subprocess.run([sys.executable, script, str(REPO / "config" / "s3.yaml"), mode, "--duration", "20",
-                              "--windows", "5,20"], capture_output=True, text=True, timeout=300)
+        out = subprocess.run([sys.executable, script, s3, mode, "--duration", "20", "--windows", "5,20", "--set",
+                              "controller.mpc.weights.thrust=0"], capture_output=True, text=True, timeout=300)
         assert out.returncode == 0, out.stderr
         lines = out.stdout.splitlines()
-        assert lines[0] == f"s3 {mode}: fault at None s" and lines[1].startswith("  5-20 s: u 0.")
-        assert "real plant:" in lines[2] and "nominal:" in lines[3]
+        assert lines[0] == f"s3 {mode} (controller.mpc.weights.thrust=0): fault at None s"
+        assert lines[1].startswith("  5-20 s: u 0.")
+        assert "real plant:" in lines[2] and "d u'/d T +0.00651" in lines[2]   # 1 / m11 of the real plant
+        assert "nominal:" in lines[3] and "d u'/d T +0.00705" in lines[3]      # and of the nominal model
         assert ("the model:" in out.stdout) is network

@@ -345,29 +345,34 @@ def test_closed_loop_with_the_plant_node_converges_and_holds_the_line_through_a_
     assert abs(plant.plant.state[1]) < 0.3
 
 
+OUTPUTS = (("/usv/thrust_cmd", ThrusterCommand), ("/controller/status", ControllerStatus),
+           ("/controller/prediction", Path))
+
+
 @pytest.mark.parametrize("harness", [dict(LINE, wait_for_subscriber="second_listener")], indirect=True)
-def test_wait_for_subscriber_holds_the_answers_until_that_node_hears_every_output(harness):
+@pytest.mark.parametrize("last", range(len(OUTPUTS)), ids=[topic for topic, _ in OUTPUTS])
+def test_wait_for_subscriber_holds_the_answers_until_that_node_hears_every_output(harness, last):
     """The scenario runner's guard: no command before the recorder hears the outputs (the plant
     keeps republishing the odometry meanwhile, so nothing is lost). Other subscribers (the
     harness's own, as the plant on /usv/thrust_cmd) do not stand in for it, nor does the node
-    subscribing to some of the outputs."""
+    subscribing to all outputs but one (`last`)."""
     h = harness
     h.odom(100_000_000)
     h.spin_until(lambda: False, timeout=0.5)
     assert h.cmds == [] and h.status == []
     listener = Node("second_listener", context=h.peer.context)
-    outputs = [("/usv/thrust_cmd", ThrusterCommand), ("/controller/status", ControllerStatus),
-               ("/controller/prediction", Path)]
+    pubs = (h.ctrl._cmd_pub, h.ctrl._status_pub, h.ctrl._pred_pub)  # noqa: SLF001
     h.executor.add_node(listener)
     try:
-        for topic, kind in outputs[:2]:
-            listener.create_subscription(kind, topic, lambda m: None, RELIABLE)
-        assert h.spin_until(lambda: h.ctrl._status_pub.get_subscription_count() >= 2)  # noqa: SLF001
+        first = [k for k in range(len(OUTPUTS)) if k != last]
+        for k in first:
+            listener.create_subscription(OUTPUTS[k][1], OUTPUTS[k][0], lambda m: None, RELIABLE)
+        assert h.spin_until(lambda: all(pubs[k].get_subscription_count() >= 2 for k in first))
         h.odom(100_000_000)  # a republication: still not answered
         h.spin_until(lambda: False, timeout=0.5)
         assert h.cmds == [] and h.status == []
-        listener.create_subscription(Path, "/controller/prediction", lambda m: None, RELIABLE)
-        assert h.spin_until(lambda: h.ctrl._pred_pub.get_subscription_count() >= 2)  # noqa: SLF001
+        listener.create_subscription(OUTPUTS[last][1], OUTPUTS[last][0], lambda m: None, RELIABLE)
+        assert h.spin_until(lambda: pubs[last].get_subscription_count() >= 2)
         h.odom(100_000_000)  # the next republication
         assert h.answered(1)
         assert stamps(h.cmds) == [100_000_000] and h.status[0].ok

@@ -73,6 +73,7 @@ SEMANTIC = {
     ("controller", "max_fallback_steps"): (25, "max_fallback_steps"),
     ("controller", "rbf.feature_high"): ([-1.0, 0.4, 0.4, 100.0, 100.0], "feature_high"),
     ("controller", "rbf.centres"): ([0.5] * 7, "centres"),
+    ("controller", "wait_for_subscriber"): ("record er", "wait_for_subscriber"),
     ("fault_estimator", "vessel_config"): ("/nonexistent/vessel.yaml", "vessel"),
     ("fault_estimator", "surge_frequencies"): ([0.5, -1.0], "surge_frequencies"),
     ("plant_simulator", "vessel_config"): ("/nonexistent/vessel.yaml", "vessel"),

@@ -48,6 +48,7 @@ from usv_common.node_main import EVENTS_EXECUTOR, run_node
 from usv_common.params import declare_config, refuse_run_time_changes, vessel_config_param
 from usv_common.path_cdr import PathArrays, PathMessageError, path_points
 from usv_common.qos import LATCHED, RELIABLE
+from usv_common.subscribers import node_matcher, not_heard
 from usv_core.control.controller import ControllerConfig, ControlOutput, TrackingController
 from usv_core.control.reference import PolylinePath
 from usv_core.control.reference_switch import ReferenceSwitches
@@ -74,10 +75,11 @@ class ControllerNodeSettings:
     odom_timeout: float = param(1.0, "Odometry older than this is stale (sim time in realtime "
                                 "timing, wall time in lock-step)", unit="s", lo=1e-3, hi=3600.0)
     wait_for_subscriber: str = param("", "Lock-step: answer odometry only once the node of this "
-                                     "name (the scenario files: recorder) subscribes to "
-                                     "/usv/thrust_cmd, /controller/status and /controller/prediction "
-                                     "and each of them is matched with every subscriber it has, so "
-                                     "that node hears the first command ('' = answer at once)")
+                                     "name (bare, or /namespace/name; the scenario files: recorder) "
+                                     "subscribes to /usv/thrust_cmd, /controller/status and "
+                                     "/controller/prediction and each is matched with every "
+                                     "subscriber that can match it, so that node hears the first "
+                                     "command; no time limit ('' = answer at once)")
     wait_for_reference: bool = param(False, "Lock-step: answer odometry only once a reference is "
                                      "set (the plant republishes its first odometry meanwhile), so "
                                      "a run starts on the path, not with zero-thrust steps")
@@ -124,6 +126,8 @@ class ControllerNode(Node):
         self._estimator_given_up = -1   # the odometry stamp answered without the estimator's status
         self.steps = 0
         self._outputs_ready = not s.wait_for_subscriber
+        self._is_awaited = (node_matcher(s.wait_for_subscriber, "wait_for_subscriber")
+                            if s.wait_for_subscriber else None)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
 
         self._cmd_pub = self.create_publisher(ThrusterCommand, "/usv/thrust_cmd", RELIABLE)
@@ -245,24 +249,20 @@ class ControllerNode(Node):
         self.core.restart()
 
     def _outputs_subscribed(self) -> bool:
-        """True once `wait_for_subscriber` subscribes to every output and every output is matched
-        with all its subscribers (checked until it holds). Both: the graph names the node, the
-        match count says the messages reach it; another subscriber (the plant on /usv/thrust_cmd)
-        must not stand in for it."""
+        """True once `wait_for_subscriber` hears every output (usv_common.subscribers; checked
+        until it holds, with no time limit). Another subscriber (the plant on /usv/thrust_cmd)
+        does not stand in for it."""
         if self._outputs_ready:
             return True
+        missing = [why for why in (not_heard(self, pub, self._is_awaited)
+                                   for pub in (self._cmd_pub, self._status_pub, self._pred_pub)) if why]
+        self._outputs_ready = not missing
         name = self.settings.wait_for_subscriber
-        waiting = []
-        for pub in (self._cmd_pub, self._status_pub, self._pred_pub):
-            subscribers = self.get_subscriptions_info_by_topic(pub.topic_name)
-            if (not any(info.node_name == name for info in subscribers)
-                    or pub.get_subscription_count() < len(subscribers)):
-                waiting.append(pub.topic_name)
-        self._outputs_ready = not waiting
-        if waiting:
-            self.get_logger().info(f"waiting for '{name}' to subscribe to {waiting}", throttle_duration_sec=5.0)
+        if missing:
+            self.get_logger().info(f"waiting for '{name}' to hear every output ({'; '.join(missing)})",
+                                   throttle_duration_sec=5.0)
         else:
-            self.get_logger().info(f"'{name}' subscribes to every output: answering odometry")
+            self.get_logger().info(f"'{name}' hears every output: answering odometry")
         return self._outputs_ready
 
     def _on_fault(self, msg: FaultStatus) -> None:

@@ -241,8 +241,8 @@ class PlantSimulatorNode(Node):
     def _on_command_timeout(self) -> None:
         if self.finished:
             return
-        # the step goes on without every peer that has not heard t_k (none wait at the first step)
-        missing = self._missing_peers() if self.steps > 0 else []
+        # the step goes on without every peer that has not heard t_k (armed after the first step)
+        missing = self._missing_peers()
         for peer in missing:
             self.peer_timeouts[peer] += 1
         if self._held is not None:
