@@ -62,14 +62,14 @@ def main() -> int:
                 raise UsvError(f"--set {name!r}: not a parameter of {sorted(SETTABLE)}")
             values[name] = yaml.safe_load(value)
         spec = spec.with_values(values)
-        spec.vessel()
+        vessel = spec.vessel()
         edges = [float(x) for x in args.windows.split(",")]
         if len(edges) < 2 or edges != sorted(edges):
             raise UsvError(f"--windows {args.windows!r}: at least two edges in increasing order")
     except (UsvError, ValueError) as exc:
         print(f"cruise_speed: {exc}", file=sys.stderr)
         return 2
-    samples = []  # (t, q, d nn_u / d q) at the command sent
+    samples = []  # (t, d nn_u / d q) at the command sent
     compute = controller_module.TrackingController.compute
 
     def observed(self, t, state):
@@ -77,7 +77,7 @@ def main() -> int:
         if self.network is not None and abs(t / SAMPLE_PERIOD_S - round(t / SAMPLE_PERIOD_S)) < 1e-6:
             q = np.concatenate([np.asarray(state, float)[3:6],
                                 self.network.thrust_features(out.thrust, self.strategy().effectiveness)])
-            samples.append((t, q, self.network.jacobian(q)[0]))
+            samples.append((t, self.network.jacobian(q)[0]))
         return out
 
     controller_module.TrackingController.compute = observed
@@ -86,9 +86,9 @@ def main() -> int:
     except UsvError as exc:
         print(f"cruise_speed: {exc}", file=sys.stderr)
         return 2
-    vessel = spec.vessel()
     t, u, thrust = np.asarray(log.t), np.asarray(log.state)[:, 3], np.asarray(log.command)
     st = np.array([s[0] for s in samples])
+    jacobians = np.array([s[1] for s in samples])
     print(f"{spec.name} {args.mode}" + (f" ({', '.join(args.set)})" if args.set else "") +
           f": fault at {log.fault_time} s")
     for lo, hi in zip(edges, edges[1:]):
@@ -103,11 +103,10 @@ def main() -> int:
         du_real, dt_real = surge_slopes(vessel.real_plant, u_mean)
         print(f"    real plant: d u'/d u {du_real:+.4f}, d u'/d T {dt_real:+.5f}; "
               f"{-du_real / (2 * dt_real):.1f} N s/m")
-        line = f"    nominal:    d u'/d u {du_nom:+.4f}, d u'/d T {dt_nom:+.5f}; {-du_nom / (2 * dt_nom):.1f} N s/m"
-        print(line)
+        print(f"    nominal:    d u'/d u {du_nom:+.4f}, d u'/d T {dt_nom:+.5f}; {-du_nom / (2 * dt_nom):.1f} N s/m")
         k = (st >= lo) & (st < hi)
         if k.any():
-            jac = np.array([s[2] for s in samples])[k].mean(axis=0)
+            jac = jacobians[k].mean(axis=0)
             du, dtl, dtr = du_nom + jac[0], dt_nom + jac[3], dt_nom + jac[4]
             print(f"    network:    d nn_u/d u {jac[0]:+.4f}, d nn_u/d T {jac[3]:+.5f} {jac[4]:+.5f}; "
                   f"the model: {-du / (dtl + dtr):.1f} N s/m")

@@ -125,9 +125,9 @@ class ControllerNode(Node):
         self._estimator_ns = -1         # sim ns of the latest /fault_estimator/status (wait_for_estimator)
         self._estimator_given_up = -1   # the odometry stamp answered without the estimator's status
         self.steps = 0
-        self._outputs_ready = not s.wait_for_subscriber
         self._is_awaited = (node_matcher(s.wait_for_subscriber, "wait_for_subscriber")
                             if s.wait_for_subscriber else None)
+        self._outputs_ready = self._is_awaited is None
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
 
         self._cmd_pub = self.create_publisher(ThrusterCommand, "/usv/thrust_cmd", RELIABLE)
