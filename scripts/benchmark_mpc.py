@@ -12,8 +12,9 @@ In each run every step's measured state is also handed to "shadow" solvers, whic
 same problem (same model incl. the network's current weights, horizon, cost, bounds, previous
 command) from their own warm start without their output being applied:
 
-* CasADi alternatives: the same GN-RTI compiled to C (gn_rti_compiled), Gauss-Newton RTI with
-  OSQP / qpOASES / DAQP, the GN SQP to convergence,
+* CasADi alternatives to the applied acados_rti: the same GN-RTI in CasADi with qrqp (gn_rti) and
+  compiled to C (gn_rti_compiled), Gauss-Newton RTI with OSQP / qpOASES / DAQP, the GN SQP to
+  convergence,
   sqpmethod + qrqp (exact Hessian) one iteration (RTI) and to convergence, IPOPT;
 * do-mpc (IPOPT, the same discrete RK4 model; the network's weights as time-varying
   parameters in run 2).
@@ -48,6 +49,7 @@ from usv_core.control.reference import StraightLine  # noqa: E402
 from usv_core.vessel import load_vessel_config  # noqa: E402
 
 CASADI_SHADOWS = {
+    "gn_rti+qrqp": dict(solver="gn_rti"),
     "gn_rti_compiled+qrqp": dict(solver="gn_rti_compiled"),
     "gn_rti+osqp": dict(solver="gn_rti", qpsol="osqp"),
     "gn_rti+qpoases": dict(solver="gn_rti", qpsol="qpoases"),
@@ -154,7 +156,7 @@ def run(mode: str, duration: float, shadows: bool):
             shadow_mpcs[name] = TrackingMPC(controller.model, dataclasses.replace(cfg, **change),
                                             controller.network)
         domp = DoMPCShadow(controller.model, cfg, controller.network)
-    names = [f"{mode}: gn_rti+qrqp (applied)"] + list(shadow_mpcs) + (["do-mpc (ipopt)"] if domp else [])
+    names = [f"{mode}: {cfg.solver} (applied)"] + list(shadow_mpcs) + (["do-mpc (ipopt)"] if domp else [])
     times = {k: [] for k in names}
     step_times, fails = [], {k: 0 for k in names}
     dev = {k: [] for k in names}

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # One-command set-up on a fresh machine (idempotent: a second run checks stamps and changes nothing).
 #   1. .venv with ROS 2 Jazzy (the PyPI wheels, or /opt/ros/jazzy when it exists) and the pinned
-#      Python dependencies (requirements*.txt, constraints.txt);
+#      Python dependencies (requirements*.txt, constraints.txt); acados in .venv/acados
+#      (requirements-acados.txt, without the casadi its wheel vendors);
 #   2. the fixes ENVIRONMENT.md describes (CMake include paths baked into the wheels);
 #   3. colcon build of usv_interfaces and the ament_python packages (symlink install), and of the
 #      repository's tf2_msgs (TFMessage only) when no tf2_msgs is installed (the PyPI wheels have none);
@@ -52,6 +53,23 @@ fi
 for d in "$VENV"/lib/python3*/site-packages/ros_*.libs; do
   [ -d "$d" ] && export LD_LIBRARY_PATH="$d:$LD_LIBRARY_PATH"
 done
+
+# acados (the MPC's acados_rti solver) in a prefix of its own: its wheel vendors a casadi that would
+# replace the pinned one in the venv, so it is installed beside it and that casadi is removed.
+ACADOS="$VENV/acados"
+stamp="$ACADOS/.usv-requirements"
+want=$(sha256sum requirements-acados.txt | cut -d' ' -f1)
+if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
+  log "installing acados into $ACADOS"
+  rm -rf "$ACADOS"
+  pip install --quiet --no-deps --target "$ACADOS" -r requirements-acados.txt 2>&1 \
+    | { grep -v "is ignored: it is neither a file nor a directory" || true; }
+  [ "${PIPESTATUS[0]}" = 0 ] || { log "pip install of acados failed"; exit 1; }
+  rm -rf "$ACADOS/casadi"
+  echo "$want" > "$stamp"
+else
+  log "acados up to date"
+fi
 
 # --- 2. fixes for the wheels (ENVIRONMENT.md) --------------------------------------------------
 if [ "$ROS_MODE" = wheels ]; then

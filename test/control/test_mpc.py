@@ -153,7 +153,7 @@ def test_compiled_rti_gives_the_interpreted_rti_bit_for_bit_and_is_cached(tmp_pa
     build of the same problem loads the cached libraries (short horizon: a quick compile)."""
     monkeypatch.setenv("USV_CACHE_DIR", str(tmp_path))
     net = RBFNetwork(RBFConfig(num_centres=2))
-    cfg = MPCConfig(horizon=2)
+    cfg = MPCConfig(horizon=2, solver="gn_rti")
     plain = TrackingMPC(MODEL, cfg, net)
     fast = TrackingMPC(MODEL, dataclasses.replace(cfg, solver="gn_rti_compiled"), net)
     libraries = sorted(tmp_path.glob("*.so"))

@@ -20,8 +20,11 @@ fault and every step. `with_network=False` builds the traditional MPC (no networ
 
 The cost is a sum of squared weighted residuals (`state_residuals`, `input_residuals`), which
 the Gauss-Newton solvers exploit. Solvers (`solver`):
-* "gn_rti" (default): Gauss-Newton real-time iteration (gn_rti.py) - one convex QP per control
-  step (`qpsol`, default qrqp) from the previous solution and multipliers shifted by one step;
+* "acados_rti" (default): Gauss-Newton real-time iteration by acados (acados_rti.py: the problem
+  written stage-wise, the QP condensed and solved by HPIPM, one compiled C call per step; needs the
+  acados prefix scripts/setup.sh installs; built once per machine and configuration, ~3 s);
+* "gn_rti": the same iteration in CasADi (gn_rti.py) - one convex QP per control step (`qpsol`,
+  default qrqp) from the previous solution and multipliers shifted by one step;
 * "gn_rti_compiled": the same with its linearisation and cost compiled to C (compiled.py;
   bit for bit the same results, built once per machine and configuration, ~20 s);
 * "gn_sqp": the same iterated to convergence;
@@ -44,7 +47,7 @@ from usv_core.control.rbf import N_OUTPUTS, RBFNetwork
 from usv_core.errors import UsvError
 from usv_core.params import check_params, param, section
 
-SOLVERS = ("gn_rti", "gn_sqp", "sqp_rti", "sqp", "ipopt", "gn_rti_compiled")
+SOLVERS = ("acados_rti", "gn_rti", "gn_sqp", "sqp_rti", "sqp", "ipopt", "gn_rti_compiled")
 QP_SOLVERS = ("qrqp", "osqp", "qpoases", "daqp")
 
 
@@ -81,9 +84,9 @@ class MPCConfig:
     dt: float = param(0.1, "Prediction step", unit="s", lo=1e-3, hi=5.0)
     look_ahead: float = param(5.0, "LOS look-ahead distance of the heading term", unit="m",
                               lo=0.1, hi=1e3)
-    solver: str = param("gn_rti", "NLP solver (gn_rti: one Gauss-Newton QP per step)",
+    solver: str = param("acados_rti", "NLP solver (acados_rti, gn_rti: one Gauss-Newton QP per step)",
                         choices=SOLVERS)
-    qpsol: str = param("qrqp", "QP solver of the Gauss-Newton solvers", choices=QP_SOLVERS)
+    qpsol: str = param("qrqp", "QP solver of the CasADi Gauss-Newton solvers", choices=QP_SOLVERS)
     max_iter: int = param(20, "SQP iterations of gn_sqp / sqp (x5 for ipopt)", lo=1, hi=1000)
     tol: float = param(1e-6, "Convergence tolerance of the converging solvers", lo=1e-12, hi=1.0)
     abs_eps: float = param(1e-3, "Smoothing of |.| in the drag terms", unit="m/s, rad/s",
@@ -146,7 +149,16 @@ class TrackingMPC:
         self.with_network = network is not None
         n = config.horizon
         self._nw = NX * (n + 1) + NU * n
-        self._build(model, network)
+        self._acados = None
+        self._gn = self._solver = None
+        if config.solver == "acados_rti":
+            from usv_core.control.acados_rti import AcadosError, AcadosRTI
+            try:
+                self._acados = AcadosRTI(model, config, network)
+            except AcadosError as exc:
+                raise MPCError(str(exc)) from exc
+        else:
+            self._build(model, network)
         self._w0 = None
         self._lam_g0 = None
         self._lam_x0 = None
@@ -276,7 +288,12 @@ class TrackingMPC:
         lbx[self._u_rows], ubx[self._u_rows] = np.tile(lower, n), np.tile(upper, n)
         w0 = self._initial_guess(state, u_prev, lower, upper)
         lam_x0, lam_g0 = self._shifted_multipliers()
-        if self._gn is not None:
+        if self._acados is not None:
+            w_opt, cost, g_viol, status, ok, solve_time = self._acados_step(
+                w0, u_prev, ref, np.concatenate([p[NX + 5 * n: NX + 5 * n + NU],
+                                                 p[NX + 5 * n + 2 * NU:]]), lower, upper)
+            iters = 1
+        elif self._gn is not None:
             res = self._gn.solve(w0, p, lbx, ubx, lam_x0, lam_g0)
             w_opt, solve_time, iters = res.w, res.solve_time, res.iterations
             status = res.qp_status
@@ -323,6 +340,28 @@ class TrackingMPC:
             self.reset()
         return MPCSolution(ok=ok, status=status, thrust=inputs[0].copy(), inputs=inputs,
                            states=states, cost=cost, solve_time=solve_time, iterations=iters)
+
+    def _acados_step(self, w0, u_prev, ref, tail, lower, upper):
+        """One acados real-time iteration from the guess w0 (acados_rti.py's stage layout:
+        z_i = [x_i, u_{i-1}], p_i = [ref_{i-1}, lam, W]; `tail` = [lam, W])."""
+        n = self.config.horizon
+        states, inputs = self._unpack(w0)
+        z = np.empty((n + 1, NX + NU))
+        z[:, :NX] = states
+        z[0, NX:] = u_prev
+        z[1:, NX:] = inputs
+        params = np.empty((n + 1, self._acados.num_params))
+        params[1:, :4] = ref[:4].T
+        params[0, :4] = ref[:4, 0]
+        params[:, 4:] = tail
+        u = np.ascontiguousarray(inputs)
+        t0 = time.perf_counter()
+        code, cost, gap, _ = self._acados.step(np.ascontiguousarray(z[0]), params, lower, upper,
+                                               z, u)
+        solve_time = time.perf_counter() - t0
+        from usv_core.control.acados_rti import STATUS
+        status = STATUS.get(code, f"acados status {code}")
+        return self._pack(z[:, :NX], u), cost, gap, status, code == 0, solve_time
 
     def _status_ok(self, stats) -> bool:
         if stats.get("success", False):
