@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 
+from usv_core.control.compiled import CFunction
 from usv_core.dynamics import STATE_NAMES, paper_disturbance, rk4_period, thrust_to_tau
 from usv_core.errors import ConfigError, UsvError
 from usv_core.faults import FaultState
@@ -138,6 +139,7 @@ class PlantSimulator:
         if not (isinstance(start_time, (int, float)) and math.isfinite(start_time) and start_time >= 0):
             raise ConfigError(f"start_time must be a finite time >= 0 s, got {start_time!r}")
         self._time_ns = _seconds_to_ns(start_time)
+        self._period_funs: dict = {}  # (sub-steps, disturbed) -> the compiled RK4 of one period
         self.disturbance_enabled = bool(disturbance_enabled)
         self.disturbance_scale, self.disturbance_phase = float(disturbance_scale), float(disturbance_phase)
         self._faults = FaultState()
@@ -223,9 +225,14 @@ class PlantSimulator:
         h = period / n
         t0_ns = self._time_ns
         t0 = t0_ns * 1e-9
-        period_fun = rk4_period(self._vessel.real_plant, n, self.disturbance_enabled)
-        out = np.array(period_fun(np.concatenate((self._state, tau, (t0, h, self.disturbance_scale,
-                                                                      self.disturbance_phase)))).elements())
+        key = (n, self.disturbance_enabled)
+        period_fun = self._period_funs.get(key)
+        if period_fun is None:
+            period_fun = self._period_funs[key] = CFunction(
+                rk4_period(self._vessel.real_plant, n, self.disturbance_enabled))
+        (out,) = period_fun(np.concatenate((self._state, tau, (t0, h, self.disturbance_scale,
+                                                                self.disturbance_phase))))
+        out = out.copy()
         x, positions = out[:6], out[6:].reshape(n, 2)
         if not np.all(np.isfinite(x)):
             raise UsvError(f"plant integration diverged at t = {t0 + period:.3f} s: state {x.tolist()}")

@@ -173,3 +173,19 @@ def test_compiled_rti_gives_the_interpreted_rti_bit_for_bit_and_is_cached(tmp_pa
     TrackingMPC(MODEL, dataclasses.replace(cfg, solver="gn_rti_compiled"), net)
     assert sorted(tmp_path.glob("*.so")) == libraries
     assert [p.stat().st_mtime_ns for p in libraries] == mtimes
+
+
+def test_cfunction_gives_the_interpreted_function_bit_for_bit(tmp_path, monkeypatch):
+    """CFunction (compiled, called through ctypes) = the CasADi Function, several inputs; a sparse
+    input is refused by name."""
+    import casadi as ca
+    from usv_core.control.compiled import CFunction, CompileError
+    monkeypatch.setenv("USV_CACHE_DIR", str(tmp_path))
+    fast = CFunction(MODEL.step)
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        args = (rng.normal(size=6), rng.uniform(-50, 100, 2), rng.uniform(0, 1, 2), rng.uniform(0.01, 0.2))
+        np.testing.assert_array_equal(fast(*args)[0], np.array(MODEL.step(*args).elements()))
+    x = ca.SX.sym("x", ca.Sparsity.diag(2))
+    with pytest.raises(CompileError, match="sparse_in"):
+        CFunction(ca.Function("sparse_in", [x], [ca.sum1(ca.sum2(x))]))

@@ -107,16 +107,19 @@ def test_disturbance_matches_the_paper_formula():
 
 @pytest.mark.parametrize("disturbed, scale, phase", [(True, 1.0, 0.0), (False, 1.0, 0.0), (True, 0.7, 21.3)])
 def test_period_function_is_bit_for_bit_the_per_step_rk4(disturbed, scale, phase):
-    """The plant's compiled period (rk4_period) does the numpy RK4's operations in its order,
-    the disturbance's amplitude and phase factors included."""
+    """The plant's period function (rk4_period), interpreted and compiled, does the numpy RK4's
+    operations in its order, the disturbance's amplitude and phase factors included."""
+    from usv_core.control.compiled import CFunction
     from usv_core.dynamics import rk4_period
     rng = np.random.default_rng(5)
     period = rk4_period(REAL, 10, disturbed)
+    period_c = CFunction(period)  # what the plant calls: the same function compiled
     x = np.array([3.0, -2.0, 0.4, 0.7, -0.05, 0.02])
     for _ in range(50):
         tau = thrust_to_tau(rng.uniform(-50.0, 100.0, 2), VESSEL.thrusters)
         t0, h = float(rng.uniform(0.0, 500.0)), 0.01
         out = np.array(period(np.concatenate((x, tau, (t0, h, scale, phase)))).elements())
+        np.testing.assert_array_equal(period_c(np.concatenate((x, tau, (t0, h, scale, phase))))[0], out)
         expected, positions = x, []
         for i in range(10):
             w = (lambda t: scale * paper_disturbance(t + phase)) if disturbed else (lambda t: np.zeros(3))

@@ -26,8 +26,8 @@ import math
 
 import numpy as np
 
+from usv_core.control.compiled import CFunction
 from usv_core.control.ftc import fault_tolerant_strategy, healthy_strategy
-from usv_core.control.gn_rti import vector
 from usv_core.control.model import NominalModel
 from usv_core.control.mpc import MPCConfig, TrackingMPC
 from usv_core.control.rbf import RBFConfig, RBFError, RBFNetwork
@@ -114,6 +114,7 @@ class TrackingController:
         self.config = config.validate()
         self.vessel = vessel
         self.model = NominalModel(vessel.nominal_model, vessel.thrusters, config.mpc.abs_eps)
+        self._model_step = CFunction(self.model.step)  # the training target's prediction
         self.network = RBFNetwork(config.rbf) if config.uses_network else None
         self.mpc = TrackingMPC(self.model, config.mpc, self.network)
         self.faults = FaultState()
@@ -271,7 +272,7 @@ class TrackingController:
         dt = t - t_prev
         if not 0.0 < dt <= self.config.rbf.max_transition_dt:
             return
-        predicted = vector(self.model.step(x_prev, command, lam, dt))
+        (predicted,) = self._model_step(x_prev, command, lam, dt)
         target = (state[3:] - predicted[3:]) / dt
         try:
             self.network.train(np.concatenate([x_prev[3:], self.network.thrust_features(command, lam)]),
