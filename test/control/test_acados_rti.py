@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from usv_core.control import acados_rti
-from usv_core.control.model import NU, NominalModel
+from usv_core.control.model import NominalModel
 from usv_core.control.mpc import MPCConfig, MPCError, TrackingMPC
 from usv_core.control.rbf import RBFConfig, RBFNetwork
 from usv_core.control.reference import ReferenceGenerator, StraightLine
@@ -50,16 +50,12 @@ def test_commands_follow_gn_rti_step_by_step_with_a_network_and_a_fault():
 
 def test_the_shooting_gap_is_the_linearisation_points():
     """The gap acados reports is max |g| at the guess it linearised at, as gn_rti's check reads."""
-    mpc = TrackingMPC(MODEL, MPCConfig(solver="acados_rti", horizon=5))
-    n = 5
-    guess = np.tile(np.concatenate([OFF_LINE, [40.0, 40.0]]), (n + 1, 1))
-    z0 = guess[0].copy()
-    params = np.zeros((n + 1, mpc._acados.num_params))  # noqa: SLF001
-    params[:, 3], params[:, 4:6] = 0.8, 1.0
-    inputs = np.full((n, NU), 40.0)
-    status, _, gap, _ = mpc._acados.step(z0, params, LO, HI, guess, inputs)  # noqa: SLF001
-    assert status == 0
-    # the constant guess's gaps: the first stage moves 0.05 m in X (0.5 m/s for 0.1 s) at most
+    rti = TrackingMPC(MODEL, MPCConfig(solver="acados_rti", horizon=5))._acados  # noqa: SLF001
+    rti.shift(OFF_LINE, np.array([40.0, 40.0]), LO, HI)   # no solution yet: a constant guess
+    rti.params[:, 3], rti.params[:, 4:6] = 0.8, 1.0
+    status, _, gap = rti.step(LO, HI)
+    assert status == 0 and rti.warm
+    # the constant guess's gaps: what one step of the model moves the state
     x_next = np.asarray(MODEL.step(OFF_LINE, [40.0, 40.0], [1.0, 1.0], 0.1)).ravel()
     assert gap == pytest.approx(np.abs(x_next - OFF_LINE).max(), rel=1e-9)
 

@@ -204,13 +204,12 @@ def test_solver_failure_uses_the_shifted_plan_then_zero_thrust():
     c = controller("traditional")
     good = c.compute(0.0, ON_LINE)
     assert good.ok
-    plan = c.mpc._w0  # noqa: SLF001
+    assert c._plan is not None  # noqa: SLF001
     inputs = c._plan.copy()  # noqa: SLF001
     failed = MPCSolution(ok=False, status="test failure", thrust=np.full(2, np.nan),
                          inputs=np.full((20, 2), np.nan), states=np.full((21, 6), np.nan),
                          cost=math.nan, solve_time=1e-3, iterations=1)
     c.mpc.solve = lambda *a, **k: failed
-    assert plan is not None
     n_fallback = c.config.max_fallback_steps
     for k in range(1, n_fallback + 1):
         out = c.compute(0.1 * k, ON_LINE)
@@ -244,11 +243,11 @@ def test_a_replanned_path_is_a_clean_switch():
     for k in range(800):
         x = plant.state
         if k == 600:
-            assert c.mpc._w0 is not None
+            assert c.mpc.warm_started
             old = c._reference.path
             s_proj = old.project(x[:2]).s
             c.set_path(PolylinePath(np.vstack([old.point(np.array([s_proj]))[0], curve[old._s > s_proj]])))
-            assert c.mpc._w0 is not None          # not reset
+            assert c.mpc.warm_started          # not reset
         out = c.compute(plant.time, x)
         assert out.ok, out.message
         cmds.append(out.thrust)

@@ -203,14 +203,22 @@ class AcadosRTI:
         self._lib = ctypes.CDLL(str(self.directory / "libusv_step.so"))
         self._lib.usv_create.restype = ctypes.c_void_p
         self._lib.usv_free.argtypes = [ctypes.c_void_p]
-        dp = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
-        self._lib.usv_step.argtypes = [ctypes.c_void_p, dp, dp, dp, dp, ctypes.c_int, dp, dp, dp]
+        self._lib.usv_step.argtypes = [ctypes.c_void_p] * 5 + [ctypes.c_int] + [ctypes.c_void_p] * 3
         self._lib.usv_step.restype = ctypes.c_int
         self._capsule = self._lib.usv_create()
         if not self._capsule:
             raise AcadosError(f"acados could not create the solver {self.name}")
-        self._bounds: tuple | None = None
-        self._out = np.zeros(3)
+        n = config.horizon
+        #: the step's buffers: the guess in, the new iterate out (z (N+1, NZ), u (N, NU)), every
+        #: stage's parameters, the bounds [lower, upper] and [cost, gap, acados time]
+        self.z, self.u = np.zeros((n + 1, NZ)), np.zeros((n, NU))
+        self.params = np.zeros((n + 1, self.num_params))
+        self.warm = False    # z, u hold the last solution
+        self._z0, self._bounds, self._out = np.zeros(NZ), np.zeros(2 * NU), np.zeros(3)
+        self._bounds_set = False
+        self._pointers = [a.ctypes.data for a in (self._z0, self.params, self._bounds[:NU],
+                                                  self._bounds[NU:])]
+        self._outputs = [a.ctypes.data for a in (self.z, self.u, self._out)]
 
     def __del__(self):
         capsule = getattr(self, "_capsule", None)
@@ -294,14 +302,30 @@ class AcadosRTI:
             raise CompileError(f"compiling the acados step of {self.name} failed: "
                                f"{result.stderr.strip()[-500:]}")
 
-    def step(self, z0: np.ndarray, params: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-             states: np.ndarray, inputs: np.ndarray):
-        """One real-time iteration. z0 (NZ,); params (N+1, num_params); states (N+1, NZ) and
-        inputs (N, NU), the initial guess, are overwritten with the new iterate.
-        Returns (status, cost at the new iterate, max shooting gap, acados's time in s)."""
-        bounds = (lower[0], lower[1], upper[0], upper[1])
-        set_bounds = bounds != self._bounds
-        status = self._lib.usv_step(self._capsule, z0, params, lower, upper, int(set_bounds),
-                                    states, inputs, self._out)
-        self._bounds = bounds if status == 0 else None
-        return status, float(self._out[0]), float(self._out[1]), float(self._out[2])
+    def shift(self, state, u_prev, lower, upper) -> None:
+        """The guess of the next step: the last solution shifted by one stage (inputs clipped to
+        the bounds), x_0 = `state` and u_{-1} = `u_prev`; a constant guess without one."""
+        z, u = self.z, self.u
+        if self.warm:
+            z[:-1] = z[1:]
+            u[:-1] = u[1:]
+            np.clip(u, lower, upper, out=u)
+        else:
+            z[:, :NX] = state
+            u[:] = u_prev
+        z[1:, NX:] = u
+        z[0, :NX], z[0, NX:] = state, u_prev
+        self._z0[:] = z[0]
+
+    def step(self, lower, upper):
+        """One real-time iteration from the guess in `z`, `u` with the stage parameters in
+        `params`; `z`, `u` then hold the new iterate. Returns (status, cost at the new iterate,
+        max shooting gap at the linearisation point)."""
+        set_bounds = not (self._bounds_set and self._bounds[0] == lower[0] and self._bounds[1] == lower[1]
+                          and self._bounds[2] == upper[0] and self._bounds[3] == upper[1])
+        if set_bounds:
+            self._bounds[:NU], self._bounds[NU:] = lower, upper
+        status = self._lib.usv_step(self._capsule, *self._pointers, int(set_bounds), *self._outputs)
+        self._bounds_set = status == 0
+        self.warm = status == 0
+        return status, float(self._out[0]), float(self._out[1])

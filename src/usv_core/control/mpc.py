@@ -255,6 +255,8 @@ class TrackingMPC:
     def reset(self) -> None:
         """Drop the warm start (the next solve starts from a constant-state guess)."""
         self._w0 = self._lam_g0 = self._lam_x0 = None
+        if self._acados is not None:
+            self._acados.warm = False
 
     def solve(self, state, ref_xy, ref_tangent, ref_speed, lam, lower, upper, u_prev,
               weights: np.ndarray | None = None) -> MPCSolution:
@@ -265,9 +267,9 @@ class TrackingMPC:
         ref = np.zeros((5, n))
         ref[0:2] = np.asarray(ref_xy, float).reshape(n, 2).T
         ref[2] = np.asarray(ref_tangent, float).reshape(n)
-        if self._w0 is not None and math.isfinite(state[2]):
+        psi_guess = self._psi_guess()
+        if psi_guess is not None and math.isfinite(state[2]):
             # Keep the yaw continuous with the warm start (odometry wraps it to [-pi, pi)).
-            psi_guess = self._w0[NX + NU + 2]
             unwrapped = psi_guess + (state[2] - psi_guess + math.pi) % (2 * math.pi) - math.pi
             ref[2] += unwrapped - state[2]
             state[2] = unwrapped
@@ -283,17 +285,16 @@ class TrackingMPC:
         if not np.all(np.isfinite(p)):
             raise MPCError("MPC input is not finite (state, reference, lam, bounds or weights)")
 
+        if self._acados is not None:
+            states, inputs, cost, g_viol, status, ok, solve_time = self._acados_step(
+                state, u_prev, ref, lam, lower, upper, weights)
+            return self._checked(states, inputs, cost, g_viol, status, ok, solve_time, 1, lower, upper)
         lbx = np.full(self._nw, -np.inf)
         ubx = np.full(self._nw, np.inf)
         lbx[self._u_rows], ubx[self._u_rows] = np.tile(lower, n), np.tile(upper, n)
         w0 = self._initial_guess(state, u_prev, lower, upper)
         lam_x0, lam_g0 = self._shifted_multipliers()
-        if self._acados is not None:
-            w_opt, cost, g_viol, status, ok, solve_time = self._acados_step(
-                w0, u_prev, ref, np.concatenate([p[NX + 5 * n: NX + 5 * n + NU],
-                                                 p[NX + 5 * n + 2 * NU:]]), lower, upper)
-            iters = 1
-        elif self._gn is not None:
+        if self._gn is not None:
             res = self._gn.solve(w0, p, lbx, ubx, lam_x0, lam_g0)
             w_opt, solve_time, iters = res.w, res.solve_time, res.iterations
             status = res.qp_status
@@ -320,13 +321,24 @@ class TrackingMPC:
             if ok:
                 self._lam_g0 = np.asarray(sol["lam_g"]).reshape(-1)
                 self._lam_x0 = np.asarray(sol["lam_x"]).reshape(-1)
-        ok = bool(ok and np.all(np.isfinite(w_opt)) and math.isfinite(cost))
+        states, inputs = self._unpack(w_opt)
+        solution = self._checked(states, inputs, cost, g_viol, status, ok, solve_time, iters,
+                                 lower, upper)
+        if solution.ok:
+            self._w0 = w_opt
+        return solution
+
+    def _checked(self, states, inputs, cost, g_viol, status, ok, solve_time, iters, lower,
+                 upper) -> MPCSolution:
+        """The solution with its explicit checks (finite, the shooting gap, the bounds); a failed
+        one drops the warm start."""
+        ok = bool(ok and np.all(np.isfinite(states)) and np.all(np.isfinite(inputs))
+                  and math.isfinite(cost))
         # The shooting gaps of the linearisation point: an RTI iterate is not converged, but a
         # large gap means the linearisation is not to be trusted.
         if ok and not g_viol < self.MAX_CONSTRAINT_VIOLATION:
             ok = False
             status = f"{status} (shooting gap {g_viol:.3g})"
-        states, inputs = self._unpack(w_opt)
         # A "successful" QP on an ill-conditioned problem (e.g. a position of 1e100 m) can return
         # inputs far outside their bounds: such a solution is a failure, never a command.
         if ok and not (np.all(inputs >= lower - self.BOUND_TOLERANCE)
@@ -335,33 +347,39 @@ class TrackingMPC:
             status = f"{status} (inputs outside their bounds)"
         if ok:
             inputs = np.clip(inputs, lower, upper)  # the solver's last-digit excursions
-            self._w0 = w_opt
         else:
             self.reset()
         return MPCSolution(ok=ok, status=status, thrust=inputs[0].copy(), inputs=inputs,
                            states=states, cost=cost, solve_time=solve_time, iterations=iters)
 
-    def _acados_step(self, w0, u_prev, ref, tail, lower, upper):
-        """One acados real-time iteration from the guess w0 (acados_rti.py's stage layout:
-        z_i = [x_i, u_{i-1}], p_i = [ref_{i-1}, lam, W]; `tail` = [lam, W])."""
-        n = self.config.horizon
-        states, inputs = self._unpack(w0)
-        z = np.empty((n + 1, NX + NU))
-        z[:, :NX] = states
-        z[0, NX:] = u_prev
-        z[1:, NX:] = inputs
-        params = np.empty((n + 1, self._acados.num_params))
+    @property
+    def warm_started(self) -> bool:
+        """Whether the next solve starts from the last solution (shifted)."""
+        return self._psi_guess() is not None
+
+    def _psi_guess(self) -> float | None:
+        """The warm start's yaw at stage 1 (None: no warm start)."""
+        if self._acados is not None:
+            return float(self._acados.z[1, 2]) if self._acados.warm else None
+        return None if self._w0 is None else float(self._w0[NX + NU + 2])
+
+    def _acados_step(self, state, u_prev, ref, lam, lower, upper, weights):
+        """One acados real-time iteration (acados_rti.py's stage layout: z_i = [x_i, u_{i-1}],
+        p_i = [ref_{i-1}, lam, W]) from its previous solution shifted by one step."""
+        rti = self._acados
+        rti.shift(state, u_prev, lower, upper)
+        params = rti.params
         params[1:, :4] = ref[:4].T
         params[0, :4] = ref[:4, 0]
-        params[:, 4:] = tail
-        u = np.ascontiguousarray(inputs)
+        params[:, 4:6] = lam
+        if self.with_network:
+            params[:, 6:] = weights
         t0 = time.perf_counter()
-        code, cost, gap, _ = self._acados.step(np.ascontiguousarray(z[0]), params, lower, upper,
-                                               z, u)
+        code, cost, gap = rti.step(lower, upper)
         solve_time = time.perf_counter() - t0
         from usv_core.control.acados_rti import STATUS
-        status = STATUS.get(code, f"acados status {code}")
-        return self._pack(z[:, :NX], u), cost, gap, status, code == 0, solve_time
+        return (rti.z[:, :NX].copy(), rti.u.copy(), cost, gap,
+                STATUS.get(code, f"acados status {code}"), code == 0, solve_time)
 
     def _status_ok(self, stats) -> bool:
         if stats.get("success", False):
