@@ -103,7 +103,7 @@ def finite_vector(value, names, what: str, error: type[Exception]) -> np.ndarray
         raise error(f"{what} must be {len(names)} numbers {list(names)}, got {value!r}") from None
     if x.size != len(names):
         raise error(f"{what} must have {len(names)} elements {list(names)}, got {x.size}")
-    if not np.all(np.isfinite(x)):
+    if not np.isfinite(x).all():
         raise error(f"{what} must be finite, got " + ", ".join(f"{n}={v}" for n, v in zip(names, x.tolist())))
     return x
 
@@ -234,12 +234,13 @@ class PlantSimulator:
                                                                 self.disturbance_phase))))
         out = out.copy()
         x, positions = out[:6], out[6:].reshape(n, 2)
-        if not np.all(np.isfinite(x)):
+        if not np.isfinite(x).all():
             raise UsvError(f"plant integration diverged at t = {t0 + period:.3f} s: state {x.tolist()}")
         start_state = self._state
         self._state = x
         self._time_ns = t0_ns + _seconds_to_ns(period)
-        collision = self._check_collisions(np.vstack((start_state[None, :2], positions)))
+        collision = None if self._map is None else self._check_collisions(
+            np.vstack((start_state[None, :2], positions)))
         return StepResult(t0_ns, self._time_ns, commanded, delivered, self.disturbance(t0), x.copy(), n,
                           collision)
 

@@ -194,7 +194,7 @@ class TrackingController:
     def compute(self, t: float, state) -> ControlOutput:
         """The command for the measured `state` [X, Y, psi, u, v, r] at sim time t (s)."""
         state = np.asarray(state, dtype=float).reshape(-1)
-        if state.shape != (6,) or not np.all(np.isfinite(state)) or not math.isfinite(t):
+        if state.shape != (6,) or not np.isfinite(state).all() or not math.isfinite(t):
             return self.zero_output(f"invalid state (not 6 finite numbers): {state.tolist()} at t={t}")
         beyond = [i for i in range(6) if abs(state[i]) > STATE_LIMITS[i]]
         if beyond:

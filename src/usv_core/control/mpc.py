@@ -332,8 +332,8 @@ class TrackingMPC:
                  upper) -> MPCSolution:
         """The solution with its explicit checks (finite, the shooting gap, the bounds); a failed
         one drops the warm start."""
-        ok = bool(ok and np.all(np.isfinite(states)) and np.all(np.isfinite(inputs))
-                  and math.isfinite(cost))
+        ok = bool(ok and math.isfinite(cost) and np.isfinite(states).all()
+                  and np.isfinite(inputs).all())
         # The shooting gaps of the linearisation point: an RTI iterate is not converged, but a
         # large gap means the linearisation is not to be trusted.
         if ok and not g_viol < self.MAX_CONSTRAINT_VIOLATION:
@@ -341,12 +341,12 @@ class TrackingMPC:
             status = f"{status} (shooting gap {g_viol:.3g})"
         # A "successful" QP on an ill-conditioned problem (e.g. a position of 1e100 m) can return
         # inputs far outside their bounds: such a solution is a failure, never a command.
-        if ok and not (np.all(inputs >= lower - self.BOUND_TOLERANCE)
-                       and np.all(inputs <= upper + self.BOUND_TOLERANCE)):
+        if ok and not ((inputs >= lower - self.BOUND_TOLERANCE).all()
+                       and (inputs <= upper + self.BOUND_TOLERANCE).all()):
             ok = False
             status = f"{status} (inputs outside their bounds)"
         if ok:
-            inputs = np.clip(inputs, lower, upper)  # the solver's last-digit excursions
+            np.clip(inputs, lower, upper, out=inputs)  # the solver's last-digit excursions
         else:
             self.reset()
         return MPCSolution(ok=ok, status=status, thrust=inputs[0].copy(), inputs=inputs,

@@ -193,7 +193,7 @@ class RBFNetwork:
         """
         q = np.asarray(q, float).reshape(N_FEATURES)
         y = np.asarray(target, float).reshape(N_OUTPUTS)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(y)) and math.isfinite(dt) and dt > 0):
+        if not (np.isfinite(q).all() and np.isfinite(y).all() and math.isfinite(dt) and dt > 0):
             raise RBFError(f"training sample must be finite with dt > 0: q={q.tolist()}, "
                            f"y={y.tolist()}, dt={dt}")
         phi = self.regressor(q)
