@@ -58,3 +58,33 @@ def test_selected_topics_late_publishers_and_best_effort(ros_context, tmp_path):
     assert set(topics) == {"/wanted", "/late"}
     assert topics["/wanted"].qos_profiles[0]["reliability"] == "best_effort"
     assert late_msgs == [f"l{i}" for i in range(20)]
+
+
+def test_a_later_publisher_with_an_incompatible_qos_is_named(ros_context, tmp_path):
+    """A best-effort publisher joining a reliable recording is not recorded: the recorder says so
+    once, naming the topic and the node."""
+    peer = Node("recorder_peer", context=ros_context)
+    other = Node("late_best_effort", context=ros_context)
+    recorder = RecorderNode(context=ros_context, parameter_overrides=[
+        Parameter("output", value=str(tmp_path / "bag")), Parameter("topics", value=["/mixed"]),
+        Parameter("discovery_period", value=0.1)])
+    warnings = []
+    recorder.get_logger().warning = lambda text, **kw: warnings.append(text)
+    executor = SingleThreadedExecutor(context=ros_context)
+    for node in (peer, other, recorder):
+        executor.add_node(node)
+    try:
+        reliable = peer.create_publisher(String, "/mixed", RELIABLE)
+        assert spin_until(executor, lambda: "/mixed" in recorder.subscribed
+                          and reliable.get_subscription_count() >= 1)
+        other.create_publisher(String, "/mixed", BEST_EFFORT)
+        assert spin_until(executor, lambda: any("/mixed" in w for w in warnings))
+        spin_until(executor, lambda: False, timeout=0.5)   # more polls: still one warning
+    finally:
+        recorder.on_shutdown()
+        executor.shutdown()
+        for node in (peer, other, recorder):
+            node.destroy_node()
+    assert len(warnings) == 1, warnings
+    assert "not recording /mixed from /late_best_effort" in warnings[0] and "best_effort" in warnings[0]
+

@@ -17,6 +17,7 @@ import os
 from pathlib import Path
 
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
@@ -24,12 +25,17 @@ from usv_common.callbacks import guarded
 from usv_common.node_main import run_node
 from usv_common.params import declare_config, refuse_run_time_changes
 from usv_common.qos import bag_qos
+from usv_common.subscribers import can_match
 from usv_common.topics import TopicDiscovery, check_topic_names, message_class, subscription_qos
 from usv_core.errors import UsvError
 from usv_core.params import param
 from usv_core.recording.writer import COMPRESSION, MAX_FLUSH_PERIOD, BagWriter
 
 NAME = "recorder"
+#: no QoS event handlers on the recordings: rclpy adds two to every subscription (incompatible QoS
+#: and type warnings), which the executor puts in its wait set at every wake-up (~18 % of the
+#: recorder's CPU); the discovery poll warns of an incompatible publisher instead
+NO_EVENTS = SubscriptionEventCallbacks(use_default_callbacks=False)
 
 
 def default_output() -> Path:
@@ -70,6 +76,8 @@ class RecorderNode(Node):
         refuse_run_time_changes(self, ["use_sim_time"], "the bag's log times would switch clocks "
                                 "mid-recording")
         self.subscribed: dict[str, str] = {}  # topic -> type
+        self._requested: dict[str, QoSProfile] = {}  # topic -> the recording's QoS
+        self._publishers_seen: set[tuple[str, bytes]] = set()  # (topic, publisher gid) checked
         self.discovery = TopicDiscovery(self, self.selected, "recording", self.subscribed)
         self.writer = BagWriter(s.output or default_output(), flush_period=s.flush_period,
                                 compression=s.compression)
@@ -95,6 +103,23 @@ class RecorderNode(Node):
     def _on_discover(self) -> None:
         for topic, type_name, offered in self.discovery.new_topics():
             self._try_subscribe(topic, type_name, offered)
+        self._warn_incompatible_publishers()
+
+    def _warn_incompatible_publishers(self) -> None:
+        """Warn once for each publisher that appeared after its topic's recording started with a
+        QoS the recording cannot match: its messages are not recorded."""
+        for topic, requested in self._requested.items():
+            for info in self.get_publishers_info_by_topic(topic):
+                key = (topic, bytes(info.endpoint_gid))
+                if key in self._publishers_seen:
+                    continue
+                self._publishers_seen.add(key)
+                if not can_match(info.qos_profile, requested):
+                    self.get_logger().warning(
+                        f"not recording {topic} from {info.node_namespace.rstrip('/')}/{info.node_name}: it "
+                        f"offers {info.qos_profile.reliability.name.lower()}, "
+                        f"{info.qos_profile.durability.name.lower()}; the recording is "
+                        f"{requested.reliability.name.lower()}, {requested.durability.name.lower()}")
 
     def _try_subscribe(self, topic: str, type_name: str, offered: list[QoSProfile]) -> None:
         try:
@@ -109,8 +134,9 @@ class RecorderNode(Node):
             return
         qos = subscription_qos(offered, self.depth)
         self.create_subscription(msg_type, topic, functools.partial(self._guarded(self._on_message), topic),
-                                 qos, raw=True)
+                                 qos, raw=True, event_callbacks=NO_EVENTS)
         self.subscribed[topic] = type_name
+        self._requested[topic] = qos
         self.get_logger().info(f"recording {topic} [{type_name}] ({qos.reliability.name.lower()}, "
                                f"{qos.durability.name.lower()})")
 
