@@ -1,5 +1,7 @@
 """nav_msgs/Path as received raw (serialized CDR) -> its frame and stamp, an (n, 2) array of
-positions and the (n,) pose stamps, without rclpy building a Python object per pose.
+positions and the (n,) pose stamps, without rclpy building a Python object per pose; and the
+reverse for a planar path (`serialize_planar_path`: the bytes rclpy would serialize, built with
+numpy, for publishing raw).
 
 rclpy's deserialisation of a Path costs ~30 us per pose (a 300,000-pose path held a controller's
 executor for more than 8 s); reading the positions straight out of the bytes with numpy costs
@@ -16,6 +18,7 @@ otherwise they are walked one by one.
 """
 from __future__ import annotations
 
+import math
 import struct
 from typing import NamedTuple
 
@@ -107,3 +110,33 @@ def _uniform(body, offset: int, order: str, out: np.ndarray, stamps: np.ndarray)
     stamps[:] = (np.ndarray((len(out),), order + "i4", body, offset, (stride,)).astype(np.int64) * 1_000_000_000
                  + np.ndarray((len(out),), order + "u4", body, offset + 4, (stride,)))
     return True
+
+
+def serialize_planar_path(frame: str, stamp_ns: int, stamps_ns, xy, yaw) -> bytes:
+    """The plain little-endian CDR of a nav_msgs/Path whose poses all have `frame`, stamps
+    `stamps_ns` (ns), positions `xy` ((n, 2), m; z = 0) and yaw `yaw` (rad; orientation
+    (0, 0, sin(yaw / 2), cos(yaw / 2)), as usv_common.geometry.yaw_to_quaternion): byte for byte
+    rclpy's serialization of the same message (test_path_cdr)."""
+    name = frame.encode() + b"\x00"
+    n = len(xy)
+    header = struct.Struct(f"<iII{len(name)}s")
+
+    def header_end(offset: int) -> int:
+        return offset + header.size
+
+    size = _align(header_end(0), 4) + 4
+    layout = []                                     # per pose: (its header's offset, its position's)
+    for _ in range(n):
+        at = _align(size, 4)
+        xy_at = _align(header_end(at), 8)
+        layout.append((at, xy_at))
+        size = xy_at + 56
+    body = bytearray(size)
+    header.pack_into(body, 0, *divmod(int(stamp_ns), 1_000_000_000), len(name), name)
+    struct.pack_into("<I", body, _align(header_end(0), 4), n)
+    pose = struct.Struct("<7d")
+    for (at, xy_at), t, (x, y), a in zip(layout, stamps_ns, xy, yaw):
+        header.pack_into(body, at, *divmod(int(t), 1_000_000_000), len(name), name)
+        pose.pack_into(body, xy_at, float(x), float(y), 0.0, 0.0, 0.0, math.sin(0.5 * float(a)),
+                       math.cos(0.5 * float(a)))
+    return b"\x00\x01\x00\x00" + bytes(body)

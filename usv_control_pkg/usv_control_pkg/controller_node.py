@@ -35,7 +35,6 @@ import dataclasses
 import math
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
@@ -43,10 +42,10 @@ from rclpy.node import Node
 
 from usv_common.callbacks import guarded
 from usv_common.fault_msgs import FaultInput
-from usv_common.geometry import MessageError, ns_to_time, odometry_state, time_to_ns, yaw_to_quaternion
+from usv_common.geometry import MessageError, ns_to_time, odometry_state, time_to_ns
 from usv_common.node_main import EVENTS_EXECUTOR, run_node
 from usv_common.params import declare_config, refuse_run_time_changes, vessel_config_param
-from usv_common.path_cdr import PathArrays, PathMessageError, path_points
+from usv_common.path_cdr import PathArrays, PathMessageError, path_points, serialize_planar_path
 from usv_common.qos import LATCHED, RELIABLE
 from usv_common.subscribers import node_matcher, not_heard
 from usv_core.control.controller import ControllerConfig, ControlOutput, TrackingController
@@ -433,19 +432,12 @@ class ControllerNode(Node):
         if prediction and len(out.prediction) and self._pred_pub.get_subscription_count():
             self._pred_pub.publish(self._prediction_msg(stamp_ns, out.prediction))
 
-    def _prediction_msg(self, stamp_ns: int, states: np.ndarray) -> Path:
-        path = Path()
-        path.header.stamp = ns_to_time(stamp_ns)
-        path.header.frame_id = MAP_FRAME
+    def _prediction_msg(self, stamp_ns: int, states: np.ndarray) -> bytes:
+        """The predicted horizon as a serialized nav_msgs/Path (published raw: no Python object
+        per pose), pose i stamped i prediction steps after the odometry it answers."""
         dt_ns = int(round(self.core.config.mpc.dt * 1e9))
-        for i, x in enumerate(states):
-            ps = PoseStamped()
-            ps.header.frame_id = MAP_FRAME
-            ps.header.stamp = ns_to_time(stamp_ns + i * dt_ns)
-            ps.pose.position.x, ps.pose.position.y = float(x[0]), float(x[1])
-            ps.pose.orientation = yaw_to_quaternion(float(x[2]))
-            path.poses.append(ps)
-        return path
+        stamps = stamp_ns + dt_ns * np.arange(len(states), dtype=np.int64)
+        return serialize_planar_path(MAP_FRAME, stamp_ns, stamps, states[:, :2], states[:, 2])
 
     def on_shutdown(self) -> None:
         """Stop the vessel: one zero command on the way out (Nav2's controller does the same)."""
