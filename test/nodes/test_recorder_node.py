@@ -88,3 +88,39 @@ def test_a_later_publisher_with_an_incompatible_qos_is_named(ros_context, tmp_pa
     assert len(warnings) == 1, warnings
     assert "not recording /mixed from /late_best_effort" in warnings[0] and "best_effort" in warnings[0]
 
+
+def test_with_sim_time_log_times_are_the_latest_clock(ros_context, tmp_path):
+    """use_sim_time: the recorder's own thread reads /clock (rclpy's executor does not), and each
+    message's log time is the latest clock it has read; the executor never runs a recording."""
+    from rosgraph_msgs.msg import Clock as ClockMsg
+    from builtin_interfaces.msg import Time
+    from usv_common.qos import CLOCK
+    bag = tmp_path / "bag"
+    peer = Node("clock_peer", context=ros_context)
+    recorder = RecorderNode(context=ros_context, parameter_overrides=[
+        Parameter("output", value=str(bag)), Parameter("topics", value=["/data"]),
+        Parameter("discovery_period", value=0.1), Parameter("use_sim_time", value=True)])
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(peer)
+    executor.add_node(recorder)
+    try:
+        clock = peer.create_publisher(ClockMsg, "/clock", CLOCK)
+        data = peer.create_publisher(String, "/data", RELIABLE)
+        assert spin_until(executor, lambda: "/data" in recorder.subscribed and data.get_subscription_count() >= 1
+                          and clock.get_subscription_count() >= 1)
+        for k in range(1, 6):
+            clock.publish(ClockMsg(clock=Time(sec=100 * k)))
+            assert spin_until(executor, lambda: recorder.get_clock().now().nanoseconds == k * 100 * 10**9)
+            data.publish(String(data=f"d{k}"))
+            assert spin_until(executor, lambda: recorder.writer.topics["/data"].message_count == k)
+        assert all(sub.callback_group.can_execute(sub) is False for sub in recorder.subscriptions
+                   if sub.topic_name in ("/data", "/clock"))
+    finally:
+        recorder.on_shutdown()
+        executor.shutdown()
+        peer.destroy_node()
+        recorder.destroy_node()
+    with BagReader(bag) as r:
+        logged = [(t, m.data) for _, t, m in r.decoded(["/data"])]
+    assert logged == [(k * 100 * 10**9, f"d{k}") for k in range(1, 6)]
+
