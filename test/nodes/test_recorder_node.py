@@ -1,14 +1,18 @@
 """recorder in-process: QoS adaptation, topic selection, late topics, best-effort publishers."""
 from __future__ import annotations
 
+import contextlib
+
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from builtin_interfaces.msg import Time
+from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import String
 
 from conftest import spin_until
-from usv_common.qos import LATCHED, RELIABLE
+from usv_common.qos import CLOCK, LATCHED, RELIABLE
 from usv_core.recording.reader import BagReader
 from usv_common.topics import subscription_qos
 from usv_sim_pkg.recorder_node import RecorderNode
@@ -25,16 +29,30 @@ def test_subscription_qos_matches_every_publisher():
     assert (q.reliability, q.durability) == (ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE)
 
 
+@contextlib.contextmanager
+def recording(ros_context, bag, topics, *peer_names, **settings):
+    """A recorder of `topics` into `bag` (discovery every 0.1 s, `settings` as parameters) and
+    peer nodes, on one executor; the recorder is shut down (its bag closed) on the way out."""
+    peers = [Node(name, context=ros_context) for name in peer_names]
+    overrides = [Parameter("output", value=str(bag)), Parameter("topics", value=topics),
+                 Parameter("discovery_period", value=0.1)]
+    recorder = RecorderNode(context=ros_context, parameter_overrides=overrides + [
+        Parameter(name, value=value) for name, value in settings.items()])
+    executor = SingleThreadedExecutor(context=ros_context)
+    for node in (*peers, recorder):
+        executor.add_node(node)
+    try:
+        yield recorder, executor, peers
+    finally:
+        recorder.on_shutdown()
+        executor.shutdown()
+        for node in (*peers, recorder):
+            node.destroy_node()
+
+
 def test_selected_topics_late_publishers_and_best_effort(ros_context, tmp_path):
     bag = tmp_path / "bag"
-    peer = Node("recorder_peer", context=ros_context)
-    recorder = RecorderNode(context=ros_context, parameter_overrides=[
-        Parameter("output", value=str(bag)), Parameter("topics", value=["/wanted", "/late"]),
-        Parameter("discovery_period", value=0.1)])
-    executor = SingleThreadedExecutor(context=ros_context)
-    executor.add_node(peer)
-    executor.add_node(recorder)
-    try:
+    with recording(ros_context, bag, ["/wanted", "/late"], "recorder_peer") as (recorder, executor, (peer,)):
         wanted = peer.create_publisher(String, "/wanted", BEST_EFFORT)
         ignored = peer.create_publisher(String, "/ignored", RELIABLE)
         assert spin_until(executor, lambda: "/wanted" in recorder.subscribed and wanted.get_subscription_count() >= 1)
@@ -47,11 +65,6 @@ def test_selected_topics_late_publishers_and_best_effort(ros_context, tmp_path):
             executor.spin_once(timeout_sec=0.01)
         assert spin_until(executor, lambda: recorder.writer.topics["/late"].message_count == 20
                           and recorder.writer.topics["/wanted"].message_count >= 15)
-    finally:
-        recorder.on_shutdown()
-        executor.shutdown()
-        peer.destroy_node()
-        recorder.destroy_node()
     with BagReader(bag) as r:
         topics = r.topics()
         late_msgs = [m.data for _, _, m in r.decoded(["/late"])]
@@ -63,28 +76,16 @@ def test_selected_topics_late_publishers_and_best_effort(ros_context, tmp_path):
 def test_a_later_publisher_with_an_incompatible_qos_is_named(ros_context, tmp_path):
     """A best-effort publisher joining a reliable recording is not recorded: the recorder says so
     once, naming the topic and the node."""
-    peer = Node("recorder_peer", context=ros_context)
-    other = Node("late_best_effort", context=ros_context)
-    recorder = RecorderNode(context=ros_context, parameter_overrides=[
-        Parameter("output", value=str(tmp_path / "bag")), Parameter("topics", value=["/mixed"]),
-        Parameter("discovery_period", value=0.1)])
     warnings = []
-    recorder.get_logger().warning = lambda text, **kw: warnings.append(text)
-    executor = SingleThreadedExecutor(context=ros_context)
-    for node in (peer, other, recorder):
-        executor.add_node(node)
-    try:
+    with recording(ros_context, tmp_path / "bag", ["/mixed"], "recorder_peer", "late_best_effort") \
+            as (recorder, executor, (peer, other)):
+        recorder.get_logger().warning = lambda text, **kw: warnings.append(text)
         reliable = peer.create_publisher(String, "/mixed", RELIABLE)
         assert spin_until(executor, lambda: "/mixed" in recorder.subscribed
                           and reliable.get_subscription_count() >= 1)
         other.create_publisher(String, "/mixed", BEST_EFFORT)
         assert spin_until(executor, lambda: any("/mixed" in w for w in warnings))
         spin_until(executor, lambda: False, timeout=0.5)   # more polls: still one warning
-    finally:
-        recorder.on_shutdown()
-        executor.shutdown()
-        for node in (peer, other, recorder):
-            node.destroy_node()
     assert len(warnings) == 1, warnings
     assert "not recording /mixed from /late_best_effort" in warnings[0] and "best_effort" in warnings[0]
 
@@ -92,18 +93,9 @@ def test_a_later_publisher_with_an_incompatible_qos_is_named(ros_context, tmp_pa
 def test_with_sim_time_log_times_are_the_latest_clock(ros_context, tmp_path):
     """use_sim_time: the recorder's own thread reads /clock (rclpy's executor does not), and each
     message's log time is the latest clock it has read; the executor never runs a recording."""
-    from rosgraph_msgs.msg import Clock as ClockMsg
-    from builtin_interfaces.msg import Time
-    from usv_common.qos import CLOCK
     bag = tmp_path / "bag"
-    peer = Node("clock_peer", context=ros_context)
-    recorder = RecorderNode(context=ros_context, parameter_overrides=[
-        Parameter("output", value=str(bag)), Parameter("topics", value=["/data"]),
-        Parameter("discovery_period", value=0.1), Parameter("use_sim_time", value=True)])
-    executor = SingleThreadedExecutor(context=ros_context)
-    executor.add_node(peer)
-    executor.add_node(recorder)
-    try:
+    with recording(ros_context, bag, ["/data"], "clock_peer", use_sim_time=True) \
+            as (recorder, executor, (peer,)):
         clock = peer.create_publisher(ClockMsg, "/clock", CLOCK)
         data = peer.create_publisher(String, "/data", RELIABLE)
         assert spin_until(executor, lambda: "/data" in recorder.subscribed and data.get_subscription_count() >= 1
@@ -115,12 +107,6 @@ def test_with_sim_time_log_times_are_the_latest_clock(ros_context, tmp_path):
             assert spin_until(executor, lambda: recorder.writer.topics["/data"].message_count == k)
         assert all(sub.callback_group.can_execute(sub) is False for sub in recorder.subscriptions
                    if sub.topic_name in ("/data", "/clock"))
-    finally:
-        recorder.on_shutdown()
-        executor.shutdown()
-        peer.destroy_node()
-        recorder.destroy_node()
     with BagReader(bag) as r:
         logged = [(t, m.data) for _, t, m in r.decoded(["/data"])]
     assert logged == [(k * 100 * 10**9, f"d{k}") for k in range(1, 6)]
-
