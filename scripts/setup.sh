@@ -39,9 +39,10 @@ want=$(echo "$ROS_MODE" | cat - "${REQ_FILES[@]}" | sha256sum | cut -d' ' -f1)
 if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   log "installing Python dependencies ($ROS_MODE mode)"
   if [ "$ROS_MODE" = wheels ]; then
-    pip install --quiet -r requirements-ros.txt -r requirements.txt -c constraints.txt 2>&1 \
-      | { grep -v "is ignored: it is neither a file nor a directory" || true; }
-    [ "${PIPESTATUS[0]}" = 0 ] || { log "pip install failed"; exit 1; }
+    if ! pip install --quiet -r requirements-ros.txt -r requirements.txt -c constraints.txt 2>&1 \
+        | { grep -v "is ignored: it is neither a file nor a directory" || true; }; then
+      log "pip install failed"; exit 1
+    fi
   else
     # System ROS: keep its numpy and friends; install only what is missing.
     pip install --quiet -r requirements.txt
@@ -62,9 +63,10 @@ want=$(sha256sum requirements-acados.txt | cut -d' ' -f1)
 if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   log "installing acados into $ACADOS"
   rm -rf "$ACADOS"
-  pip install --quiet --no-deps --target "$ACADOS" -r requirements-acados.txt 2>&1 \
-    | { grep -v "is ignored: it is neither a file nor a directory" || true; }
-  [ "${PIPESTATUS[0]}" = 0 ] || { log "pip install of acados failed"; exit 1; }
+  if ! pip install --quiet --no-deps --target "$ACADOS" -r requirements-acados.txt 2>&1 \
+      | { grep -v "is ignored: it is neither a file nor a directory" || true; }; then
+    log "pip install of acados failed"; exit 1
+  fi
   rm -rf "$ACADOS/casadi"
   echo "$want" > "$stamp"
 else

@@ -82,7 +82,26 @@ def test_a_missing_or_shadowing_install_is_named(tmp_path, monkeypatch):
     fake = tmp_path / "prefix"
     (fake / "acados" / "install" / "lib").mkdir(parents=True)
     (fake / "acados" / "install" / "lib" / "libacados.so").touch()
+    (fake / "acados" / "acados_template").mkdir()
+    (fake / "acados" / "acados_template" / "__init__.py").touch()
+    (fake / "acados" / "install" / "bin").mkdir()
+    (fake / "acados" / "install" / "bin" / "t_renderer").touch(mode=0o755)
     (fake / "casadi").mkdir()
     monkeypatch.setenv("USV_ACADOS_PREFIX", str(fake))
     with pytest.raises(MPCError, match="shadow the project's casadi"):
         TrackingMPC(MODEL, MPCConfig(solver="acados_rti", horizon=4))
+
+
+def test_after_a_failed_step_the_next_starts_afresh():
+    """A step that fails (here bounds no command can meet) drops the warm start: the next step
+    gives what a new solver gives from the same state."""
+    used, fresh = (TrackingMPC(MODEL, MPCConfig(solver="acados_rti", horizon=8)) for _ in range(2))
+    x = OFF_LINE
+    for _ in range(3):
+        assert used.solve(x, *horizon(x, 8), (1, 1), LO, HI, (0, 0)).ok
+    failed = used.solve(x, *horizon(x, 8), (1, 1), np.array([60.0, 60.0]), np.array([50.0, 50.0]), (0, 0))
+    assert not failed.ok and not used.warm_started
+    a = used.solve(x, *horizon(x, 8), (1, 1), LO, HI, (0, 0))
+    b = fresh.solve(x, *horizon(x, 8), (1, 1), LO, HI, (0, 0))
+    assert a.ok and b.ok
+    np.testing.assert_allclose(a.inputs, b.inputs, atol=1e-9)

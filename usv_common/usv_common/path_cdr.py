@@ -1,7 +1,7 @@
 """nav_msgs/Path as received raw (serialized CDR) -> its frame and stamp, an (n, 2) array of
 positions and the (n,) pose stamps, without rclpy building a Python object per pose; and the
-reverse for a planar path (`serialize_planar_path`: the bytes rclpy would serialize, built with
-numpy, for publishing raw).
+reverse for a planar path (`serialize_planar_path`: the message rclpy would serialize, packed with
+struct, for publishing raw).
 
 rclpy's deserialisation of a Path costs ~30 us per pose (a 300,000-pose path held a controller's
 executor for more than 8 s); reading the positions straight out of the bytes with numpy costs
@@ -115,8 +115,8 @@ def _uniform(body, offset: int, order: str, out: np.ndarray, stamps: np.ndarray)
 def serialize_planar_path(frame: str, stamp_ns: int, stamps_ns, xy, yaw) -> bytes:
     """The plain little-endian CDR of a nav_msgs/Path whose poses all have `frame`, stamps
     `stamps_ns` (ns), positions `xy` ((n, 2), m; z = 0) and yaw `yaw` (rad; orientation
-    (0, 0, sin(yaw / 2), cos(yaw / 2)), as usv_common.geometry.yaw_to_quaternion): byte for byte
-    rclpy's serialization of the same message (test_path_cdr)."""
+    (0, 0, sin(yaw / 2), cos(yaw / 2)), as usv_common.geometry.yaw_to_quaternion): the message
+    rclpy would serialize, in as many bytes, with zero padding (test_path_cdr)."""
     name = frame.encode() + b"\x00"
     n = len(xy)
     header = struct.Struct(f"<iII{len(name)}s")

@@ -107,6 +107,7 @@ class Drain:
         self._subscriptions: list[tuple[str, object]] = []
         self._clock: tuple[object, object] | None = None   # (subscription, callback(msg))
         self._lock = threading.Lock()            # guards _subscriptions
+        self._wait_set = None                    # (the subscriptions it was made for, the wait set)
         self._wake = GuardCondition(None, None, context=context)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="recorder-drain", daemon=True)
@@ -114,9 +115,8 @@ class Drain:
 
     def set_clock(self, subscription, callback) -> None:
         """Take `subscription` (/clock, deserialized) first at every wake-up, each message to
-        `callback`."""
+        `callback`; it is not waited on (no message needs a clock before another message comes)."""
         self._clock = (subscription, callback)
-        self._wake.trigger()
 
     def add(self, topic: str, subscription) -> None:
         with self._lock:
@@ -133,6 +133,9 @@ class Drain:
         except Exception:  # noqa: BLE001 - a shut-down context: the wait ends within WAIT_NS
             pass
         self._thread.join(timeout=5.0)
+        if self._thread.is_alive():   # stuck in a handler: it still owns the subscriptions
+            self._on_error(RuntimeError("the drain thread did not stop within 5 s"))
+            return
         try:
             self._take_all(self._subscriptions, None)
         except Exception as exc:  # noqa: BLE001 - the bag is closed after this whatever happens
@@ -141,7 +144,7 @@ class Drain:
             self._wake.destroy()
 
     def _run(self) -> None:
-        while not self._stop.is_set():
+        while not self._stop.is_set() and self._context.ok():
             try:
                 self._wait_and_take()
             except Exception as exc:  # noqa: BLE001 - the thread must outlive one bad message
@@ -149,11 +152,8 @@ class Drain:
 
     def _wait_and_take(self) -> None:
         subscriptions = self._subscriptions
-        clock = self._clock
         with contextlib.ExitStack() as held:
             handles = []
-            if clock is not None:
-                held.enter_context(clock[0].handle)
             for topic, sub in subscriptions:
                 try:
                     held.enter_context(sub.handle)
@@ -162,11 +162,11 @@ class Drain:
                     pass
             held.enter_context(self._wake.handle)
             held.enter_context(self._context.handle)
-            wait_set = _rclpy.WaitSet(len(handles) + (clock is not None), 1, 0, 0, 0, 0,
-                                      self._context.handle)
+            if self._wait_set is None or self._wait_set[0] is not subscriptions:
+                self._wait_set = (subscriptions, _rclpy.WaitSet(len(subscriptions), 1, 0, 0, 0, 0,
+                                                                self._context.handle))
+            wait_set = self._wait_set[1]
             wait_set.clear_entities()
-            if clock is not None:
-                wait_set.add_subscription(clock[0].handle)
             for _, sub in handles:
                 wait_set.add_subscription(sub.handle)
             wait_set.add_guard_condition(self._wake.handle)

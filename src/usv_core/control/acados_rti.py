@@ -13,7 +13,11 @@ the state so that the thrust-rate term is a stage cost:
 step, so the weight matrix is 2/dt I: the objective is mpc.py's ||r||^2. acados forms the
 Gauss-Newton QP (Hessian J^T W J plus the Levenberg-Marquardt term 1e-6 I, gn_rti's mu), condenses
 it fully and solves it with HPIPM; one step per period from the shifted previous solution, as
-gn_rti. The converged solutions of the two formulations agree to 1e-8 N (test_acados_rti).
+gn_rti (the Levenberg-Marquardt term is on every variable, the previous-command states too).
+Converged, the two formulations gave the same optimum to 1e-8 N (docs/performance.md); along S3
+each step's command follows gn_rti's within 0.1 N (test_acados_rti). A step without a warm start
+(the first, or after a failure or `reset`) first resets acados's iterate, multipliers and QP
+memory.
 
 One C function (`SHIM`) sets x_0, every stage's parameters, the input bounds and the initial
 guess, takes the step and returns the new iterate with its cost and shooting gap: one Python call
@@ -51,7 +55,6 @@ from usv_core.errors import UsvError
 
 NZ = NX + NU       # acados state: [X, Y, psi, u, v, r, T_l_prev, T_r_prev]
 NREF = 4           # X_r, Y_r, psi_t, u_r
-WHEEL = "comma-deps-acados==0.2.2.post92"
 LIBRARIES = ("libblasfeo.so", "libhpipm.so", "libqpOASES_e.so.3.1", "libacados.so")
 #: the status string of a step: "success" as the CasADi solvers say it, else acados's own name
 STATUS = {0: "success", 1: "ACADOS_NAN_DETECTED", 2: "ACADOS_MAXITER",
@@ -79,10 +82,11 @@ void usv_free(void *capsule) {
 }
 
 /* One real-time iteration. z0 [NZ]; p [(N+1) NP]; lbu, ubu [NU] (set when set_bounds);
+   cold: reset acados's iterate, multipliers and QP memory first;
    z [(N+1) NZ], u [N NU]: the initial guess in, the new iterate out;
    out: [cost at the new iterate, max shooting gap, acados time (s)]. Returns the acados status. */
 int usv_step(void *capsule, const double *z0, double *p, const double *lbu, const double *ubu,
-             int set_bounds, double *z, double *u, double *out) {
+             int set_bounds, int cold, double *z, double *u, double *out) {
     @NAME@_solver_capsule *c = capsule;
     ocp_nlp_config *config = @NAME@_acados_get_nlp_config(c);
     ocp_nlp_dims *dims = @NAME@_acados_get_nlp_dims(c);
@@ -90,6 +94,7 @@ int usv_step(void *capsule, const double *z0, double *p, const double *lbu, cons
     ocp_nlp_out *nlp_out = @NAME@_acados_get_nlp_out(c);
     ocp_nlp_solver *solver = @NAME@_acados_get_nlp_solver(c);
     const int n = @N@, nz = @NZ@, nu = @NU@, np = @NP@;
+    if (cold) @NAME@_acados_reset(c, 1);
     ocp_nlp_constraints_model_set(config, dims, in, 0, "lbx", (void *)z0);
     ocp_nlp_constraints_model_set(config, dims, in, 0, "ubx", (void *)z0);
     for (int i = 0; i <= n; i++) {
@@ -128,15 +133,25 @@ def prefix() -> Path:
 
 
 def available() -> bool:
-    return (prefix() / "acados" / "install" / "lib" / "libacados.so").is_file()
+    """The prefix holds acados's libraries, its code generator and its template renderer."""
+    root = prefix() / "acados"
+    return ((root / "install" / "lib" / "libacados.so").is_file()
+            and (root / "acados_template" / "__init__.py").is_file()
+            and os.access(root / "install" / "bin" / "t_renderer", os.X_OK))
+
+
+def installed_version() -> str:
+    """The installed wheel's name and version (its dist-info directories), for the cache key."""
+    return ",".join(sorted(p.name for p in prefix().glob("*.dist-info"))) or "unknown"
 
 
 def _load_libraries() -> Path:
     """Load acados's libraries from the prefix for the solvers linked against them (idempotent)."""
     root = prefix() / "acados"
     if not available():
-        raise AcadosError(f"mpc.solver acados_rti needs acados: no {root / 'install/lib/libacados.so'}; "
-                          f"scripts/setup.sh installs {WHEEL} there (or set USV_ACADOS_PREFIX)")
+        raise AcadosError(f"mpc.solver acados_rti needs acados in {root} (its libraries, "
+                          f"acados_template and t_renderer); scripts/setup.sh installs "
+                          f"requirements-acados.txt there (or set USV_ACADOS_PREFIX)")
     if (prefix() / "casadi").exists():
         raise AcadosError(f"{prefix() / 'casadi'} would shadow the project's casadi: remove it "
                           "(scripts/setup.sh installs the wheel without it)")
@@ -190,20 +205,20 @@ class AcadosRTI:
         self._weight = 2.0 / config.dt   # acados scales a stage's cost by its time step
         spec = ca.Function("usv_ocp", [f["z"], f["u"], f["p"]],
                            [f["dynamics"], f["stage"], f["terminal"]])
+        _load_libraries()
         options = {"N": config.horizon, "dt": config.dt, "qp": "FULL_CONDENSING_HPIPM",
-                   "lm": LEVENBERG_MARQUARDT, "wheel": WHEEL, "casadi": ca.__version__,
+                   "lm": LEVENBERG_MARQUARDT, "acados": installed_version(), "casadi": ca.__version__,
                    "compiler": os.environ.get("CC") or "cc"}
         key = hashlib.sha256((spec.serialize() + json.dumps(options, sort_keys=True)
                               + Path(__file__).read_text()).encode()).hexdigest()[:20]
         self.name = f"usv_mpc_{key}"
         self.directory = cache_dir() / "acados" / self.name
-        _load_libraries()
         if not (self.directory / "libusv_step.so").exists():
             self._build(f, config)
         self._lib = ctypes.CDLL(str(self.directory / "libusv_step.so"))
         self._lib.usv_create.restype = ctypes.c_void_p
         self._lib.usv_free.argtypes = [ctypes.c_void_p]
-        self._lib.usv_step.argtypes = [ctypes.c_void_p] * 5 + [ctypes.c_int] + [ctypes.c_void_p] * 3
+        self._lib.usv_step.argtypes = [ctypes.c_void_p] * 5 + [ctypes.c_int] * 2 + [ctypes.c_void_p] * 3
         self._lib.usv_step.restype = ctypes.c_int
         self._capsule = self._lib.usv_create()
         if not self._capsule:
@@ -214,6 +229,7 @@ class AcadosRTI:
         self.z, self.u = np.zeros((n + 1, NZ)), np.zeros((n, NU))
         self.params = np.zeros((n + 1, self.num_params))
         self.warm = False    # z, u hold the last solution
+        self._cold = True    # the next step resets acados first
         self._z0, self._bounds, self._out = np.zeros(NZ), np.zeros(2 * NU), np.zeros(3)
         self._bounds_set = False
         self._pointers = [a.ctypes.data for a in (self._z0, self.params, self._bounds[:NU],
@@ -235,6 +251,7 @@ class AcadosRTI:
             raise CompileError(f"no C compiler '{compiler}' on PATH (set CC) to build {self.name}")
         self.directory.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f"{self.name}.", dir=self.directory.parent))
+        cwd = os.getcwd()   # acados's generator and build change directory
         try:
             ocp = self._ocp(template, f, config, tmp)
             with contextlib.redirect_stdout(io.StringIO()) as said:
@@ -244,6 +261,14 @@ class AcadosRTI:
                 except Exception as exc:  # acados raises bare Exceptions
                     raise AcadosError(f"acados failed to build {self.name}: {exc}; "
                                       f"{said.getvalue()[-500:]}") from exc
+                finally:
+                    os.chdir(cwd)
+            if not (tmp / f"libacados_ocp_solver_{self.name}.so").is_file():
+                # acados's build ignores make's exit status: run it again to say why
+                result = subprocess.run(["make", "ocp_shared_lib"], cwd=tmp, capture_output=True,
+                                        text=True)
+                raise AcadosError(f"acados failed to build {self.name}: "
+                                  f"{(result.stderr or result.stdout).strip()[-500:]}")
             self._build_shim(tmp, compiler, config.horizon)
             try:
                 os.rename(tmp, self.directory)
@@ -306,6 +331,7 @@ class AcadosRTI:
         """The guess of the next step: the last solution shifted by one stage (inputs clipped to
         the bounds), x_0 = `state` and u_{-1} = `u_prev`; a constant guess without one."""
         z, u = self.z, self.u
+        self._cold = not self.warm
         if self.warm:
             z[:-1] = z[1:]
             u[:-1] = u[1:]
@@ -325,7 +351,8 @@ class AcadosRTI:
                           and self._bounds[2] == upper[0] and self._bounds[3] == upper[1])
         if set_bounds:
             self._bounds[:NU], self._bounds[NU:] = lower, upper
-        status = self._lib.usv_step(self._capsule, *self._pointers, int(set_bounds), *self._outputs)
+        status = self._lib.usv_step(self._capsule, *self._pointers, int(set_bounds), int(self._cold),
+                                    *self._outputs)
         self._bounds_set = status == 0
         self.warm = status == 0
         return status, float(self._out[0]), float(self._out[1])

@@ -78,6 +78,8 @@ class CFunction:
     def __call__(self, *args) -> list[np.ndarray]:
         """The outputs for `args` (one array-like per input); the returned arrays are reused by
         the next call."""
+        if len(args) != len(self._inputs):
+            raise CompileError(f"{self.name} takes {len(self._inputs)} inputs, got {len(args)}")
         for buffer, value in zip(self._inputs, args):
             buffer[:] = value
         if self._fun(self._arg, self._res, self._iw_p, self._w_p, 0):

@@ -114,7 +114,7 @@ class TrackingController:
         self.config = config.validate()
         self.vessel = vessel
         self.model = NominalModel(vessel.nominal_model, vessel.thrusters, config.mpc.abs_eps)
-        self._model_step = CFunction(self.model.step)  # the training target's prediction
+        self._model_step = None  # the training target's prediction, compiled at the first use
         self.network = RBFNetwork(config.rbf) if config.uses_network else None
         self.mpc = TrackingMPC(self.model, config.mpc, self.network)
         self.faults = FaultState()
@@ -272,6 +272,8 @@ class TrackingController:
         dt = t - t_prev
         if not 0.0 < dt <= self.config.rbf.max_transition_dt:
             return
+        if self._model_step is None:
+            self._model_step = CFunction(self.model.step)
         (predicted,) = self._model_step(x_prev, command, lam, dt)
         target = (state[3:] - predicted[3:]) / dt
         try:

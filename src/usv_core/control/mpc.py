@@ -153,9 +153,10 @@ class TrackingMPC:
         self._gn = self._solver = None
         if config.solver == "acados_rti":
             from usv_core.control.acados_rti import AcadosError, AcadosRTI
+            from usv_core.control.compiled import CompileError
             try:
                 self._acados = AcadosRTI(model, config, network)
-            except AcadosError as exc:
+            except (AcadosError, CompileError) as exc:
                 raise MPCError(str(exc)) from exc
         else:
             self._build(model, network)
@@ -280,7 +281,8 @@ class TrackingMPC:
         if self.with_network:
             if weights is None:
                 raise MPCError("this MPC has a network: solve() needs its weights")
-            p.append(np.asarray(weights, float).reshape(-1))
+            weights = np.asarray(weights, float).reshape(-1)
+            p.append(weights)
         p = np.concatenate(p)
         if not np.all(np.isfinite(p)):
             raise MPCError("MPC input is not finite (state, reference, lam, bounds or weights)")
