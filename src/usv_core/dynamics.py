@@ -84,26 +84,31 @@ def rk4_period(params: HydroParams, substeps: int, disturbed: bool) -> ca.Functi
 
     with the paper's disturbance scale * tau_w(t + phase) (or zero). The same operations in the same order as the numpy
     functions (checked bit for bit by test_dynamics), evaluated by CasADi's virtual machine at a
-    fraction of the cost of the per-stage Python and small numpy arrays."""
-    arg = ca.SX.sym("arg", 12)
-    x, tau_u, tau_r, t0, h = [arg[i] for i in range(6)], arg[6], arg[7], arg[8], arg[9]
-    scale, phase = arg[10], arg[11]
+    fraction of the cost of the per-stage Python and small numpy arrays. One sub-step is built
+    from Python and called symbolically `substeps` times (the same expression graph, built ~5x
+    faster than term by term)."""
+    sub_x, sub_t = ca.SX.sym("x", 6), ca.SX.sym("t0")
+    tau_u, tau_r, h, scale, phase = (ca.SX.sym(name) for name in ("tau_u", "tau_r", "h", "scale", "phase"))
 
     def f(x, t):
         w = (tuple(scale * w for w in _disturbance_terms(t + phase, ca.cos, ca.sin)) if disturbed
              else (0.0, 0.0, 0.0))
         return _derivative_terms(x[2], x[3], x[4], x[5], tau_u, tau_r, w, params, ca.cos, ca.sin, ca.fabs)
 
-    positions = []
+    x = [sub_x[i] for i in range(6)]
+    k1 = f(x, sub_t)
+    k2 = f([a + 0.5 * h * b for a, b in zip(x, k1)], sub_t + 0.5 * h)
+    k3 = f([a + 0.5 * h * b for a, b in zip(x, k2)], sub_t + 0.5 * h)
+    k4 = f([a + h * b for a, b in zip(x, k3)], sub_t + h)
+    x = [a + (h / 6.0) * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
+    substep = ca.Function("rk4_substep", [sub_x, sub_t, tau_u, tau_r, h, scale, phase], [ca.vertcat(*x)])
+
+    arg = ca.SX.sym("arg", 12)
+    x, positions = arg[:6], []
     for i in range(substeps):
-        t = t0 + i * h
-        k1 = f(x, t)
-        k2 = f([a + 0.5 * h * b for a, b in zip(x, k1)], t + 0.5 * h)
-        k3 = f([a + 0.5 * h * b for a, b in zip(x, k2)], t + 0.5 * h)
-        k4 = f([a + h * b for a, b in zip(x, k3)], t + h)
-        x = [a + (h / 6.0) * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
-        positions += x[:2]
-    return ca.Function("rk4_period", [arg], [ca.vertcat(*x, *positions)])
+        x = substep(x, arg[8] + i * arg[9], arg[6], arg[7], arg[9], arg[10], arg[11])
+        positions += [x[0], x[1]]
+    return ca.Function("rk4_period", [arg], [ca.vertcat(x, *positions)])
 
 
 def steady_surge_speed(total_thrust: float, params: HydroParams) -> float:
