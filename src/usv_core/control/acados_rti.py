@@ -343,6 +343,11 @@ class AcadosRTI:
         z[0, :NX], z[0, NX:] = state, u_prev
         self._z0[:] = z[0]
 
+    @staticmethod
+    def status_name(code: int) -> str:
+        """acados's name of a solver status code."""
+        return STATUS.get(code, f"acados status {code}")
+
     def step(self, lower, upper):
         """One real-time iteration from the guess in `z`, `u` with the stage parameters in
         `params`; `z`, `u` then hold the new iterate. Returns (status, cost at the new iterate,

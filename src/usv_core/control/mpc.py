@@ -284,7 +284,7 @@ class TrackingMPC:
             weights = np.asarray(weights, float).reshape(-1)
             p.append(weights)
         p = np.concatenate(p)
-        if not np.all(np.isfinite(p)):
+        if not np.isfinite(p).all():
             raise MPCError("MPC input is not finite (state, reference, lam, bounds or weights)")
 
         if self._acados is not None:
@@ -379,9 +379,8 @@ class TrackingMPC:
         t0 = time.perf_counter()
         code, cost, gap = rti.step(lower, upper)
         solve_time = time.perf_counter() - t0
-        from usv_core.control.acados_rti import STATUS
         return (rti.z[:, :NX].copy(), rti.u.copy(), cost, gap,
-                STATUS.get(code, f"acados status {code}"), code == 0, solve_time)
+                rti.status_name(code), code == 0, solve_time)
 
     def _status_ok(self, stats) -> bool:
         if stats.get("success", False):

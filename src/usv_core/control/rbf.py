@@ -154,9 +154,11 @@ class RBFNetwork:
     def regressor(self, q) -> np.ndarray:
         """phi(q) = [h_1..h_m, 1] for one feature vector q (5,) or a batch (k, 5)."""
         z = (np.asarray(q, float) - self._mid) / self._half
-        d2 = ((z[..., None, :] - self.centres) ** 2).sum(-1)
-        h = np.exp(-d2 * self._inv_2s2)
-        return np.concatenate([h, np.ones(h.shape[:-1] + (1,))], axis=-1)
+        d = z[..., None, :] - self.centres
+        h = np.exp(-(d * d).sum(-1) * self._inv_2s2)
+        phi = np.ones(h.shape[:-1] + (h.shape[-1] + 1,))
+        phi[..., :-1] = h
+        return phi
 
     def thrust_features(self, command, lam):
         """The thrust features of `command` (N) under effectiveness `lam`, per `thrust_feature`:
@@ -214,10 +216,10 @@ class RBFNetwork:
         cfg = self.config
         p_phi = self.P @ phi
         gain = p_phi / (cfg.forgetting + phi @ p_phi)
-        self.W += cfg.learning_rate * np.outer(gain, err)
-        P = self.P - np.outer(gain, p_phi)
+        self.W += cfg.learning_rate * (gain[:, None] * err)       # outer products by broadcasting
+        P = self.P - gain[:, None] * p_phi
         P = 0.5 * (P + P.T)
-        if np.trace(P) / cfg.forgetting <= cfg.max_covariance_trace:
+        if P.trace() / cfg.forgetting <= cfg.max_covariance_trace:
             P /= cfg.forgetting
         P[-1, -1] += cfg.bias_drift
         self.P = P
@@ -233,8 +235,8 @@ class RBFNetwork:
         """RMS a-priori one-step velocity prediction error over the buffer (m/s, rad/s); 0 if empty."""
         if not self.buffer:
             return 0.0
-        e = self._errors[:len(self.buffer)]
-        return float(np.sqrt(np.mean(e ** 2)))
+        e = self._errors[:len(self.buffer)].ravel()
+        return math.sqrt(e @ e / e.size)
 
     def weights_flat(self) -> np.ndarray:
         """W flattened column-major (CasADi's layout) for the MPC parameter vector."""
