@@ -1,9 +1,10 @@
 """plant_simulator: the "real" vessel (usv_core.plant.PlantSimulator) on the graph, and the clock.
 
 Lock-step (default): publishes /clock = t_k and /usv/odom at t_k, waits for the /usv/thrust_cmd
-stamped t_k, integrates one control period, publishes /usv/thrust_actual, /usv/disturbance and
-(with a /map) /usv/collision stamped t_k, then /clock = t_{k+1} and /usv/odom and /tf (map ->
-base_link, REP-105) at t_{k+1}. Until the
+stamped t_k, integrates one control period, publishes /clock = t_{k+1} and /usv/odom and /tf (map
+-> base_link, REP-105) at t_{k+1}, then /usv/thrust_actual, /usv/disturbance and (with a /map)
+/usv/collision stamped t_k (the odometry first: the controller computes while the period's
+reports go out). Until the
 first command it republishes the odometry every `odom_republish_period` wall seconds; afterwards a
 missing command within `command_timeout` wall seconds means zero thrust, a warning, and the next
 step. With `wait_for_estimator` / `wait_for_injector` a step after the first also waits (at most
@@ -281,8 +282,8 @@ class PlantSimulatorNode(Node):
                                       "applying zero thrust")
             result = self.plant.step((0.0, 0.0), self.control_period)
         self.steps += 1
-        self._publish_step(result)
-        self._publish_state()
+        self._publish_state()    # the next step's inputs first: the controller starts on them while
+        self._publish_step(result)  # this period's reports go out
         if self.max_sim_time > 0 and self.plant.time_ns >= int(round(self.max_sim_time * 1e9)):
             self._finish()
 
