@@ -101,6 +101,10 @@ class Drain:
     its MessageInfo, to `handle(topic, data, info)`."""
 
     WAIT_NS = 200_000_000   # longest wait before the thread looks for a stop request
+    #: After a wake-up, the pause (s) before the next wait, so that a burst of messages (one
+    #: lock-step's ~10) is taken in one pass instead of one wake-up each: every wake-up rebuilds
+    #: the wait set. Short against what the recorder keeps queued (depth 1000 per topic).
+    COALESCE_S = 0.002
 
     def __init__(self, context, handle, on_error):
         self._context, self._handle, self._on_error = context, handle, on_error
@@ -149,6 +153,7 @@ class Drain:
                 self._wait_and_take()
             except Exception as exc:  # noqa: BLE001 - the thread must outlive one bad message
                 self._on_error(exc)
+            self._stop.wait(self.COALESCE_S)
 
     def _wait_and_take(self) -> None:
         subscriptions = self._subscriptions
