@@ -118,7 +118,7 @@ class TrackingController:
         self.network = RBFNetwork(config.rbf) if config.uses_network else None
         self.mpc = TrackingMPC(self.model, config.mpc, self.network)
         self.faults = FaultState()
-        self._strategy = None      # strategy() of `faults`, once computed
+        self._strategy = None      # (the faults it is for, strategy()): computed once per faults
         self._reference: ReferenceGenerator | None = None
         self._last = None          # (t, state, command sent, effectiveness) of the previous step
         self._last_mpc = None      # the MPC's own command of the previous step (without the dither)
@@ -156,18 +156,17 @@ class TrackingController:
     def set_faults(self, faults: FaultState) -> None:
         """The active faults as announced on /usv/fault (used by the modes ftc and rbf_ftc only)."""
         self.faults = faults
-        self._strategy = None
 
     def strategy(self):
         """The strategy's model inputs and bounds for the active faults (the same object, its
-        arrays read-only, until the faults change)."""
-        if self._strategy is None:
+        arrays read-only, while `faults` is the same)."""
+        if self._strategy is None or self._strategy[0] is not self.faults:
             strat = (fault_tolerant_strategy(self.faults, self.vessel.thrusters) if self.config.uses_strategy
                      else healthy_strategy(self.vessel.thrusters))
             for array in (strat.effectiveness, strat.lower, strat.upper):
                 array.flags.writeable = False
-            self._strategy = strat
-        return self._strategy
+            self._strategy = (self.faults, strat)
+        return self._strategy[1]
 
     def restart(self) -> None:
         """Start over as if new (a new run: sim time went back): forget the previous step, the
