@@ -66,14 +66,14 @@ def time_to_ns(stamp: Time) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
-def odometry_state(msg) -> np.ndarray:
-    """[X, Y, psi, u, v, r] of an odometry in `map` / `base_link` (empty frames are taken as
-    those); MessageError naming a wrong frame or an orientation that is not a unit quaternion.
-    (Finiteness and plausibility of the numbers are the core's checks.)"""
-    if msg.header.frame_id not in ("", MAP_FRAME):
-        raise MessageError(f"frame '{msg.header.frame_id}' is not '{MAP_FRAME}'")
-    if msg.child_frame_id not in ("", BASE_FRAME):
-        raise MessageError(f"child frame '{msg.child_frame_id}' is not '{BASE_FRAME}'")
-    psi = unit_quaternion_yaw(msg.pose.pose.orientation, "orientation")
-    return np.array([msg.pose.pose.position.x, msg.pose.pose.position.y, psi,
-                     msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.angular.z])
+def odometry_state(odom) -> np.ndarray:
+    """[X, Y, psi, u, v, r] of a received odometry (usv_common.odometry_cdr.RawOdometry) in `map` /
+    `base_link` (empty frames are taken as those); MessageError naming a wrong frame or an
+    orientation that is not a unit quaternion. (Finiteness and plausibility of the numbers are the
+    core's checks.)"""
+    if odom.frame_id not in ("", MAP_FRAME):
+        raise MessageError(f"frame '{odom.frame_id}' is not '{MAP_FRAME}'")
+    if odom.child_frame_id not in ("", BASE_FRAME):
+        raise MessageError(f"child frame '{odom.child_frame_id}' is not '{BASE_FRAME}'")
+    psi = unit_quaternion_yaw(odom.orientation, "orientation")
+    return np.array([odom.x, odom.y, psi, odom.u, odom.v, odom.r])

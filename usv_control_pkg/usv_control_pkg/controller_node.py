@@ -43,6 +43,7 @@ from rclpy.node import Node
 from usv_common.callbacks import guarded
 from usv_common.fault_msgs import FaultInput
 from usv_common.geometry import MessageError, ns_to_time, odometry_state, time_to_ns
+from usv_common.odometry_cdr import read_odometry
 from usv_common.node_main import EVENTS_EXECUTOR, run_node
 from usv_common.params import declare_config, refuse_run_time_changes, vessel_config_param
 from usv_common.path_cdr import PathArrays, PathMessageError, path_points, serialize_planar_path
@@ -132,7 +133,8 @@ class ControllerNode(Node):
         self._cmd_pub = self.create_publisher(ThrusterCommand, "/usv/thrust_cmd", RELIABLE)
         self._status_pub = self.create_publisher(ControllerStatus, "/controller/status", RELIABLE)
         self._pred_pub = self.create_publisher(Path, "/controller/prediction", RELIABLE)
-        self.create_subscription(Odometry, "/usv/odom", self._guarded(self._on_odom), RELIABLE)
+        # raw: the 13 numbers read from the bytes (usv_common.odometry_cdr), not a Python Odometry
+        self.create_subscription(Odometry, "/usv/odom", self._guarded(self._on_odom), RELIABLE, raw=True)
         self.create_subscription(FaultStatus, "/usv/fault", self._guarded(self._on_fault), LATCHED)
         if s.wait_for_estimator and s.timing == "lockstep":
             # after /usv/fault: the estimator publishes a step's announcement before its status
@@ -169,10 +171,11 @@ class ControllerNode(Node):
         return guarded(self.get_logger(), callback)
 
     # --- inputs ------------------------------------------------------------------------------
-    def _on_odom(self, msg: Odometry) -> None:
-        stamp = time_to_ns(msg.header.stamp)
+    def _on_odom(self, raw: bytes) -> None:
+        odom = read_odometry(raw)  # bytes that are no Odometry: MessageError, logged, not answered
+        stamp = odom.stamp_ns
         try:
-            state, refused = odometry_state(msg), ""
+            state, refused = odometry_state(odom), ""
         except MessageError as exc:
             state, refused = np.full(6, math.nan), f"odometry refused: {exc}"
         self._latest_odom = (stamp, state, self._wall.now().nanoseconds, refused)

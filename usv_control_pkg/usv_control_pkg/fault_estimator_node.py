@@ -33,6 +33,7 @@ from usv_common.callbacks import guarded
 from usv_common.fault_msgs import fault_status_message
 from usv_common.geometry import ns_to_time, time_to_ns
 from usv_common.node_main import run_node
+from usv_common.odometry_cdr import read_odometry
 from usv_common.params import declare_config, vessel_config_param
 from usv_common.qos import LATCHED, RELIABLE
 from usv_core.fault_estimation import EstimatorStep, FaultEstimator, FaultEstimatorConfig
@@ -115,7 +116,7 @@ class FaultEstimatorNode(Node):
         self._warned: dict[str, int] = {}           # kind of refusal -> wall ns it was last logged
         self._estimate_pub = self.create_publisher(FaultStatus, "/usv/fault_estimate", LATCHED)
         self._status_pub = self.create_publisher(FaultEstimatorStatus, "/fault_estimator/status", RELIABLE)
-        self.create_subscription(Odometry, "/usv/odom", self._guarded(self._on_odom), RELIABLE)
+        self.create_subscription(Odometry, "/usv/odom", self._guarded(self._on_odom), RELIABLE, raw=True)
         self.create_subscription(ThrusterCommand, "/usv/thrust_cmd", self._guarded(self._on_command), RELIABLE)
         self._jump_handle = self.get_clock().create_jump_callback(
             JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1), on_clock_change=False),
@@ -131,16 +132,15 @@ class FaultEstimatorNode(Node):
         return guarded(self.get_logger(), callback)
 
     # --- inputs -----------------------------------------------------------------------------------
-    def _on_odom(self, msg: Odometry) -> None:
+    def _on_odom(self, raw: bytes) -> None:
         self._last_odom_wall = self._wall.now().nanoseconds
-        stamp = time_to_ns(msg.header.stamp)
-        if msg.header.frame_id not in ("", MAP_FRAME) or msg.child_frame_id not in ("", BASE_FRAME):
+        odom = read_odometry(raw)  # raw: the fields read from the bytes (usv_common.odometry_cdr)
+        if odom.frame_id not in ("", MAP_FRAME) or odom.child_frame_id not in ("", BASE_FRAME):
             self._handle(self.core.odometry_refused(
-                stamp, f"frames '{msg.header.frame_id}' / '{msg.child_frame_id}' are not '{MAP_FRAME}' / "
-                       f"'{BASE_FRAME}' (the twist must be the body velocities)"))
+                odom.stamp_ns, f"frames '{odom.frame_id}' / '{odom.child_frame_id}' are not '{MAP_FRAME}' / "
+                               f"'{BASE_FRAME}' (the twist must be the body velocities)"))
             return
-        tw = msg.twist.twist
-        self._handle(self.core.on_odometry(stamp, (tw.linear.x, tw.linear.y, tw.angular.z)))
+        self._handle(self.core.on_odometry(odom.stamp_ns, (odom.u, odom.v, odom.r)))
 
     def _on_command(self, msg: ThrusterCommand) -> None:
         self._last_command_wall = self._wall.now().nanoseconds

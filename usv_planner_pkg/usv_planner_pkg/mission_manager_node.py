@@ -36,6 +36,7 @@ from usv_common.fault_msgs import faults_of_message
 from usv_common.geometry import (MAP_FRAME, MessageError, ns_to_time, odometry_state, seconds_to_time,
                                  time_to_ns, yaw_to_quaternion)
 from usv_common.node_main import run_node
+from usv_common.odometry_cdr import read_odometry
 from usv_common.params import declare_config, vessel_config_param
 from usv_common.planning_msgs import limits_message, limits_of_message
 from usv_common.qos import LATCHED, RELIABLE
@@ -87,7 +88,7 @@ class MissionManagerNode(Node):
         self._switch_pub = self.create_publisher(ReferenceSwitch, "/usv/reference_switch", RELIABLE)
         self._status_pub = self.create_publisher(MissionStatus, "/mission_manager/status", RELIABLE)
         self._client = self.create_client(PlanPath, "/plan_path")
-        self.create_subscription(Odometry, "/usv/odom", self._guarded(self._on_odom), RELIABLE)
+        self.create_subscription(Odometry, "/usv/odom", self._guarded(self._on_odom), RELIABLE, raw=True)
         self.create_subscription(FaultStatus, "/usv/fault", self._guarded(self._on_fault), LATCHED)
         self.create_subscription(ControllerStatus, "/controller/status", self._guarded(self._on_status), RELIABLE)
         self.create_timer(min(s.retry_period, s.status_period), self._guarded(self._on_tick), clock=self._wall)
@@ -100,16 +101,17 @@ class MissionManagerNode(Node):
         return guarded(self.get_logger(), callback)
 
     # --- inputs --------------------------------------------------------------------------------------
-    def _on_odom(self, msg: Odometry) -> None:
+    def _on_odom(self, raw: bytes) -> None:
+        odom = read_odometry(raw)  # raw: the fields read from the bytes (usv_common.odometry_cdr)
         try:
-            state = odometry_state(msg)
+            state = odometry_state(odom)
         except MessageError as exc:
             self._refused(MissionErrorCode.ODOMETRY_REJECTED, f"odometry refused: {exc}")
             return
         if not np.all(np.isfinite(state)):
             self._refused(MissionErrorCode.ODOMETRY_REJECTED, f"odometry refused: not finite: {state.tolist()}")
             return
-        self._execute(self.core.on_odometry(time_to_ns(msg.header.stamp), state))
+        self._execute(self.core.on_odometry(odom.stamp_ns, state))
 
     def _on_fault(self, msg: FaultStatus) -> None:
         try:

@@ -27,8 +27,9 @@ from std_msgs.msg import Header
 
 from usv_common.callbacks import guarded
 from usv_common.fault_msgs import fault_status_message
-from usv_common.geometry import MessageError, time_to_ns, time_to_seconds
+from usv_common.geometry import MessageError, ns_to_time, time_to_seconds
 from usv_common.node_main import EVENTS_EXECUTOR, run_node
+from usv_common.odometry_cdr import read_odometry
 from usv_common.params import declare_config, vessel_config_param
 from usv_common.qos import LATCHED, RELIABLE
 from usv_core.fault_schedule import FaultInjectorConfig
@@ -70,7 +71,7 @@ class FaultInjectorNode(Node):
         self._pub = self.create_publisher(FaultStatus, "/usv/fault", LATCHED)
         self._heard_pub = self.create_publisher(Header, "/fault_injector/heard", RELIABLE)
         self._heard = Header()  # reused: only the stamp changes
-        self.create_subscription(Odometry, "/usv/odom", self._guarded(self._on_odom), RELIABLE)
+        self.create_subscription(Odometry, "/usv/odom", self._guarded(self._on_odom), RELIABLE, raw=True)
         self.create_service(InjectFault, "/inject_fault", self._on_inject)
         self._publish(None)
         entries = list(config.schedule)
@@ -80,20 +81,20 @@ class FaultInjectorNode(Node):
         return guarded(self.get_logger(), callback)
 
     # --- schedule --------------------------------------------------------------------------------------
-    def _on_odom(self, msg: Odometry) -> None:
-        if msg.header.frame_id not in ("", MAP_FRAME):  # the triggers' x, y are in map
-            raise MessageError(f"odometry in frame '{msg.header.frame_id}' is not '{MAP_FRAME}'; ignored")
-        p = msg.pose.pose.position
-        self._last_odom_ns = time_to_ns(msg.header.stamp)
+    def _on_odom(self, raw: bytes) -> None:
+        odom = read_odometry(raw)  # raw: the fields read from the bytes (usv_common.odometry_cdr)
+        if odom.frame_id not in ("", MAP_FRAME):  # the triggers' x, y are in map
+            raise MessageError(f"odometry in frame '{odom.frame_id}' is not '{MAP_FRAME}'; ignored")
+        self._last_odom_ns = t_ns = odom.stamp_ns
         before = self.injector.state
-        fired = self.injector.on_odometry(time_to_seconds(msg.header.stamp), p.x, p.y)
+        fired = self.injector.on_odometry(t_ns * 1e-9, odom.x, odom.y)
         for entry in fired:
             self.get_logger().warning(f"scheduled fault '{entry.text}' fired at t = "
-                                      f"{time_to_seconds(msg.header.stamp):.2f} s, x = {p.x:.2f} m, y = {p.y:.2f} m, "
+                                      f"{t_ns * 1e-9:.2f} s, x = {odom.x:.2f} m, y = {odom.y:.2f} m, "
                                       f"travelled {self.injector.distance:.1f} m: {entry.fault.describe()}")
         if self.injector.state != before:
-            self._publish(self._last_odom_ns)
-        self._heard.stamp = msg.header.stamp
+            self._publish(t_ns)
+        self._heard.stamp = ns_to_time(t_ns)
         self._heard_pub.publish(self._heard)
 
     # --- /inject_fault -------------------------------------------------------------------------------

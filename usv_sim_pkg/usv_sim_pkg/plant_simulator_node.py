@@ -38,6 +38,7 @@ from usv_common.fault_msgs import FaultInput
 from usv_common.geometry import MessageError, ns_to_time, time_to_ns, yaw_to_quaternion
 from usv_common.map_msgs import grid_to_map
 from usv_common.node_main import EVENTS_EXECUTOR, run_node
+from usv_common.odometry_cdr import OdometryWriter
 from usv_common.params import declare_config, vessel_config_param
 from usv_common.qos import CLOCK, LATCHED, RELIABLE
 from usv_core.maps.occupancy import MapError
@@ -120,6 +121,7 @@ class PlantSimulatorNode(Node):
         self._held = None         # lock-step: the command of t_k, held until every peer has heard t_k
 
         self._odom_pub = self.create_publisher(Odometry, "/usv/odom", RELIABLE)
+        self._odom = OdometryWriter(MAP_FRAME, BASE_FRAME)  # published raw: no Python Odometry per step
         self._actual_pub = self.create_publisher(ThrusterCommand, "/usv/thrust_actual", RELIABLE)
         self._dist_pub = self.create_publisher(WrenchStamped, "/usv/disturbance", RELIABLE)
         self._collision_pub = self.create_publisher(CollisionStatus, "/usv/collision", RELIABLE)
@@ -346,18 +348,11 @@ class PlantSimulatorNode(Node):
         stamp = ns_to_time(self.plant.time_ns)
         self._clock_pub.publish(ClockMsg(clock=stamp))
         x, y, psi, u, v, r = (float(s) for s in self.plant.state)
-        odom = Odometry()
-        odom.header.stamp, odom.header.frame_id = stamp, MAP_FRAME
-        odom.child_frame_id = BASE_FRAME
-        odom.pose.pose.position.x, odom.pose.pose.position.y = x, y
-        odom.pose.pose.orientation = yaw_to_quaternion(psi)
-        odom.twist.twist.linear.x, odom.twist.twist.linear.y = u, v
-        odom.twist.twist.angular.z = r
-        self._odom_pub.publish(odom)
+        self._odom_pub.publish(self._odom.serialize(self.plant.time_ns, x, y, psi, u, v, r))
         tf = self._tf
         tf.header.stamp = stamp
         tf.transform.translation.x, tf.transform.translation.y = x, y
-        tf.transform.rotation = odom.pose.pose.orientation
+        tf.transform.rotation = yaw_to_quaternion(psi)
         self._tf_pub.publish(self._tf_msg)
         if self._timeout_timer is not None and self._got_command and not self.finished:
             self._timeout_timer.reset()
