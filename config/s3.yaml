@@ -35,7 +35,6 @@ controller:
 
 fault_injector:
   ros__parameters:
-    use_sim_time: true
     schedule: ["right proportional 0.5 x>=75"]
 
 recorder:

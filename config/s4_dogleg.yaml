@@ -38,7 +38,6 @@ controller:
 
 fault_injector:
   ros__parameters:
-    use_sim_time: true
     schedule: ["right limiting 30 x>=70"]
 
 recorder:

@@ -36,7 +36,6 @@ controller:
 
 fault_injector:
   ros__parameters:
-    use_sim_time: true
     schedule: ["right limiting 50 x>=100"]
 
 recorder:

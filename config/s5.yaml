@@ -62,7 +62,6 @@ controller:
 
 fault_injector:
   ros__parameters:
-    use_sim_time: true
     schedule: ["left proportional 0.5 y>=880"]
 
 recorder:

@@ -63,7 +63,6 @@ controller:
 
 fault_injector:
   ros__parameters:
-    use_sim_time: true
     schedule: ["left proportional 0.25 distance>=83.5"]   # 30 m before the tightest turn (the campaign sets it)
 
 recorder:

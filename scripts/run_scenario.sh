@@ -34,8 +34,10 @@
 # While the plant runs, scripts/lib/progress.py shows sim time / duration, real-time factor and ETA
 # (in place on a terminal, plain lines otherwise; prefixed with $USV_PROGRESS_LABEL if set).
 # At the end, scripts/scenario_metrics.py prints the tracking metrics of the bag.
-# Time base: in a tracking scenario every node but the plant (the clock source) runs with
-# use_sim_time:=true, so every stamp and the bag's log times are sim time.
+# Time base: in a tracking scenario every node but the plant (the clock source) and the
+# fault_injector runs with use_sim_time:=true, so every stamp and the bag's log times are sim time.
+# The injector stamps from the odometry it decides on and needs no clock, so it takes no /clock
+# (one reader fewer of the message every step starts with).
 # ROS_DOMAIN_ID: the caller's, else a free one from domain_coordinator (held during the run);
 # discovery stays on this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST).
 set -euo pipefail
@@ -144,6 +146,7 @@ start() {  # start <name> <package> <executable> [ros args...]: ros2 run with th
   shift 3
   local clock=("${SIM_TIME[@]}") vessel=()
   [ "$exe" = plant_simulator ] && clock=()  # the clock source
+  [ "$exe" = fault_injector ] && clock=()   # its stamps are the odometry's: no /clock needed
   case $exe in controller|fault_estimator|fault_injector|map_loader|mission_manager|planner|plant_simulator)
     vessel=("${VESSEL_ARGS[@]}");; esac
   graph_start "$name" "$pkg" "$exe" --ros-args --params-file "$RUN/params.yaml" "${clock[@]}" "${vessel[@]}" "$@"
