@@ -18,6 +18,7 @@ otherwise they are walked one by one.
 """
 from __future__ import annotations
 
+import functools
 import math
 import struct
 from typing import NamedTuple
@@ -112,31 +113,29 @@ def _uniform(body, offset: int, order: str, out: np.ndarray, stamps: np.ndarray)
     return True
 
 
+@functools.lru_cache(maxsize=16)
+def _planar_path_struct(name: bytes, n: int) -> struct.Struct:
+    """The layout of a Path of n poses all in the frame `name` (NUL included) as one struct: the
+    header, the pose count, then per pose its header and its 7 float64, with the padding between."""
+    header = 12 + len(name)                           # stamp, frame_id length, frame_id
+    fmt = f"<iII{len(name)}s{_align(header, 4) - header}xI"
+    offset = _align(header, 4) + 4
+    for _ in range(n):
+        xy_at = _align(offset + header, 8)
+        fmt += f"iII{len(name)}s{xy_at - offset - header}x7d"
+        offset = xy_at + 56
+    return struct.Struct(fmt)
+
+
 def serialize_planar_path(frame: str, stamp_ns: int, stamps_ns, xy, yaw) -> bytes:
     """The plain little-endian CDR of a nav_msgs/Path whose poses all have `frame`, stamps
     `stamps_ns` (ns), positions `xy` ((n, 2), m; z = 0) and yaw `yaw` (rad; orientation
     (0, 0, sin(yaw / 2), cos(yaw / 2)), as usv_common.geometry.yaw_to_quaternion): the message
-    rclpy would serialize, in as many bytes, with zero padding (test_path_cdr)."""
+    rclpy would serialize, in as many bytes, with zero padding (test_path_cdr); one struct pack."""
     name = frame.encode() + b"\x00"
-    n = len(xy)
-    header = struct.Struct(f"<iII{len(name)}s")
-
-    def header_end(offset: int) -> int:
-        return offset + header.size
-
-    size = _align(header_end(0), 4) + 4
-    layout = []                                     # per pose: (its header's offset, its position's)
-    for _ in range(n):
-        at = _align(size, 4)
-        xy_at = _align(header_end(at), 8)
-        layout.append((at, xy_at))
-        size = xy_at + 56
-    body = bytearray(size)
-    header.pack_into(body, 0, *divmod(int(stamp_ns), 1_000_000_000), len(name), name)
-    struct.pack_into("<I", body, _align(header_end(0), 4), n)
-    pose = struct.Struct("<7d")
-    for (at, xy_at), t, (x, y), a in zip(layout, stamps_ns, xy, yaw):
-        header.pack_into(body, at, *divmod(int(t), 1_000_000_000), len(name), name)
-        pose.pack_into(body, xy_at, float(x), float(y), 0.0, 0.0, 0.0, math.sin(0.5 * float(a)),
-                       math.cos(0.5 * float(a)))
-    return b"\x00\x01\x00\x00" + bytes(body)
+    values = [*divmod(int(stamp_ns), 1_000_000_000), len(name), name, len(xy)]
+    for t, (x, y), a in zip(np.asarray(stamps_ns).tolist(), np.asarray(xy, float).tolist(),
+                            np.asarray(yaw, float).tolist()):
+        values += (*divmod(int(t), 1_000_000_000), len(name), name, x, y, 0.0, 0.0, 0.0,
+                   math.sin(0.5 * a), math.cos(0.5 * a))
+    return b"\x00\x01\x00\x00" + _planar_path_struct(name, len(xy)).pack(*values)
