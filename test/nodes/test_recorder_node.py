@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import contextlib
+import threading
 
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -110,3 +111,38 @@ def test_with_sim_time_log_times_are_the_latest_clock(ros_context, tmp_path):
     with BagReader(bag) as r:
         logged = [(t, m.data) for _, t, m in r.decoded(["/data"])]
     assert logged == [(k * 100 * 10**9, f"d{k}") for k in range(1, 6)]
+
+
+def test_topics_found_while_messages_are_written_leave_every_record_whole(ros_context, tmp_path):
+    """The drain thread writes messages while the executor adds newly found topics to the bag;
+    both go into the same chunk, so they take turns: with a topic added mid-stream the bag still
+    decodes message by message, each /busy message in its 200 bytes."""
+    bag = tmp_path / "bag"
+    late = [f"/late_{k}" for k in range(40)]
+    stop = threading.Event()
+    sent = [0]
+    with recording(ros_context, bag, ["/busy", *late], "busy_peer") as (recorder, executor, (peer,)):
+        busy = peer.create_publisher(String, "/busy", RELIABLE)
+        assert spin_until(executor, lambda: "/busy" in recorder.subscribed and busy.get_subscription_count() >= 1)
+
+        def flood():
+            while not stop.is_set():
+                busy.publish(String(data="b" * 192))
+                sent[0] += 1
+        thread = threading.Thread(target=flood)
+        thread.start()
+        try:
+            for topic in late:  # each found by the recorder while /busy flows
+                pub = peer.create_publisher(String, topic, RELIABLE)
+                assert spin_until(executor, lambda: topic in recorder.subscribed and pub.get_subscription_count() >= 1)
+                pub.publish(String(data=topic))
+        finally:
+            stop.set()
+            thread.join()
+        assert spin_until(executor, lambda: recorder.writer.topics["/busy"].message_count >= sent[0] // 2)
+    with BagReader(bag) as r:
+        lengths = {len(m.data) for m in r.raw(["/busy"])}
+        decoded = [(topic, m.data) for topic, _, m in r.decoded()]
+    assert len(lengths) == 1, lengths   # one size: no message record holding another record
+    assert dict(item for item in decoded if item[0] != "/busy") == {topic: topic for topic in late}
+    assert sum(topic == "/busy" for topic, _ in decoded) >= sent[0] // 2

@@ -213,8 +213,8 @@ class RecorderNode(Node):
         self.discovery = TopicDiscovery(self, self.selected, "recording", self.subscribed)
         self.writer = BagWriter(s.output or default_output(), flush_period=s.flush_period,
                                 compression=s.compression)
-        self._writing = threading.Lock()   # the bag is written by the drain thread, flushed and
-        self._recordings = _NotScheduled()  # closed by the executor's
+        self._writing = threading.Lock()   # the bag is written by the drain thread; its topics are
+        self._recordings = _NotScheduled()  # added, it is flushed and closed by the executor's
         self._drain = None
         try:
             self._drain = Drain(self.context, self._guarded(self._on_message), self._on_drain_error)
@@ -274,7 +274,8 @@ class RecorderNode(Node):
             self.discovery.skip(topic, f"type {type_name} is not importable ({exc})")
             return
         try:
-            self.writer.add_topic(topic, type_name, [bag_qos(q) for q in offered])
+            with self._writing:  # the drain thread may be writing a message into the same chunk
+                self.writer.add_topic(topic, type_name, [bag_qos(q) for q in offered])
         except UsvError as exc:
             self.discovery.skip(topic, str(exc))
             return
