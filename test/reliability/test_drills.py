@@ -168,6 +168,12 @@ def test_drill_kill9_controller_then_restart(graph, tmp_path):
     assert g.spin_until(lambda: g.sim_time() >= 8.0, 120.0), g.procs["controller"].log()[-2000:]
     g.procs["controller"].kill9()
     kill_wall = time.monotonic()
+    # the latest odometry once this observer has caught up (the lock-step ran a few ms per step,
+    # so it may lag by steps; alone, the plant steps once per command_timeout)
+    count = -1
+    while count != len(g.odom):  # until 0.1 s brings it no odometry
+        count = len(g.odom)
+        g.spin_until(lambda: False, 0.1)
     at_kill = g.odom[-1][0]
     # the plant carries on alone: zero thrust, one step per command_timeout (seen from the plant's
     # own outputs; the commands are checked in the bag below)
