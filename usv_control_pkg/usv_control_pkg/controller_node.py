@@ -43,8 +43,8 @@ from rclpy.node import Node
 from usv_common.callbacks import guarded
 from usv_common.fault_msgs import FaultInput
 from usv_common.geometry import MessageError, ns_to_time, odometry_state, time_to_ns
-from usv_common.odometry_cdr import read_odometry
 from usv_common.node_main import EVENTS_EXECUTOR, run_node
+from usv_common.odometry_cdr import read_odometry
 from usv_common.params import declare_config, refuse_run_time_changes, vessel_config_param
 from usv_common.path_cdr import PathArrays, PathMessageError, path_points, serialize_planar_path
 from usv_common.qos import LATCHED, RELIABLE
