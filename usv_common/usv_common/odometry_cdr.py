@@ -4,10 +4,10 @@ the plant's planar odometry (`OdometryWriter`: the bytes rclpy would serialize, 
 rclpy turns a received Odometry into ~20 Python objects and two 36-element numpy covariance
 arrays: ~190 us per message on the 2-core machine, at every control step in the controller, the
 fault injector, the fault estimator and the mission manager, which read 13 numbers of it. Read
-from the bytes with struct, they cost ~2 us; built the same way, the plant's message costs a
+from the bytes with struct, they cost ~7 us; built the same way, the plant's message costs a
 struct pack instead of a Python Odometry and its conversion.
 
-Layout (plain CDR, XCDR1, as rmw_fastrtps writes ROS messages; see usv_common.path_cdr): a 4-byte
+Layout (plain CDR, XCDR1, as rmw_fastrtps writes ROS messages; usv_common.cdr): a 4-byte
 encapsulation header, then, aligned relative to its end: header.stamp (int32 sec, uint32 nanosec),
 header.frame_id and child_frame_id (each a uint32 length including the NUL, then the bytes, the
 length aligned to 4), then, aligned to 8, pose.pose (position x y z, orientation x y z w), the
@@ -20,9 +20,9 @@ import math
 import struct
 from typing import NamedTuple
 
+from usv_common.cdr import LITTLE_ENDIAN_HEADER, align, byte_order
 from usv_common.geometry import MessageError
 
-_ORDER = {b"\x00\x00": ">", b"\x00\x01": "<"}   # CDR_BE, CDR_LE
 _DOUBLES = 7 + 36 + 6 + 36                       # pose, its covariance, twist, its covariance
 _TWIST = 8 * (7 + 36)                            # twist.twist's offset from pose.pose's
 
@@ -48,22 +48,16 @@ class RawOdometry(NamedTuple):
     r: float               # twist.twist.angular.z (yaw rate)
 
 
-def _align(offset: int, n: int) -> int:
-    return (offset + n - 1) // n * n
-
-
 def read_odometry(raw: bytes) -> RawOdometry:
     """The stamp, frames, planar pose and body velocities of the serialized nav_msgs/Odometry `raw`;
     MessageError naming the problem if it is not plain CDR or its bytes do not add up to one."""
-    order = _ORDER.get(bytes(raw[:2]))
-    if order is None:
-        raise MessageError(f"unsupported CDR encapsulation 0x{bytes(raw[:2]).hex()} (plain CDR expected)")
+    order = byte_order(raw, MessageError)
     body = memoryview(raw)[4:]
     try:
         sec, nanosec, frame_len = struct.unpack_from(order + "iII", body, 0)
-        child_at = _align(12 + frame_len, 4)
+        child_at = align(12 + frame_len, 4)
         child_len = struct.unpack_from(order + "I", body, child_at)[0]
-        pose_at = _align(child_at + 4 + child_len, 8)
+        pose_at = align(child_at + 4 + child_len, 8)
         if frame_len < 1 or child_len < 1 or pose_at + 8 * _DOUBLES != len(body):
             raise MessageError(f"malformed nav_msgs/Odometry: {len(raw)} bytes for frame ids of "
                                f"{frame_len} and {child_len} bytes (expected {4 + pose_at + 8 * _DOUBLES})")
@@ -84,12 +78,12 @@ class OdometryWriter:
 
     def __init__(self, frame_id: str, child_frame_id: str):
         frame, child = frame_id.encode() + b"\x00", child_frame_id.encode() + b"\x00"
-        child_at = _align(12 + len(frame), 4)
-        self._pose_at = _align(child_at + 4 + len(child), 8)
+        child_at = align(12 + len(frame), 4)
+        self._pose_at = align(child_at + 4 + len(child), 8)
         body = bytearray(self._pose_at + 8 * _DOUBLES)
         struct.pack_into(f"<I{len(frame)}s", body, 8, len(frame), frame)
         struct.pack_into(f"<I{len(child)}s", body, child_at, len(child), child)
-        self._message = bytearray(b"\x00\x01\x00\x00") + body
+        self._message = bytearray(LITTLE_ENDIAN_HEADER) + body
         self._stamp = struct.Struct("<iI")
         self._pose = struct.Struct("<2d24x2d")      # x, y, (z, orientation x, y), orientation z, w
         self._twist = struct.Struct("<2d24x1d")     # u, v, (linear z, angular x, y), r

@@ -25,17 +25,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+from usv_common.cdr import LITTLE_ENDIAN_HEADER, align, byte_order
 from usv_core.errors import UsvError
-
-_ORDER = {b"\x00\x00": ">", b"\x00\x01": "<"}   # CDR_BE, CDR_LE
 
 
 class PathMessageError(UsvError, ValueError):
     """A serialized nav_msgs/Path that is malformed or longer than allowed; the message says which."""
-
-
-def _align(offset: int, n: int) -> int:
-    return (offset + n - 1) // n * n
 
 
 class PathArrays(NamedTuple):
@@ -51,9 +46,7 @@ def path_points(raw: bytes, max_poses: int) -> PathArrays:
     PathMessageError if it has more than `max_poses` poses (checked before anything else is read),
     an encapsulation other than plain CDR, or bytes that do not add up to a Path.
     """
-    order = _ORDER.get(bytes(raw[:2]))
-    if order is None:
-        raise PathMessageError(f"unsupported CDR encapsulation 0x{bytes(raw[:2]).hex()} (plain CDR expected)")
+    order = byte_order(raw, PathMessageError)
     body = memoryview(raw)[4:]
     u32 = struct.Struct(order + "I")
 
@@ -67,7 +60,7 @@ def path_points(raw: bytes, max_poses: int) -> PathArrays:
         offset = string_end(8)                                 # after header.stamp: header.frame_id
         frame = bytes(body[12:offset - 1]).decode("utf-8", "replace")
         sec, nanosec = struct.unpack_from(order + "iI", body, 0)
-        offset = _align(offset, 4)
+        offset = align(offset, 4)
         count = u32.unpack_from(body, offset)[0]
         offset += 4
         if count > max_poses:
@@ -78,10 +71,10 @@ def path_points(raw: bytes, max_poses: int) -> PathArrays:
             if _uniform(body, offset, order, points[done:], stamps[done:]):   # the rest equally spaced
                 offset = len(body)
                 break
-            offset = _align(offset, 4)
+            offset = align(offset, 4)
             pose_sec, pose_nanosec = struct.unpack_from(order + "iI", body, offset)
             stamps[done] = pose_sec * 1_000_000_000 + pose_nanosec
-            xy = _align(string_end(offset + 8), 8)              # after this pose's stamp and frame_id
+            xy = align(string_end(offset + 8), 8)              # after this pose's stamp and frame_id
             points[done] = struct.unpack_from(order + "2d", body, xy)
             offset, done = xy + 56, done + 1
     except struct.error as exc:
@@ -101,7 +94,7 @@ def _uniform(body, offset: int, order: str, out: np.ndarray, stamps: np.ndarray)
     if offset % 8 or offset + 12 > len(body):
         return False
     flen = struct.unpack_from(order + "I", body, offset + 8)[0]
-    xy = _align(12 + flen, 8)
+    xy = align(12 + flen, 8)
     stride = xy + 56
     if offset + len(out) * stride != len(body):
         return False
@@ -118,10 +111,10 @@ def _planar_path_struct(name: bytes, n: int) -> struct.Struct:
     """The layout of a Path of n poses all in the frame `name` (NUL included) as one struct: the
     header, the pose count, then per pose its header and its 7 float64, with the padding between."""
     header = 12 + len(name)                           # stamp, frame_id length, frame_id
-    fmt = f"<iII{len(name)}s{_align(header, 4) - header}xI"
-    offset = _align(header, 4) + 4
+    fmt = f"<iII{len(name)}s{align(header, 4) - header}xI"
+    offset = align(header, 4) + 4
     for _ in range(n):
-        xy_at = _align(offset + header, 8)
+        xy_at = align(offset + header, 8)
         fmt += f"iII{len(name)}s{xy_at - offset - header}x7d"
         offset = xy_at + 56
     return struct.Struct(fmt)
@@ -138,4 +131,4 @@ def serialize_planar_path(frame: str, stamp_ns: int, stamps_ns, xy, yaw) -> byte
                             np.asarray(yaw, float).tolist()):
         values += (*divmod(int(t), 1_000_000_000), len(name), name, x, y, 0.0, 0.0, 0.0,
                    math.sin(0.5 * a), math.cos(0.5 * a))
-    return b"\x00\x01\x00\x00" + _planar_path_struct(name, len(xy)).pack(*values)
+    return LITTLE_ENDIAN_HEADER + _planar_path_struct(name, len(xy)).pack(*values)
