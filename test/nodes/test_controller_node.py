@@ -123,25 +123,30 @@ def test_republished_odometry_gets_the_same_answer_and_older_stamps_are_stale(ha
 
 def test_sim_time_going_back_starts_a_new_run_answered_like_a_fresh_controller(harness):
     """A bag replayed in a loop: /clock jumps back; the new run's odometry (older than the last
-    answered) is answered by the MPC, not refused as stale, and exactly as the first run's was."""
+    answered) is answered by the MPC, not refused as stale, and exactly as the first run's was.
+    In lock-step the controller has no /clock callback: it reads sim time at such an odometry."""
     h = harness
+    assert not [sub for sub in h.ctrl.subscriptions if sub.topic_name == "/clock"]
 
     def clock(t_ns):
         h.clock_pub.publish(Clock(clock=Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)))
+        h.spin_until(lambda: False, timeout=0.2)  # delivered to the controller's clock reader
 
     start = (0.0, 0.5, 0.0, 0.8, 0.0, 0.0)
     clock(100_000_000_000)
-    assert h.spin_until(lambda: h.ctrl.get_clock().now().nanoseconds == 100_000_000_000)
     for k in range(3):
         h.odom(100_000_000_000 + k * 100_000_000, (0.08 * k, 0.5, 0.0, 0.8, 0.0, 0.0) if k else start)
         assert h.answered(k + 1)
     first_run = h.cmds[0]
-    clock(5_000_000_000)  # the loop restarts the bag
-    assert h.spin_until(lambda: h.ctrl.get_clock().now().nanoseconds == 5_000_000_000)
-    h.odom(5_000_000_000, start)
+    h.odom(100_050_000_000)  # older than the last answered, sim time not gone back: stale
     assert h.answered(4)
-    assert h.status[3].ok and h.status[3].fallback == ControllerStatus.FALLBACK_NONE, h.status[3].message
-    assert (h.cmds[3].left, h.cmds[3].right) == (first_run.left, first_run.right)
+    assert not h.status[3].ok and "stale odometry" in h.status[3].message
+    clock(5_000_000_000)  # the loop restarts the bag
+    h.odom(5_000_000_000, start)
+    assert h.answered(5)
+    assert h.status[4].ok and h.status[4].fallback == ControllerStatus.FALLBACK_NONE, h.status[4].message
+    assert (h.cmds[4].left, h.cmds[4].right) == (first_run.left, first_run.right)
+    assert h.ctrl.get_clock().now().nanoseconds == 5_000_000_000
 
 
 def test_non_finite_odometry_gets_zero_thrust_and_the_node_keeps_running(harness):

@@ -1,4 +1,5 @@
-"""Sim time for a node that reads its clock only now and then (the planner, the map loader).
+"""Sim time for a node that reads its clock only now and then (the planner, the map loader, the
+mission manager, the lock-step controller).
 
 With `use_sim_time`, rclpy subscribes every node to /clock and runs a Python callback for each
 message: the plant publishes /clock at every step, ~1,700 times per wall second at 17x real time,

@@ -21,6 +21,11 @@ parameters, nothing else.
   estimator's /usv/fault_estimate, `wait_for_estimator` makes a lock-step step wait (at most
   `estimator_timeout` wall s) for the estimator's /fault_estimator/status of its odometry, so a
   fault decided on that odometry acts from that very step, as in the core loop.
+* Sim time: in lock-step the node takes no /clock callback (usv_common.sampled_clock): every
+  answer is stamped with its odometry's stamp, and sim time is read only when an odometry older
+  than the last answered one arrives (gone back as well: a new run, e.g. a bag replayed in a
+  loop; otherwise a stale odometry) and for the watchdog's status. Real-time timing keeps rclpy's
+  /clock subscription for its timer.
 * Publishes /usv/thrust_cmd, /controller/status (usv_interfaces/ControllerStatus) and
   /controller/prediction (nav_msgs/Path, the MPC's predicted horizon).
 * Safe behaviour: non-finite or implausible odometry, odometry in another frame or with a
@@ -48,6 +53,7 @@ from usv_common.odometry_cdr import read_odometry
 from usv_common.params import declare_config, refuse_run_time_changes, vessel_config_param
 from usv_common.path_cdr import PathArrays, PathMessageError, path_points, serialize_planar_path
 from usv_common.qos import LATCHED, RELIABLE
+from usv_common.sampled_clock import SampledSimClock
 from usv_common.subscribers import node_matcher, not_heard
 from usv_core.control.controller import ControllerConfig, ControlOutput, TrackingController
 from usv_core.control.reference import PolylinePath
@@ -129,6 +135,8 @@ class ControllerNode(Node):
                             if s.wait_for_subscriber else None)
         self._outputs_ready = self._is_awaited is None
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        # lock-step: sim time read on demand, no Python per /clock message (module docstring)
+        self._sim_clock = SampledSimClock(self) if s.timing == "lockstep" else None
 
         self._cmd_pub = self.create_publisher(ThrusterCommand, "/usv/thrust_cmd", RELIABLE)
         self._status_pub = self.create_publisher(ControllerStatus, "/controller/status", RELIABLE)
@@ -174,6 +182,8 @@ class ControllerNode(Node):
     def _on_odom(self, raw: bytes) -> None:
         odom = read_odometry(raw)  # bytes that are no Odometry: MessageError, logged, not answered
         stamp = odom.stamp_ns
+        if self._sim_clock is not None and self._answered is not None and stamp < self._answered[0]:
+            self._sim_clock.now()  # sim time gone back as well: _on_time_jump starts a new run
         try:
             state, refused = odometry_state(odom), ""
         except MessageError as exc:
@@ -383,7 +393,7 @@ class ControllerNode(Node):
         if age > self.settings.odom_timeout:
             out = self.core.zero_output(f"no odometry for {age:.1f} s (odom_timeout "
                                         f"{self.settings.odom_timeout} s)", reset=False)
-            self._publish(self.get_clock().now().nanoseconds, out, remember=False, command=False)
+            self._publish(self._sim_clock.now().nanoseconds, out, remember=False, command=False)
 
     # --- the control step: typed errors -> status, in one place ------------------------------
     def _control_step(self, stamp_ns: int, state: np.ndarray) -> ControlOutput:
@@ -441,6 +451,11 @@ class ControllerNode(Node):
         dt_ns = int(round(self.core.config.mpc.dt * 1e9))
         stamps = stamp_ns + dt_ns * np.arange(len(states), dtype=np.int64)
         return serialize_planar_path(MAP_FRAME, stamp_ns, stamps, states[:, :2], states[:, 2])
+
+    def destroy_node(self) -> None:
+        if self._sim_clock is not None:
+            self._sim_clock.destroy()
+        super().destroy_node()
 
     def on_shutdown(self) -> None:
         """Stop the vessel: one zero command on the way out (Nav2's controller does the same)."""
