@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import contextlib
 import threading
+import time
 
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -120,7 +121,6 @@ def test_topics_found_while_messages_are_written_leave_every_record_whole(ros_co
     bag = tmp_path / "bag"
     late = [f"/late_{k}" for k in range(40)]
     stop = threading.Event()
-    sent = [0]
     with recording(ros_context, bag, ["/busy", *late], "busy_peer") as (recorder, executor, (peer,)):
         busy = peer.create_publisher(String, "/busy", RELIABLE)
         assert spin_until(executor, lambda: "/busy" in recorder.subscribed and busy.get_subscription_count() >= 1)
@@ -128,21 +128,36 @@ def test_topics_found_while_messages_are_written_leave_every_record_whole(ros_co
         def flood():
             while not stop.is_set():
                 busy.publish(String(data="b" * 192))
-                sent[0] += 1
         thread = threading.Thread(target=flood)
         thread.start()
+        written = recorder.writer.topics["/busy"]
         try:
+            assert spin_until(executor, lambda: written.message_count > 0)
+            before = written.message_count
             for topic in late:  # each found by the recorder while /busy flows
                 pub = peer.create_publisher(String, topic, RELIABLE)
                 assert spin_until(executor, lambda: topic in recorder.subscribed and pub.get_subscription_count() >= 1)
                 pub.publish(String(data=topic))
+            during = written.message_count - before
         finally:
             stop.set()
             thread.join()
-        assert spin_until(executor, lambda: recorder.writer.topics["/busy"].message_count >= sent[0] // 2)
+        # /busy went into the bag while the topics were added (the publisher may outrun the
+        # recorder: reliable keep-last drops what a slow reader has not taken, so no count is due)
+        assert during >= 1000, during
+        last = [-1, 0.0]   # the count and when it last changed
+
+        def settled():  # no /busy message written for 0.5 s
+            count = written.message_count
+            if count != last[0]:
+                last[:] = [count, time.monotonic()]
+                return False
+            return time.monotonic() - last[1] > 0.5
+        assert spin_until(executor, settled, 30.0)
+        recorded = written.message_count
     with BagReader(bag) as r:
         lengths = {len(m.data) for m in r.raw(["/busy"])}
         decoded = [(topic, m.data) for topic, _, m in r.decoded()]
     assert len(lengths) == 1, lengths   # one size: no message record holding another record
     assert dict(item for item in decoded if item[0] != "/busy") == {topic: topic for topic in late}
-    assert sum(topic == "/busy" for topic, _ in decoded) >= sent[0] // 2
+    assert sum(topic == "/busy" for topic, _ in decoded) == recorded
