@@ -27,7 +27,8 @@ parameters, nothing else.
   loop; otherwise a stale odometry) and for the watchdog's status. Real-time timing keeps rclpy's
   /clock subscription for its timer.
 * Publishes /usv/thrust_cmd, /controller/status (usv_interfaces/ControllerStatus) and
-  /controller/prediction (nav_msgs/Path, the MPC's predicted horizon).
+  /controller/prediction (nav_msgs/Path, the MPC's predicted horizon), each serialized by hand
+  and published raw (usv_common.control_cdr, usv_common.path_cdr): no Python message per step.
 * Safe behaviour: non-finite or implausible odometry, odometry in another frame or with a
   non-unit quaternion, stale or missing odometry, no reference, or any error ->
   zero thrust and a status saying why (lock-step without odometry: the status only - the plant
@@ -46,8 +47,9 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 
 from usv_common.callbacks import guarded
+from usv_common.control_cdr import serialize_controller_status, serialize_thruster_command
 from usv_common.fault_msgs import FaultInput
-from usv_common.geometry import MessageError, ns_to_time, odometry_state, time_to_ns
+from usv_common.geometry import MessageError, odometry_state, time_to_ns
 from usv_common.node_main import EVENTS_EXECUTOR, run_node
 from usv_common.odometry_cdr import read_odometry
 from usv_common.params import declare_config, refuse_run_time_changes, vessel_config_param
@@ -411,32 +413,17 @@ class ControllerNode(Node):
     # --- outputs -----------------------------------------------------------------------------
     def _publish(self, stamp_ns: int, out: ControlOutput, *, prediction: bool = True,
                  remember: bool = True, command: bool = True) -> None:
-        stamp = ns_to_time(stamp_ns)
-        cmd = ThrusterCommand()
-        cmd.header.stamp = stamp
-        cmd.left, cmd.right = float(out.thrust[0]), float(out.thrust[1])
+        # the command and the status published raw (usv_common.control_cdr): no Python message
+        left, right = float(out.thrust[0]), float(out.thrust[1])
         if command:
-            self._cmd_pub.publish(cmd)
+            self._cmd_pub.publish(serialize_thruster_command(stamp_ns, left, right))
         if remember:
             self._answered = (stamp_ns, out)
             self.steps += 1
-        status = ControllerStatus()
-        status.header.stamp, status.header.frame_id = stamp, MAP_FRAME
-        status.mode = self.mode
-        status.ok = bool(out.ok)
-        status.message = out.message
-        status.solve_time = float(out.solve_time)
-        status.cost = float(out.cost)
-        status.cross_track_error = float(out.cross_track)
-        status.heading_error = float(out.heading_error)
-        status.nn_residual = float(out.nn_residual)
-        status.solver_status = out.solver_status
-        status.fallback = int(out.fallback)
-        status.progress = float(out.progress)
-        status.goal_reached = bool(out.goal_reached)
-        status.lag = float(out.lag)
-        status.commanded_left, status.commanded_right = cmd.left, cmd.right
-        self._status_pub.publish(status)
+        self._status_pub.publish(serialize_controller_status(
+            stamp_ns, MAP_FRAME, self.mode, bool(out.ok), out.message, out.solve_time, out.cost,
+            out.cross_track, out.heading_error, out.nn_residual, out.solver_status,
+            int(out.fallback), out.progress, bool(out.goal_reached), left, right, out.lag))
         if not out.ok:
             self.get_logger().warning(f"t = {stamp_ns * 1e-9:.2f} s: {out.message}",
                                       throttle_duration_sec=2.0)
@@ -461,9 +448,7 @@ class ControllerNode(Node):
         """Stop the vessel: one zero command on the way out (Nav2's controller does the same)."""
         try:
             stamp = self._answered[0] if self._answered is not None else 0
-            cmd = ThrusterCommand()
-            cmd.header.stamp = ns_to_time(stamp)
-            self._cmd_pub.publish(cmd)
+            self._cmd_pub.publish(serialize_thruster_command(stamp, 0.0, 0.0))
         except Exception:  # noqa: BLE001 - the context may already be shut down
             pass
 

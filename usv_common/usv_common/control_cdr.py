@@ -1,0 +1,70 @@
+"""The controller's two per-step messages, usv_interfaces/ThrusterCommand and ControllerStatus,
+serialized by hand for publishing raw: the bytes rclpy would serialize, without building a Python
+message of 17 fields and converting it (a struct pack per message; test_control_cdr).
+
+Layout: plain CDR (XCDR1, usv_common.cdr), every field aligned to its size relative to the end of
+the 4-byte encapsulation header; a string is a uint32 length including its NUL, then the bytes.
+"""
+from __future__ import annotations
+
+import functools
+import struct
+
+from usv_common.cdr import LITTLE_ENDIAN_HEADER, align
+
+#: ThrusterCommand with an empty frame_id: stamp, frame_id length 1 and its NUL, 3 bytes of
+#: padding, left and right (N)
+_COMMAND = struct.Struct("<iIIB3x2d")
+
+
+def serialize_thruster_command(stamp_ns: int, left: float, right: float) -> bytes:
+    """A usv_interfaces/ThrusterCommand stamped `stamp_ns` (ns), frame_id '', thrusts in N."""
+    return LITTLE_ENDIAN_HEADER + _COMMAND.pack(*divmod(int(stamp_ns), 1_000_000_000), 1, 0,
+                                                float(left), float(right))
+
+
+@functools.lru_cache(maxsize=64)
+def _status_struct(frame: int, mode: int, message: int, solver_status: int) -> struct.Struct:
+    """The layout of a ControllerStatus whose strings take these byte counts (NUL included)."""
+    fmt, offset = "<", 0
+
+    def field(code: str, size: int, count: int = 1) -> None:
+        nonlocal fmt, offset
+        start = align(offset, size)
+        fmt += f"{start - offset}x{count}{code}" if start > offset else f"{count}{code}"
+        offset = start + size * count
+
+    def string(length: int) -> None:
+        nonlocal fmt, offset
+        field("I", 4)
+        fmt += f"{length}s"
+        offset += length
+
+    field("i", 4), field("I", 4)                 # header.stamp
+    string(frame), string(mode)                 # header.frame_id, mode
+    field("?", 1)                                # ok
+    string(message)
+    field("d", 8, 5)                             # solve_time, cost, cross_track_error, heading_error, nn_residual
+    string(solver_status)
+    field("B", 1)                                # fallback
+    field("d", 8)                                # progress
+    field("?", 1)                                # goal_reached
+    field("d", 8, 3)                             # commanded_left, commanded_right, lag
+    return struct.Struct(fmt)
+
+
+def serialize_controller_status(stamp_ns: int, frame_id: str, mode: str, ok: bool, message: str,
+                                solve_time: float, cost: float, cross_track_error: float,
+                                heading_error: float, nn_residual: float, solver_status: str,
+                                fallback: int, progress: float, goal_reached: bool,
+                                commanded_left: float, commanded_right: float, lag: float) -> bytes:
+    """A usv_interfaces/ControllerStatus with these fields (units as in its .msg)."""
+    strings = [s.encode() + b"\x00" for s in (frame_id, mode, message, solver_status)]
+    frame, mode_b, message_b, status_b = strings
+    layout = _status_struct(*(len(s) for s in strings))
+    sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+    return LITTLE_ENDIAN_HEADER + layout.pack(
+        sec, nanosec, len(frame), frame, len(mode_b), mode_b, bool(ok), len(message_b), message_b,
+        float(solve_time), float(cost), float(cross_track_error), float(heading_error),
+        float(nn_residual), len(status_b), status_b, int(fallback), float(progress),
+        bool(goal_reached), float(commanded_left), float(commanded_right), float(lag))
