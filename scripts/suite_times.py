@@ -7,7 +7,8 @@
 
 Prints each run's test count and summed test time, then the tests both runs have (by class path
 and name, as pytest reports them): their summed time in each run and the ratio, the largest
-changes among them, and the tests only one run has. A suite's wall time also counts collection and set-up; the summed times are the tests'.
+changes among them, and the tests only one run has. A suite's wall time also counts collection
+and set-up; the summed times are the tests'.
 """
 from __future__ import annotations
 

@@ -421,9 +421,9 @@ class ControllerNode(Node):
             self._answered = (stamp_ns, out)
             self.steps += 1
         self._status_pub.publish(serialize_controller_status(
-            stamp_ns, MAP_FRAME, self.mode, bool(out.ok), out.message, out.solve_time, out.cost,
-            out.cross_track, out.heading_error, out.nn_residual, out.solver_status,
-            int(out.fallback), out.progress, bool(out.goal_reached), left, right, out.lag))
+            stamp_ns, MAP_FRAME, self.mode, out.ok, out.message, out.solve_time, out.cost,
+            out.cross_track, out.heading_error, out.nn_residual, out.solver_status, out.fallback,
+            out.progress, out.goal_reached, left, right, out.lag))
         if not out.ok:
             self.get_logger().warning(f"t = {stamp_ns * 1e-9:.2f} s: {out.message}",
                                       throttle_duration_sec=2.0)
