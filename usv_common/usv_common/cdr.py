@@ -3,6 +3,8 @@ share: plain CDR (XCDR1) as rmw_fastrtps writes ROS messages, a 4-byte encapsula
 every field aligned to its size relative to the end of that header."""
 from __future__ import annotations
 
+import struct
+
 #: the encapsulation header of plain little-endian CDR, as rclpy serializes
 LITTLE_ENDIAN_HEADER = b"\x00\x01\x00\x00"
 _ORDER = {b"\x00\x00": ">", b"\x00\x01": "<"}   # CDR_BE, CDR_LE
@@ -20,3 +22,33 @@ def byte_order(raw, error: type[Exception]) -> str:
     if order is None:
         raise error(f"unsupported CDR encapsulation 0x{bytes(raw[:2]).hex()} (plain CDR expected)")
     return order
+
+
+class Layout:
+    """A message's plain-CDR struct format, built field by field in declaration order (little
+    endian; offsets relative to the end of the encapsulation header, each field aligned to its
+    size, the padding zero when packed)."""
+
+    def __init__(self):
+        self.fmt, self.offset = "<", 0
+
+    def field(self, code: str, size: int, count: int = 1) -> Layout:
+        """`count` fields of the struct code `code`, `size` bytes each."""
+        start = align(self.offset, size)
+        self.fmt += f"{start - self.offset}x{count}{code}" if start > self.offset else f"{count}{code}"
+        self.offset = start + size * count
+        return self
+
+    def string(self, length: int) -> Layout:
+        """A string of `length` bytes, its NUL included: a uint32 length, then the bytes."""
+        self.field("I", 4)
+        self.fmt += f"{length}s"
+        self.offset += length
+        return self
+
+    def stamped(self, frame_length: int) -> Layout:
+        """A std_msgs/Header: the stamp (int32 sec, uint32 nanosec), then the frame_id."""
+        return self.field("i", 4).field("I", 4).string(frame_length)
+
+    def struct(self) -> struct.Struct:
+        return struct.Struct(self.fmt)

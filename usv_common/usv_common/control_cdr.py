@@ -10,7 +10,7 @@ from __future__ import annotations
 import functools
 import struct
 
-from usv_common.cdr import LITTLE_ENDIAN_HEADER, align
+from usv_common.cdr import LITTLE_ENDIAN_HEADER, Layout
 
 #: ThrusterCommand with an empty frame_id: stamp, frame_id length 1 and its NUL, 3 bytes of
 #: padding, left and right (N)
@@ -26,31 +26,13 @@ def serialize_thruster_command(stamp_ns: int, left: float, right: float) -> byte
 @functools.lru_cache(maxsize=64)
 def _status_struct(frame: int, mode: int, message: int, solver_status: int) -> struct.Struct:
     """The layout of a ControllerStatus whose strings take these byte counts (NUL included)."""
-    fmt, offset = "<", 0
-
-    def field(code: str, size: int, count: int = 1) -> None:
-        nonlocal fmt, offset
-        start = align(offset, size)
-        fmt += f"{start - offset}x{count}{code}" if start > offset else f"{count}{code}"
-        offset = start + size * count
-
-    def string(length: int) -> None:
-        nonlocal fmt, offset
-        field("I", 4)
-        fmt += f"{length}s"
-        offset += length
-
-    field("i", 4), field("I", 4)                 # header.stamp
-    string(frame), string(mode)                 # header.frame_id, mode
-    field("?", 1)                                # ok
-    string(message)
-    field("d", 8, 5)                             # solve_time, cost, cross_track_error, heading_error, nn_residual
-    string(solver_status)
-    field("B", 1)                                # fallback
-    field("d", 8)                                # progress
-    field("?", 1)                                # goal_reached
-    field("d", 8, 3)                             # commanded_left, commanded_right, lag
-    return struct.Struct(fmt)
+    return (Layout().stamped(frame).string(mode)
+            .field("?", 1).string(message)                # ok, message
+            .field("d", 8, 5)                             # solve_time, cost, cross_track_error, heading_error, nn_residual
+            .string(solver_status).field("B", 1)          # solver_status, fallback
+            .field("d", 8).field("?", 1)                  # progress, goal_reached
+            .field("d", 8, 3)                             # commanded_left, commanded_right, lag
+            .struct())
 
 
 def serialize_controller_status(stamp_ns: int, frame_id: str, mode: str, ok: bool, message: str,

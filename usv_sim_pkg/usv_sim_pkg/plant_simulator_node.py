@@ -13,6 +13,9 @@ step. With `wait_for_estimator` / `wait_for_injector` a step after the first als
 and the controller at the same step on any machine. Real-time: a wall timer steps every
 control_period / rate_factor s with the latest command.
 
+Every per-step message is serialized by hand and published raw (usv_common.odometry_cdr,
+control_cdr, plant_cdr): the bytes rclpy would serialize, without a Python message per step.
+
 The plant is the clock source: its timers run on the steady (wall) clock, never on sim time.
 The hull is drawn by /usv/hull (visualization_msgs/Marker in base_link, latched, frame-locked:
 published once, it moves with /tf, so the step costs nothing for it).
@@ -23,7 +26,7 @@ import dataclasses
 import time
 
 import rclpy
-from geometry_msgs.msg import TransformStamped, WrenchStamped
+from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
@@ -35,11 +38,14 @@ from visualization_msgs.msg import Marker
 
 from usv_common.callbacks import guarded
 from usv_common.fault_msgs import FaultInput
-from usv_common.geometry import MessageError, ns_to_time, time_to_ns, yaw_to_quaternion
+from usv_common.geometry import MessageError, ns_to_time, time_to_ns
 from usv_common.map_msgs import grid_to_map
 from usv_common.node_main import EVENTS_EXECUTOR, run_node
+from usv_common.control_cdr import serialize_thruster_command
 from usv_common.odometry_cdr import OdometryWriter
 from usv_common.params import declare_config, vessel_config_param
+from usv_common.plant_cdr import (serialize_clock, serialize_collision_status,
+                                  serialize_planar_transform, serialize_planar_wrench)
 from usv_common.qos import CLOCK, LATCHED, RELIABLE
 from usv_core.maps.occupancy import MapError
 from usv_core.params import param
@@ -127,9 +133,6 @@ class PlantSimulatorNode(Node):
         self._collision_pub = self.create_publisher(CollisionStatus, "/usv/collision", RELIABLE)
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK)
         self._tf_pub = self.create_publisher(TFMessage, "/tf", RELIABLE)
-        self._tf = TransformStamped()  # reused every step: only the stamp and the pose change
-        self._tf.header.frame_id, self._tf.child_frame_id = MAP_FRAME, BASE_FRAME
-        self._tf_msg = TFMessage(transforms=[self._tf])
         self._hull_pub = self.create_publisher(Marker, "/usv/hull", LATCHED)
         self.create_subscription(ThrusterCommand, "/usv/thrust_cmd",
                                  self._guarded(self._on_command), RELIABLE)
@@ -322,22 +325,14 @@ class PlantSimulatorNode(Node):
 
     # --- publishing ---------------------------------------------------------------------------------
     def _publish_step(self, r: StepResult) -> None:
-        stamp = ns_to_time(r.t_start_ns)
-        actual = ThrusterCommand()
-        actual.header.stamp = stamp
-        actual.left, actual.right = float(r.delivered[0]), float(r.delivered[1])
-        self._actual_pub.publish(actual)
-        w = WrenchStamped()
-        w.header.stamp, w.header.frame_id = stamp, BASE_FRAME
-        w.wrench.force.x, w.wrench.force.y, w.wrench.torque.z = (float(v) for v in r.disturbance)
-        self._dist_pub.publish(w)
+        """This period's reports, serialized by hand and published raw (usv_common.plant_cdr)."""
+        stamp_ns = r.t_start_ns
+        self._actual_pub.publish(serialize_thruster_command(stamp_ns, *r.delivered))
+        self._dist_pub.publish(serialize_planar_wrench(stamp_ns, BASE_FRAME, *r.disturbance))
         if r.collision is not None:
-            c = CollisionStatus()
-            c.header.stamp, c.header.frame_id = stamp, MAP_FRAME
-            c.in_collision = r.collision.in_collision
-            c.clearance = r.collision.clearance
-            c.collision_count = r.collision.collision_count
-            self._collision_pub.publish(c)
+            self._collision_pub.publish(serialize_collision_status(
+                stamp_ns, MAP_FRAME, r.collision.in_collision, r.collision.clearance,
+                r.collision.collision_count))
             if r.collision.new_events:
                 self.get_logger().warning(f"collision at t = {r.t_start_ns * 1e-9:.2f} s "
                                           f"(event {r.collision.collision_count}, clearance "
@@ -345,15 +340,11 @@ class PlantSimulatorNode(Node):
 
     def _publish_state(self) -> None:
         """/clock = now, then /usv/odom and /tf at now; (re)arms the lock-step command timeout."""
-        stamp = ns_to_time(self.plant.time_ns)
-        self._clock_pub.publish(ClockMsg(clock=stamp))
+        now_ns = self.plant.time_ns
+        self._clock_pub.publish(serialize_clock(now_ns))
         x, y, psi, u, v, r = (float(s) for s in self.plant.state)
-        self._odom_pub.publish(self._odom.serialize(self.plant.time_ns, x, y, psi, u, v, r))
-        tf = self._tf
-        tf.header.stamp = stamp
-        tf.transform.translation.x, tf.transform.translation.y = x, y
-        tf.transform.rotation = yaw_to_quaternion(psi)
-        self._tf_pub.publish(self._tf_msg)
+        self._odom_pub.publish(self._odom.serialize(now_ns, x, y, psi, u, v, r))
+        self._tf_pub.publish(serialize_planar_transform(now_ns, MAP_FRAME, BASE_FRAME, x, y, psi))
         if self._timeout_timer is not None and self._got_command and not self.finished:
             self._timeout_timer.reset()
 
