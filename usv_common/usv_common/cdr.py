@@ -24,6 +24,17 @@ def byte_order(raw, error: type[Exception]) -> str:
     return order
 
 
+def read_stamp_ns(raw, error: type[Exception]) -> int:
+    """The header stamp (ns) of the serialized message `raw`, one that begins with a std_msgs/Header
+    or is one; `error` naming the problem if it is not plain CDR or too short for a stamp."""
+    order = byte_order(raw, error)
+    try:
+        sec, nanosec = struct.unpack_from(order + "iI", raw, 4)
+    except struct.error:
+        raise error(f"truncated message: {len(raw)} bytes, a header stamp needs 12") from None
+    return sec * 1_000_000_000 + nanosec
+
+
 class Layout:
     """A message's plain-CDR struct format, built field by field in declaration order (little
     endian; offsets relative to the end of the encapsulation header, each field aligned to its

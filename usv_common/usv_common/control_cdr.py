@@ -1,6 +1,7 @@
 """The controller's two per-step messages, usv_interfaces/ThrusterCommand and ControllerStatus,
 serialized by hand for publishing raw: the bytes rclpy would serialize, without building a Python
-message of 17 fields and converting it (a struct pack per message; test_control_cdr).
+message of 17 fields and converting it (a struct pack per message; test_control_cdr); and the
+command read from its bytes, as the plant takes it.
 
 Layout: plain CDR (XCDR1, usv_common.cdr), every field aligned to its size relative to the end of
 the 4-byte encapsulation header; a string is a uint32 length including its NUL, then the bytes.
@@ -10,7 +11,8 @@ from __future__ import annotations
 import functools
 import struct
 
-from usv_common.cdr import LITTLE_ENDIAN_HEADER, Layout
+from usv_common.cdr import LITTLE_ENDIAN_HEADER, Layout, align, byte_order
+from usv_common.geometry import MessageError
 
 #: ThrusterCommand with an empty frame_id: stamp, frame_id length 1 and its NUL, 3 bytes of
 #: padding, left and right (N)
@@ -21,6 +23,23 @@ def serialize_thruster_command(stamp_ns: int, left: float, right: float) -> byte
     """A usv_interfaces/ThrusterCommand stamped `stamp_ns` (ns), frame_id '', thrusts in N."""
     return LITTLE_ENDIAN_HEADER + _COMMAND.pack(*divmod(int(stamp_ns), 1_000_000_000), 1, 0,
                                                 float(left), float(right))
+
+
+def read_thruster_command(raw) -> tuple[int, float, float]:
+    """(stamp ns, left N, right N) of the serialized usv_interfaces/ThrusterCommand `raw` (any
+    frame_id, either byte order); MessageError naming the problem if its bytes are not one."""
+    order = byte_order(raw, MessageError)
+    body = memoryview(raw)[4:]
+    try:
+        sec, nanosec, frame_len = struct.unpack_from(order + "iII", body, 0)
+        thrust_at = align(12 + frame_len, 8)
+        if frame_len < 1 or thrust_at + 16 != len(body):
+            raise MessageError(f"malformed usv_interfaces/ThrusterCommand: {len(raw)} bytes for a frame id "
+                               f"of {frame_len} bytes (expected {4 + thrust_at + 16})")
+        left, right = struct.unpack_from(order + "2d", body, thrust_at)
+    except struct.error as exc:
+        raise MessageError(f"malformed usv_interfaces/ThrusterCommand: truncated ({exc})") from None
+    return sec * 1_000_000_000 + nanosec, left, right
 
 
 @functools.lru_cache(maxsize=64)

@@ -14,7 +14,8 @@ and the controller at the same step on any machine. Real-time: a wall timer step
 control_period / rate_factor s with the latest command.
 
 Every per-step message is serialized by hand and published raw (usv_common.odometry_cdr,
-control_cdr, plant_cdr): the bytes rclpy would serialize, without a Python message per step.
+control_cdr, plant_cdr): the bytes rclpy would serialize, without a Python message per step; the
+command and the peers' reports are read from their bytes.
 
 The plant is the clock source: its timers run on the steady (wall) clock, never on sim time.
 The hull is drawn by /usv/hull (visualization_msgs/Marker in base_link, latched, frame-locked:
@@ -38,10 +39,11 @@ from visualization_msgs.msg import Marker
 
 from usv_common.callbacks import guarded
 from usv_common.fault_msgs import FaultInput
-from usv_common.geometry import MessageError, ns_to_time, time_to_ns
+from usv_common.geometry import MessageError, ns_to_time
 from usv_common.map_msgs import grid_to_map
 from usv_common.node_main import EVENTS_EXECUTOR, run_node
-from usv_common.control_cdr import serialize_thruster_command
+from usv_common.cdr import read_stamp_ns
+from usv_common.control_cdr import read_thruster_command, serialize_thruster_command
 from usv_common.odometry_cdr import OdometryWriter
 from usv_common.params import declare_config, vessel_config_param
 from usv_common.plant_cdr import (serialize_clock, serialize_collision_status,
@@ -134,17 +136,18 @@ class PlantSimulatorNode(Node):
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK)
         self._tf_pub = self.create_publisher(TFMessage, "/tf", RELIABLE)
         self._hull_pub = self.create_publisher(Marker, "/usv/hull", LATCHED)
+        # raw: the command and the peers' stamps are read from their bytes (usv_common.control_cdr, cdr)
         self.create_subscription(ThrusterCommand, "/usv/thrust_cmd",
-                                 self._guarded(self._on_command), RELIABLE)
+                                 self._guarded(self._on_command), RELIABLE, raw=True)
         self.create_subscription(FaultStatus, "/usv/fault", self._guarded(
             lambda msg: self.fault_input.on_message(msg, self.plant.time_ns)), LATCHED)
         self.create_subscription(OccupancyGrid, "/map", self._guarded(self._on_map), LATCHED)
         if self.wait_for_estimator:
-            self.create_subscription(FaultEstimatorStatus, PEER_TOPICS["estimator"],
-                                     self._guarded(lambda msg: self._on_heard("estimator", msg.header.stamp)), RELIABLE)
+            self.create_subscription(FaultEstimatorStatus, PEER_TOPICS["estimator"], self._guarded(
+                lambda raw: self._on_heard("estimator", read_stamp_ns(raw, MessageError))), RELIABLE, raw=True)
         if self.wait_for_injector:
-            self.create_subscription(Header, PEER_TOPICS["injector"],
-                                     self._guarded(lambda msg: self._on_heard("injector", msg.stamp)), RELIABLE)
+            self.create_subscription(Header, PEER_TOPICS["injector"], self._guarded(
+                lambda raw: self._on_heard("injector", read_stamp_ns(raw, MessageError))), RELIABLE, raw=True)
 
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._timeout_timer = None
@@ -178,13 +181,13 @@ class PlantSimulatorNode(Node):
         return guarded(self.get_logger(), callback)
 
     # --- inputs ----------------------------------------------------------------------------------------
-    def _on_command(self, msg: ThrusterCommand) -> None:
+    def _on_command(self, raw: bytes) -> None:
         if self.finished:
             return
+        stamp, left, right = read_thruster_command(raw)
         if self.timing == "realtime":
-            self._latest = ((msg.left, msg.right), self._wall.now().nanoseconds)
+            self._latest = ((left, right), self._wall.now().nanoseconds)
             return
-        stamp = time_to_ns(msg.header.stamp)
         if stamp != self.plant.time_ns:
             self.get_logger().debug(f"ignoring stale command stamped {stamp} ns (now {self.plant.time_ns} ns)")
             return
@@ -194,18 +197,17 @@ class PlantSimulatorNode(Node):
                 if timer is not None:
                     timer.cancel()
         if self.steps > 0 and self._missing_peers():
-            self._held = (msg.left, msg.right)
+            self._held = (left, right)
             return
-        self._advance((msg.left, msg.right))
+        self._advance((left, right))
 
     def _missing_peers(self) -> list[str]:
         """The lock-step peers that have not yet reported hearing the current time."""
         return [peer for peer, ns in self._heard.items() if ns < self.plant.time_ns]
 
-    def _on_heard(self, peer: str, stamp) -> None:
-        """A peer's report of the sim time it has heard; releases a held step. A report of a time
+    def _on_heard(self, peer: str, ns: int) -> None:
+        """A peer's report of the sim time `ns` it has heard; releases a held step. A report of a time
         this plant has not reached is refused: kept, it would release every step up to it unheard."""
-        ns = time_to_ns(stamp)
         if ns > self.plant.time_ns:
             self.get_logger().warning(f"{PEER_TOPICS[peer]} reports t = {ns * 1e-9:.2f} s, later than the "
                                       f"plant's t = {self.plant.time:.2f} s: ignored (another graph on this "
