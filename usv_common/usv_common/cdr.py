@@ -1,6 +1,6 @@
 """What the hand-written CDR readers and writers (usv_common.path_cdr, odometry_cdr, control_cdr,
-plant_cdr) share: plain CDR (XCDR1) as rmw_fastrtps writes ROS messages, a 4-byte encapsulation header and
-every field aligned to its size relative to the end of that header."""
+plant_cdr) share: plain CDR (XCDR1) as rmw_fastrtps writes ROS messages, a 4-byte encapsulation
+header and every field aligned to its size relative to the end of that header."""
 from __future__ import annotations
 
 import struct

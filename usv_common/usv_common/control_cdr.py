@@ -47,7 +47,7 @@ def _status_struct(frame: int, mode: int, message: int, solver_status: int) -> s
     """The layout of a ControllerStatus whose strings take these byte counts (NUL included)."""
     return (Layout().stamped(frame).string(mode)
             .field("?", 1).string(message)                # ok, message
-            .field("d", 8, 5)                             # solve_time, cost, cross_track_error, heading_error, nn_residual
+            .field("d", 8, 5)          # solve_time, cost, cross_track_error, heading_error, nn_residual
             .string(solver_status).field("B", 1)          # solver_status, fallback
             .field("d", 8).field("?", 1)                  # progress, goal_reached
             .field("d", 8, 3)                             # commanded_left, commanded_right, lag

@@ -38,12 +38,12 @@ from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker
 
 from usv_common.callbacks import guarded
+from usv_common.cdr import read_stamp_ns
+from usv_common.control_cdr import read_thruster_command, serialize_thruster_command
 from usv_common.fault_msgs import FaultInput
 from usv_common.geometry import MessageError, ns_to_time
 from usv_common.map_msgs import grid_to_map
 from usv_common.node_main import EVENTS_EXECUTOR, run_node
-from usv_common.cdr import read_stamp_ns
-from usv_common.control_cdr import read_thruster_command, serialize_thruster_command
 from usv_common.odometry_cdr import OdometryWriter
 from usv_common.params import declare_config, vessel_config_param
 from usv_common.plant_cdr import (serialize_clock, serialize_collision_status,
@@ -144,10 +144,12 @@ class PlantSimulatorNode(Node):
         self.create_subscription(OccupancyGrid, "/map", self._guarded(self._on_map), LATCHED)
         if self.wait_for_estimator:
             self.create_subscription(FaultEstimatorStatus, PEER_TOPICS["estimator"], self._guarded(
-                lambda raw: self._on_heard("estimator", read_stamp_ns(raw, MessageError))), RELIABLE, raw=True)
+                lambda raw: self._on_heard("estimator", read_stamp_ns(raw, MessageError))),
+                RELIABLE, raw=True)
         if self.wait_for_injector:
             self.create_subscription(Header, PEER_TOPICS["injector"], self._guarded(
-                lambda raw: self._on_heard("injector", read_stamp_ns(raw, MessageError))), RELIABLE, raw=True)
+                lambda raw: self._on_heard("injector", read_stamp_ns(raw, MessageError))),
+                RELIABLE, raw=True)
 
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._timeout_timer = None
