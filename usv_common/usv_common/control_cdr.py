@@ -14,14 +14,13 @@ import struct
 from usv_common.cdr import LITTLE_ENDIAN_HEADER, Layout, align, byte_order
 from usv_common.geometry import MessageError
 
-#: ThrusterCommand with an empty frame_id: stamp, frame_id length 1 and its NUL, 3 bytes of
-#: padding, left and right (N)
-_COMMAND = struct.Struct("<iIIB3x2d")
+#: ThrusterCommand with an empty frame_id (its NUL alone): the header, then left and right (N)
+_COMMAND = Layout().stamped(1).field("d", 8, 2).struct()
 
 
 def serialize_thruster_command(stamp_ns: int, left: float, right: float) -> bytes:
     """A usv_interfaces/ThrusterCommand stamped `stamp_ns` (ns), frame_id '', thrusts in N."""
-    return LITTLE_ENDIAN_HEADER + _COMMAND.pack(*divmod(int(stamp_ns), 1_000_000_000), 1, 0,
+    return LITTLE_ENDIAN_HEADER + _COMMAND.pack(*divmod(int(stamp_ns), 1_000_000_000), 1, b"\x00",
                                                 float(left), float(right))
 
 
