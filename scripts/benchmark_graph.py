@@ -17,8 +17,9 @@ Measured for a graph case, over the tracking window (from the controller's "answ
 log line to the plant's "max_sim_time ... reached" line, which it writes before its end-of-run
 wait; a plant that says it waited "within N s" before that line has N subtracted): the real-time
 factor (sim s per wall s), the wall time per control step (0.1 s of sim time), each node
-process's CPU seconds per sim second (utime + stime from /proc/<pid>/stat, sampled every 0.1 s), the controller's CPU per step divided by its median MPC
-solve time (from the bag's /controller/status), and the bag's message count per topic. For a core
+process's CPU seconds per sim second (utime + stime from /proc/<pid>/stat, sampled every 0.1 s),
+the controller's CPU per step divided by its median MPC solve time (from the bag's
+/controller/status), and the bag's message count per topic. For a core
 case: the same wall figures for the loop alone (the controller's build excluded), its CPU time per
 step (less sensitive than wall time to other jobs on the machine) and, for S3, the command
 sequence, so that `--baseline` can check it (max |new - baseline| in N).
