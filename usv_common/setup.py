@@ -15,10 +15,11 @@ setup(
     zip_safe=True,
     maintainer='USV stack maintainers',
     maintainer_email='maintainers@usv-stack.org',
-    description='ROS-side helpers shared by the USV nodes: QoS profiles, declared parameters, message conversions, the node main loop, the DDS transport profiles.',
+    description='ROS-side helpers shared by the USV nodes: QoS profiles, declared parameters, message conversions, the node main loop and the node container, the DDS transport profiles.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'container = usv_common.container:main',
         ],
     },
 )

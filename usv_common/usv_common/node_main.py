@@ -43,23 +43,34 @@ def run_node(make_node: Callable[[], Node], name: str, args: list[str] | None = 
     (usv_common.transport); with any profile that lets other hosts reach it, it logs a warning
     naming the interfaces.
     """
+    return run_nodes([make_node], name, args, executor_factory=executor_factory)
+
+
+def run_nodes(makers: list[Callable[[], Node]], name: str, args: list[str] | None = None, *,
+              executor_factory=SingleThreadedExecutor) -> int:
+    """run_node for several nodes in one process (`name`: the process, in its messages): built in
+    the order given, spun by one executor, each one's `on_shutdown()` called and each destroyed on
+    the way out (last built first). A node that refuses to start stops the process (exit 1)."""
     try:
         transport.select_profile()
     except ValueError as exc:
         print(f"[FATAL] [{name}]: refusing to start: {exc}", file=sys.stderr, flush=True)
         return 1
     rclpy.init(args=args)
-    node = None
+    nodes: list[Node] = []
     code = 0
     try:
-        node = make_node()
-        refuse_undeclared_overrides(node)
+        for make_node in makers:
+            node = make_node()
+            nodes.append(node)
+            refuse_undeclared_overrides(node)
         exposed = transport.exposure()
         if exposed:
-            node.get_logger().warning(f"reachable from other hosts - {exposed}; anyone there can read and "
-                                      "command this graph (docs/security.md)")
+            nodes[0].get_logger().warning(f"reachable from other hosts - {exposed}; anyone there can read and "
+                                          "command this graph (docs/security.md)")
         executor = executor_factory()
-        executor.add_node(node)
+        for node in nodes:
+            executor.add_node(node)
         # Not executor.spin(): with the wheels' rclpy 7.1, a SIGINT that arrives while the executor
         # waits with no timeout sometimes shuts the context down without waking the wait, and the
         # process hangs (seen with `kill -INT` from scripts). A bounded wait re-checks the context.
@@ -78,7 +89,7 @@ def run_node(make_node: Callable[[], Node], name: str, args: list[str] | None = 
         # a signal shut the context down while the node was being built: rcl calls then fail
         # with "context is invalid"; that is a clean stop, exit 0
     finally:
-        if node is not None:
+        for node in reversed(nodes):
             shutdown_hook = getattr(node, "on_shutdown", None)
             if callable(shutdown_hook):
                 shutdown_hook()
