@@ -13,6 +13,8 @@ from rclpy.parameter import Parameter
 from rcl_interfaces.msg import Log
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
+from geometry_msgs.msg import WrenchStamped
+from tf2_msgs.msg import TFMessage
 
 from conftest import spin_until
 from usv_common.geometry import time_to_ns
@@ -286,6 +288,57 @@ def test_collisions_against_the_map_are_reported(harness):
     assert h.collision[0].clearance > 0 and not h.collision[0].in_collision
     assert any(c.in_collision for c in h.collision)
     assert h.collision[-1].collision_count == 1
+
+
+@pytest.mark.parametrize("harness", [dict(odom_republish_period=0.05, command_timeout=30.0, wait_for_map=True)],
+                         indirect=True)
+def test_with_wait_for_map_the_first_step_waits_for_a_map(harness):
+    h = harness
+    assert h.spin_until(lambda: len(h.odom) >= 1)
+    for _ in range(3):  # answers to the republished odometry of t = 0, all held back
+        h.command(0, 80.0, 80.0)
+        h.spin_until(lambda: False, timeout=0.1)
+    assert h.plant.steps == 0 and any("waiting for a /map" in m for m in h.logs)
+    grid_pub = h.node.create_publisher(OccupancyGrid, "/map", LATCHED)
+    grid_pub.publish(map_to_grid(OccupancyMap(np.zeros((40, 80), dtype=bool), 0.5)))
+    assert h.spin_until(lambda: h.plant.plant.occupancy is not None)
+    h.command(0, 80.0, 80.0)  # the next answer to t = 0 is taken
+    assert h.spin_until(lambda: h.plant.steps == 1)
+    assert h.spin_until(lambda: len(h.collision) == 1)  # checked from the first step
+    h.command(PERIOD_NS, 80.0, 80.0)
+    assert h.spin_until(lambda: h.plant.steps == 2)
+
+
+@pytest.mark.parametrize("harness", [dict(odom_republish_period=0.05, command_timeout=30.0,
+                                          wait_for_subscriber="plant_test_listener")], indirect=True)
+def test_with_wait_for_subscriber_the_first_step_waits_until_that_node_hears_every_output(harness, ros_context):
+    h = harness
+    assert h.spin_until(lambda: len(h.odom) >= 1)
+    h.command(0, 80.0, 80.0)
+    h.spin_until(lambda: False, timeout=0.2)
+    assert h.plant.steps == 0   # the harness's own node hears everything, but it is not the one named
+    assert any("waiting for /clock: not subscribed" in m for m in h.logs)
+    listener = Node("plant_test_listener", context=ros_context)
+    heard = []
+    for msg_type, topic, qos in ((Clock, "/clock", CLOCK), (Odometry, "/usv/odom", RELIABLE),
+                                 (TFMessage, "/tf", RELIABLE), (ThrusterCommand, "/usv/thrust_actual", RELIABLE),
+                                 (WrenchStamped, "/usv/disturbance", RELIABLE)):
+        listener.create_subscription(msg_type, topic, heard.append, qos)
+    h.executor.add_node(listener)
+    h.spin_until(lambda: False, timeout=0.3)
+    h.command(0, 80.0, 80.0)
+    h.spin_until(lambda: False, timeout=0.2)
+    assert h.plant.steps == 0 and any("/usv/collision: not subscribed" in m for m in h.logs)
+    listener.create_subscription(CollisionStatus, "/usv/collision", heard.append, RELIABLE)
+    for _ in range(50):  # the controller's answers to the republished odometry of t = 0
+        h.command(0, 80.0, 80.0)
+        if h.spin_until(lambda: h.plant.steps == 1, timeout=0.1):
+            break
+    assert h.plant.steps == 1
+    h.command(PERIOD_NS, 80.0, 80.0)   # from then on every command steps, without a check
+    assert h.spin_until(lambda: h.plant.steps == 2)
+    h.executor.remove_node(listener)
+    listener.destroy_node()
 
 
 @pytest.mark.parametrize("harness", [dict(timing="realtime", rate_factor=10.0, command_timeout=5.0)], indirect=True)

@@ -5,7 +5,10 @@ stamped t_k, integrates one control period, publishes /clock = t_{k+1} and /usv/
 -> base_link, REP-105) at t_{k+1}, then /usv/thrust_actual, /usv/disturbance and (with a /map)
 /usv/collision stamped t_k (the odometry first: the controller computes while the period's
 reports go out). Until the
-first command it republishes the odometry every `odom_republish_period` wall seconds; afterwards a
+first command it republishes the odometry every `odom_republish_period` wall seconds (and, with
+`wait_for_map` / `wait_for_subscriber`, refuses the first command until it holds a /map and the
+named node hears each of its outputs, so collision checking and a recording cover the run from
+t = 0; the controller answers each republication alike); afterwards a
 missing command within `command_timeout` wall seconds means zero thrust, a warning, and the next
 step. With `wait_for_estimator` / `wait_for_injector` a step after the first also waits (at most
 `command_timeout`) until the fault estimator (/fault_estimator/status) and the fault injector
@@ -49,6 +52,7 @@ from usv_common.params import declare_config, vessel_config_param
 from usv_common.plant_cdr import (serialize_clock, serialize_collision_status,
                                   serialize_planar_transform, serialize_planar_wrench)
 from usv_common.qos import CLOCK, LATCHED, RELIABLE
+from usv_common.subscribers import node_matcher, not_heard
 from usv_core.maps.occupancy import MapError
 from usv_core.params import param
 from usv_core.plant import CommandError, PlantConfig, StepResult
@@ -93,6 +97,11 @@ class PlantNodeSettings:
                                     "(it has heard this odometry and published any fault it fired), so a "
                                     "scheduled onset is the same control period however loaded the "
                                     "machine; at most command_timeout, then the step goes on")
+    wait_for_map: bool = param(False, "Lock-step: take the first step only once a /map is held, so "
+                               "collision checking covers the run from t = 0")
+    wait_for_subscriber: str = param("", "Lock-step: take the first step only once this node (e.g. "
+                                     "'recorder') hears every output of the plant, so a recording holds "
+                                     "the run from t = 0 ('' = do not wait)")
 
 
 #: Everything the node declares: (config class, parameter-name prefix).
@@ -127,6 +136,8 @@ class PlantSimulatorNode(Node):
                                                  ("injector", self.wait_for_injector)) if on}
         self.peer_timeouts = dict.fromkeys(self._heard, 0)  # steps that went on without a peer
         self._held = None         # lock-step: the command of t_k, held until every peer has heard t_k
+        self._is_awaited = (node_matcher(s.wait_for_subscriber, "wait_for_subscriber")
+                            if s.wait_for_subscriber else None)
 
         self._odom_pub = self.create_publisher(Odometry, "/usv/odom", RELIABLE)
         self._odom = OdometryWriter(MAP_FRAME, BASE_FRAME)  # published raw: no Python Odometry per step
@@ -194,6 +205,8 @@ class PlantSimulatorNode(Node):
             self.get_logger().debug(f"ignoring stale command stamped {stamp} ns (now {self.plant.time_ns} ns)")
             return
         if not self._got_command:
+            if self._start_missing():
+                return  # answered again at the next republication of the initial odometry
             self._got_command = True
             for timer in (self._republish_timer, self._first_timer):
                 if timer is not None:
@@ -202,6 +215,21 @@ class PlantSimulatorNode(Node):
             self._held = (left, right)
             return
         self._advance((left, right))
+
+    def _start_missing(self) -> list[str]:
+        """What the first step still waits for (wait_for_map, wait_for_subscriber); logged."""
+        missing = ["a /map"] if self.settings.wait_for_map and self.plant.occupancy is None else []
+        if self._is_awaited is not None:
+            outputs = (self._clock_pub, self._odom_pub, self._tf_pub, self._actual_pub, self._dist_pub,
+                       self._collision_pub)
+            unheard = [why for why in (not_heard(self, pub, self._is_awaited) for pub in outputs) if why]
+            if not unheard:
+                self._is_awaited = None  # heard once: the check is not repeated
+            missing += unheard
+        if missing:
+            self.get_logger().info(f"first command held back: waiting for {'; '.join(missing)}",
+                                   throttle_duration_sec=5.0)
+        return missing
 
     def _missing_peers(self) -> list[str]:
         """The lock-step peers that have not yet reported hearing the current time."""
