@@ -5,7 +5,9 @@
 
 Cases (each once per controller and repeat):
 * graph-s3: `scripts/run_scenario.sh s3 <controller> --duration 200` of the checkout measured
-  (recorder, fault_injector, lock-step plant_simulator, controller; each its own process);
+  (recorder, fault_injector, lock-step plant_simulator, controller; as that checkout's script
+  starts them: the loop in one container process, or each node its own process, as with
+  `--separate-processes`, which is passed to the new checkout only);
 * graph-s5: `scripts/run_scenario.sh s5 <controller> --duration 300`: the first 300 s of tracking
   of the harbour mission (map_loader, planner with seed 7, so the same plan every run; the fault
   at y >= 880 m comes much later, so the slice is fault-free tracking of the planned path);
@@ -17,9 +19,10 @@ Measured for a graph case, over the tracking window (from the controller's "answ
 log line to the plant's "max_sim_time ... reached" line, which it writes before its end-of-run
 wait; a plant that says it waited "within N s" before that line has N subtracted): the real-time
 factor (sim s per wall s), the wall time per control step (0.1 s of sim time), each node
-process's CPU seconds per sim second (utime + stime from /proc/<pid>/stat, sampled every 0.1 s),
-the controller's CPU per step divided by its median MPC solve time (from the bag's
-/controller/status), and the bag's message count per topic. For a core
+process's CPU seconds per sim second (utime + stime from /proc/<pid>/stat, sampled every 0.1 s;
+the container's under `container`), the controller's CPU per step divided by its median MPC solve
+time (from the bag's /controller/status; a controller in its own process only), and the bag's
+message count per topic. For a core
 case: the same wall figures for the loop alone (the controller's build excluded), its CPU time per
 step (less sensitive than wall time to other jobs on the machine) and, for S3, the command
 sequence, so that `--baseline` can check it (max |new - baseline| in N).
@@ -34,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import re
 import shutil
@@ -48,7 +52,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 CONTROL_PERIOD = 0.1  # s, the scenarios' control period
 SPECS = {"s3": 200.0, "s5": 300.0}  # sim seconds per scenario
-NODES = ("controller", "plant_simulator", "recorder", "fault_injector", "map_loader", "planner")
+NODES = ("controller", "plant_simulator", "recorder", "fault_injector", "map_loader", "planner", "container")
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 TRACKING_STARTED = "answering odometry"
 TRACKING_ENDED = re.compile(r"max_sim_time \S+ s reached after[^\n]*?(?:within ([0-9.]+) s)?\); stopping")
@@ -154,10 +158,10 @@ def descendants(root: int, table) -> set[int]:
     return found
 
 
-def run_graph(checkout: Path, scenario: str, controller: str, out: Path) -> dict:
+def run_graph(checkout: Path, scenario: str, controller: str, out: Path, separate: bool = False) -> dict:
     duration = SPECS[scenario]
     cmd = [str(checkout / "scripts/run_scenario.sh"), scenario, controller, "--duration", str(duration),
-           "--out", str(out), "--no-metrics"]
+           "--out", str(out), "--no-metrics"] + (["--separate-processes"] if separate else [])
     log = out.parent / f"{out.name}.log"
     started = time.perf_counter()
     with open(log, "w") as f:
@@ -167,6 +171,8 @@ def run_graph(checkout: Path, scenario: str, controller: str, out: Path) -> dict
     cpu0: dict[str, float] = {}    # node -> CPU s when tracking started
     t_start, t_end = None, None
     ctrl_log, plant_log = out / "logs/controller.log", out / "logs/plant.log"
+    if not separate and (checkout / "usv_common/usv_common/container.py").exists():
+        ctrl_log = plant_log = out / "logs/loop.log"   # the loop's nodes in one container process
     try:
         while proc.poll() is None:
             table = processes()
@@ -197,7 +203,7 @@ def run_graph(checkout: Path, scenario: str, controller: str, out: Path) -> dict
               "total_wall_s": total}
     for name in cpu_end:
         result[f"cpu_per_sim_s:{name}"] = (cpu_end[name] - cpu0.get(name, 0.0)) / duration
-    result.update(bag_figures(out, result.get("cpu_per_sim_s:controller", 0.0) * CONTROL_PERIOD))
+    result.update(bag_figures(out, result.get("cpu_per_sim_s:controller", math.nan) * CONTROL_PERIOD))
     return result
 
 
@@ -210,7 +216,9 @@ def bag_figures(run_dir: Path, controller_cpu_per_step: float) -> dict:
     solve = statistics.median(run.status[:, 1]) if len(run.status) else float("nan")
     with BagReader(run_dir / "bag") as bag:
         counts = {name: t.message_count for name, t in bag.topics().items()}
-    out = {"solve_p50_ms": solve * 1e3, "controller_cpu_per_solve": controller_cpu_per_step / solve}
+    out = {"solve_p50_ms": solve * 1e3}
+    if not math.isnan(controller_cpu_per_step):
+        out["controller_cpu_per_solve"] = controller_cpu_per_step / solve
     out.update({f"messages:{t}": float(n) for t, n in sorted(counts.items())})
     return out
 
@@ -261,6 +269,8 @@ def main(argv=None) -> int:
                     choices=["traditional", "rbf", "rbf_ftc"])
     ap.add_argument("--solver", default="", help="core cases: this mpc.solver in the new checkout "
                     "(e.g. gn_rti_compiled; default: the checkout's default)")
+    ap.add_argument("--separate-processes", action="store_true", help="graph cases: the new checkout's "
+                    "loop with each node its own process (run_scenario.sh --separate-processes)")
     ap.add_argument("--json", type=Path, help="write every run's figures here")
     ap.add_argument("--keep", action="store_true", help="keep the run directories")
     ap.add_argument("--all-metrics", action="store_true", help="print every metric (message counts too)")
@@ -287,7 +297,7 @@ def main(argv=None) -> int:
                         out = work / f"{case}-{ctrl}-{label}-{rep}"
                         t0 = time.perf_counter()
                         if kind == "graph":
-                            r = run_graph(checkout, scenario, ctrl, out)
+                            r = run_graph(checkout, scenario, ctrl, out, args.separate_processes and label == "new")
                             if scenario == "s5":
                                 s5_runs[label] = out
                         else:

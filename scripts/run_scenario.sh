@@ -3,6 +3,7 @@
 #
 #   scripts/run_scenario.sh <scenario> <controller> [--duration S] [--out DIR] [--no-metrics]
 #                           [--live] [--live-port P] [--fault-source announced|estimated]
+#                           [--separate-processes]
 #
 #   <scenario>    a parameter file config/<scenario>.yaml (s2, s3, s4, s5, ...), or the path of one
 #                 (<dir>/<name>.yaml: the scenario is called <name>): one section per
@@ -21,6 +22,8 @@
 #                 estimated: the fault_estimator runs too and the controller (and the
 #                 mission_manager) take its /usv/fault_estimate instead
 #                 (-r /usv/fault:=/usv/fault_estimate); the plant always applies the true /usv/fault
+#   --separate-processes  the lock-step loop's nodes each as its own process, not together in
+#                 one container process (usv_common.container; same nodes, parameters and topics)
 #
 # Processes, each started with `ros2 run` and torn down on exit, Ctrl-C or any failure:
 #   recorder (bag in DIR/bag); map_loader and planner when the file has sections for them, then
@@ -28,9 +31,12 @@
 #   /usv/reference_path in the bag) - or, with a mission_manager section, the mission_manager
 #   (the planner's output remapped to /planner/path; it plans from the first odometry, replans,
 #   and feeds /usv/reference_path); fault_injector (if the file has a section for it),
-#   fault_estimator (--fault-source estimated), plant_simulator (lock-step, exits at
-#   max_sim_time), controller. Logs in DIR/logs/, the
-#   parameter file and a manifest in DIR.
+#   fault_estimator (--fault-source estimated), then the lock-step loop: fault_injector,
+#   plant_simulator (exits at max_sim_time) and controller as one process `loop` (the
+#   container: each message between them is handed over within the process, no wake-up of
+#   another; the plant's first step waits until it holds the /map and the recorder hears it),
+#   or with --separate-processes the fault_injector first, then the plant, then the
+#   controller. Logs in DIR/logs/<process>.log, the parameter file and a manifest in DIR.
 # While the plant runs, scripts/lib/progress.py shows sim time / duration, real-time factor and ETA
 # (in place on a terminal, plain lines otherwise; prefixed with $USV_PROGRESS_LABEL if set).
 # At the end, scripts/scenario_metrics.py prints the tracking metrics of the bag.
@@ -49,13 +55,14 @@ usage() { sed -n '2,/^[^#]/s/^# \{0,1\}//p' "${BASH_SOURCE[0]}"; exit "${1:-2}";
 [ $# -ge 2 ] || usage 2
 SCENARIO=$1 CONTROLLER=$2
 shift 2
-DURATION="" OUT="" METRICS=1 LIVE=0 LIVE_PORT=8765 FAULT_SOURCE=announced
+DURATION="" OUT="" METRICS=1 LIVE=0 LIVE_PORT=8765 FAULT_SOURCE=announced SEPARATE=0
 while [ $# -gt 0 ]; do
   case $1 in
     --duration) DURATION=${2:?--duration needs a value}; shift 2;;
     --fault-source) FAULT_SOURCE=${2:?--fault-source needs announced or estimated}; shift 2;;
     --out) OUT=${2:?--out needs a directory}; shift 2;;
     --no-metrics) METRICS=0; shift;;
+    --separate-processes) SEPARATE=1; shift;;
     --live) LIVE=1; shift;;
     --live-port) LIVE=1; LIVE_PORT=${2:?--live-port needs a port}; shift 2;;
     -h|--help) usage 0;;
@@ -232,11 +239,15 @@ EOF
   echo "run_scenario.sh: done; bag: $RUN/bag, plan: $RUN/plan.yaml"
   exit 0
 fi
-if has_node fault_injector; then start fault_injector usv_sim_pkg fault_injector; graph_wait_log fault_injector "scheduled fault" 60; fi
-CONTROLLER_ARGS=(-p "mode:=$CONTROLLER") PLANT_ARGS=(-p "max_sim_time:=$DURATION")
+# The lock-step loop. NODE_ARGS: ROS arguments of one node, prefixed with its name (a container
+# hands a bare -p or -r to each of its nodes).
+NODE_ARGS=()
+node_arg() { NODE_ARGS+=("$1" "$2:$3"); }  # node_arg -p|-r NODE ARG
+node_arg -p plant_simulator "max_sim_time:=$DURATION"
+node_arg -p controller "mode:=$CONTROLLER"
 # Lock-step with the injector: each step waits until it has heard the odometry (and published the
 # fault it fired), so a scheduled onset is the same control period on a loaded machine.
-if has_node fault_injector; then PLANT_ARGS+=(-p wait_for_injector:=true); fi
+if has_node fault_injector; then node_arg -p plant_simulator wait_for_injector:=true; fi
 if [ "$FAULT_SOURCE" = estimated ]; then
   # Up before the plant, so it hears the run's odometry and commands from t = 0; recorded from its start.
   start fault_estimator usv_control_pkg fault_estimator -p use_sim_time:=true
@@ -245,19 +256,39 @@ if [ "$FAULT_SOURCE" = estimated ]; then
   # The controller answers each odometry once the estimator has decided on it (its status), so a
   # fault acts from the step it was decided on (announce_delay 0), as in the core loop.
   # (The plant need not wait for the estimator as well: the command it waits for comes after it.)
-  CONTROLLER_ARGS+=(-r /usv/fault:=/usv/fault_estimate -p wait_for_estimator:=true)
+  node_arg -r controller /usv/fault:=/usv/fault_estimate
+  node_arg -p controller wait_for_estimator:=true
 fi
-start plant usv_sim_pkg plant_simulator "${PLANT_ARGS[@]}"
-graph_wait_log plant "plant: control_period" 60
-# With a chart, collision checking must cover the run from t = 0: the plant has to hold the latched
-# /map (a large message; under load it can take seconds) before the controller makes it step.
-if has_node map_loader; then graph_wait_log plant "collision checking against" 120; fi
-# The plant waits for the first command (republishing its odometry); the controller answers only
-# once the recorder hears its outputs (wait_for_subscriber). Start it once the recorder
-# records the plant's topics, so the bag holds the run from t = 0.
-for topic in /clock /usv/odom /usv/thrust_actual; do graph_wait_log recorder "recording $topic " 60; done
-start controller usv_control_pkg controller "${CONTROLLER_ARGS[@]}"
-graph_wait_log controller "controller \\(" 60
+if [ "$SEPARATE" = 0 ]; then
+  # One process. The plant takes its first step once it holds the /map (collision checking from
+  # t = 0) and the recorder hears its outputs (the bag holds the run from t = 0); the controller
+  # answers once the recorder hears its own (wait_for_subscriber in the parameter file).
+  LOOP=()
+  has_node fault_injector && LOOP+=(usv_sim_pkg.fault_injector_node:FaultInjectorNode)
+  LOOP+=(usv_sim_pkg.plant_simulator_node:PlantSimulatorNode usv_control_pkg.controller_node:ControllerNode)
+  node_arg -p plant_simulator wait_for_subscriber:=recorder
+  if has_node map_loader; then node_arg -p plant_simulator wait_for_map:=true; fi
+  node_arg -p controller use_sim_time:=true  # as every node but the plant and the injector
+  graph_start loop usv_common container "${LOOP[@]}" --ros-args --params-file "$RUN/params.yaml" \
+    "${VESSEL_ARGS[@]}" "${NODE_ARGS[@]}"
+  graph_wait_log loop "\\[controller\\]: .*controller \\(" 60
+  PLANT=loop
+else
+  if has_node fault_injector; then start fault_injector usv_sim_pkg fault_injector; graph_wait_log fault_injector "scheduled fault" 60; fi
+  # (each process applies the arguments prefixed with its node's name, and no other)
+  start plant usv_sim_pkg plant_simulator "${NODE_ARGS[@]}"
+  graph_wait_log plant "plant: control_period" 60
+  # With a chart, collision checking must cover the run from t = 0: the plant has to hold the latched
+  # /map (a large message; under load it can take seconds) before the controller makes it step.
+  if has_node map_loader; then graph_wait_log plant "collision checking against" 120; fi
+  # The plant waits for the first command (republishing its odometry); the controller answers only
+  # once the recorder hears its outputs (wait_for_subscriber). Start it once the recorder
+  # records the plant's topics, so the bag holds the run from t = 0.
+  for topic in /clock /usv/odom /usv/thrust_actual; do graph_wait_log recorder "recording $topic " 60; done
+  start controller usv_control_pkg controller "${NODE_ARGS[@]}"
+  graph_wait_log controller "controller \\(" 60
+  PLANT=plant
+fi
 
 # Lock-step runs much faster than real time; a wall-clock cap guards against a hung graph.
 LIMIT=$(python -c "import sys; print(int(120 + 2 * float(sys.argv[1])))" "$DURATION")
@@ -266,7 +297,7 @@ T0=$(date +%s.%N)
 # it ends by itself at the duration or when this script is gone.
 python "$ROOT/scripts/lib/progress.py" --duration "$DURATION" --label "${USV_PROGRESS_LABEL:-}" &
 PROGRESS_PID=$!
-graph_wait_exit plant "$LIMIT"     # fails if the plant exits non-zero, another process dies, or the cap passes
+graph_wait_exit "$PLANT" "$LIMIT"  # fails if the plant exits non-zero, another process dies, or the cap passes
 WALL=$(python -c "import sys; print(f'{float(sys.argv[2]) - float(sys.argv[1]):.2f}')" "$T0" "$(date +%s.%N)")
 kill "$PROGRESS_PID" 2>/dev/null || true
 wait "$PROGRESS_PID" 2>/dev/null || true

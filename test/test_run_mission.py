@@ -94,7 +94,7 @@ def test_sigterm_to_the_mission_tears_the_running_graph_down(ros_env, tmp_path):
     out_dir = tmp_path / "mission"
     proc = subprocess.Popen([str(REPO / "scripts" / "run_mission.sh"), "--out", str(out_dir)], env=ros_env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    controller_log = out_dir / "s5-traditional" / "logs" / "controller.log"
+    controller_log = out_dir / "s5-traditional" / "logs" / "loop.log"   # the lock-step loop's process
     deadline = time.monotonic() + 150
     while time.monotonic() < deadline and proc.poll() is None:
         if controller_log.is_file() and "tracking a" in controller_log.read_text():

@@ -19,7 +19,7 @@ def test_short_s3_run_records_the_whole_lockstep_run_and_reports_metrics(ros_env
                            "--out", str(run)], env=ros_env, capture_output=True, text=True, timeout=240)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     assert "rbf_ftc" in proc.stdout and "RMS ct<" in proc.stdout  # the metrics table was printed
-    for name in ("recorder", "plant", "controller", "fault_injector"):
+    for name in ("recorder", "loop"):   # the lock-step loop's nodes in one process
         assert (run / "logs" / f"{name}.log").is_file()
     odom, cmds, status = [], [], []
     with BagReader(run / "bag") as bag:
@@ -45,3 +45,43 @@ def test_short_s3_run_records_the_whole_lockstep_run_and_reports_metrics(ros_env
     m = json.loads(out.read_text())[0]
     assert m["controller"] == "rbf_ftc" and m["fault_time_s"] is None  # x = 75 m is not reached in 12 s
     assert m["max_ct_before_m"] == pytest.approx(5.0, abs=0.01) and m["final_ct_m"] < 5.0
+
+
+def _by_stamp(bag_dir, topics):
+    """topic -> {header stamp ns: the message's fields that the run decides} (the last per stamp)."""
+    fields = {
+        "/usv/odom": lambda m: (m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.orientation.z,
+                                m.pose.pose.orientation.w, m.twist.twist.linear.x, m.twist.twist.linear.y,
+                                m.twist.twist.angular.z),
+        "/usv/thrust_cmd": lambda m: (m.left, m.right),
+        "/usv/thrust_actual": lambda m: (m.left, m.right),
+        "/controller/prediction": lambda m: tuple((p.pose.position.x, p.pose.position.y) for p in m.poses),
+        "/usv/fault": lambda m: tuple((f.thruster, f.kind, f.effectiveness) for f in m.faults),
+    }
+    out = {t: {} for t in topics}
+    with BagReader(bag_dir) as bag:
+        for topic, _, msg in bag.decoded(topics):
+            out[topic][msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec] = fields[topic](msg)
+    return out
+
+
+@pytest.mark.slow
+def test_the_loop_in_one_process_runs_exactly_as_in_separate_processes(ros_env, tmp_path):
+    """The container changes where the loop's nodes run, not what they compute: S3 through its
+    fault (x >= 75 m, t ~ 93 s), both layouts, equal at every stamp."""
+    topics = ["/usv/odom", "/usv/thrust_cmd", "/usv/thrust_actual", "/controller/prediction", "/usv/fault"]
+    runs = {}
+    for layout, extra in (("one", []), ("separate", ["--separate-processes"])):
+        run = tmp_path / layout
+        proc = subprocess.run([str(REPO / "scripts" / "run_scenario.sh"), "s3", "rbf_ftc", "--duration", "100",
+                               "--out", str(run), "--no-metrics", *extra], env=ros_env, capture_output=True,
+                              text=True, timeout=240)
+        assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+        runs[layout] = _by_stamp(run / "bag", topics)
+    assert sorted((tmp_path / "one" / "logs").iterdir()) == [tmp_path / "one" / "logs" / "loop.log",
+                                                             tmp_path / "one" / "logs" / "recorder.log"]
+    one, separate = runs["one"], runs["separate"]
+    assert len(one["/usv/odom"]) == 1001 and len(one["/usv/thrust_actual"]) == 1000
+    assert any(f for f in one["/usv/fault"].values())  # the fault fired in the run
+    for topic in topics:
+        assert one[topic] == separate[topic], topic

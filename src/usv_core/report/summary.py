@@ -224,7 +224,7 @@ def write_report(run_dirs: Sequence[str | Path], out_dir: str | Path, figures: b
             if r.get("commands_missing_from_bag"):
                 n.append(f"{r['label']}: {r['commands_missing_from_bag']} control period(s) with no command in the "
                          f"bag although the plant did not record zero thrust for them: messages the recorder lost "
-                         f"(a plant timeout would be in plant.log); stamps {r['stamps_without_command_s'][:5]} s")
+                         f"(a plant timeout would be in the plant's log); stamps {r['stamps_without_command_s'][:5]} s")
             if r.get("zero_thrust_steps_without_command"):
                 n.append(f"{r['label']}: {r['zero_thrust_steps_without_command']} step(s) without a command: the plant "
                          "applied zero thrust (command timeout; see its log)")
