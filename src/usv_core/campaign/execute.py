@@ -4,8 +4,8 @@
   TrackingController + PlantSimulator + FaultInjector, and the FaultEstimator for the factor
   fault_source = estimated; one process, no DDS);
 * `graph`: the same scenario file written into the run's directory and run by
-  scripts/run_scenario.sh (every node a `ros2 run` process on a ROS_DOMAIN_ID of its own, recorded
-  to MCAP); the bag is read by the report code.
+  scripts/run_scenario.sh (the nodes as `ros2 run` processes, the lock-step loop's three in one, on a
+  ROS_DOMAIN_ID of the run's own, recorded to MCAP); the bag is read by the report code.
 
 Either way the metrics are usv_core.report.evaluation.evaluate_run's, of a RunData built from the
 core loop's log or read from the bag - the same function on the same arrays.
