@@ -23,7 +23,9 @@
 #                 mission_manager) take its /usv/fault_estimate instead
 #                 (-r /usv/fault:=/usv/fault_estimate); the plant always applies the true /usv/fault
 #   --separate-processes  the lock-step loop's nodes each as its own process, not together in
-#                 one container process (usv_common.container; same nodes, parameters and topics)
+#                 one container process (usv_common.container; same nodes, parameters and topics);
+#                 implied by --fault-source estimated: the estimator, a process of its own, must
+#                 hear the loop from its first step, which only the one-by-one start guarantees
 #
 # Processes, each started with `ros2 run` and torn down on exit, Ctrl-C or any failure:
 #   recorder (bag in DIR/bag); map_loader and planner when the file has sections for them, then
@@ -259,6 +261,7 @@ if [ "$FAULT_SOURCE" = estimated ]; then
   node_arg -r controller /usv/fault:=/usv/fault_estimate
   node_arg -p controller wait_for_estimator:=true
 fi
+[ "$FAULT_SOURCE" = estimated ] && SEPARATE=1  # see --separate-processes
 if [ "$SEPARATE" = 0 ]; then
   # One process. The plant takes its first step once it holds the /map (collision checking from
   # t = 0) and the recorder hears its outputs (the bag holds the run from t = 0); the controller

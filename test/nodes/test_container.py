@@ -48,7 +48,11 @@ def test_a_bare_parameter_reaches_every_node_and_one_that_does_not_declare_it_re
     # max_sim_time is the plant's: the injector refuses it, named; with the plant's prefix it is taken
     proc = _container(ros_env, INJECTOR, PLANT, "--ros-args", "-p", "max_sim_time:=1.0")
     assert proc.returncode == 1, proc.stderr
-    assert "unknown parameter(s) ['max_sim_time']: fault_injector" in proc.stderr
+    assert "refusing to start FaultInjectorNode: unknown parameter(s) ['max_sim_time']: fault_injector" in proc.stderr
+    # a value a node refuses: the node and the parameter named
+    proc = _container(ros_env, INJECTOR, PLANT, "--ros-args", "-p", "plant_simulator:control_period:=-1.0")
+    assert proc.returncode == 1 and "refusing to start PlantSimulatorNode:" in proc.stderr, proc.stderr
+    assert "control_period" in proc.stderr
 
 
 def test_the_nodes_run_side_by_side_and_stop_cleanly_on_sigint(ros_env, tmp_path):

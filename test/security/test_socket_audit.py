@@ -19,7 +19,7 @@ from conftest import REPO
 from proc_sockets import classify, descendants, host_sockets, process_name, process_sockets
 
 SCRIPT = REPO / "scripts" / "run_scenario.sh"
-GRAPH = {"recorder", "plant_simulator", "controller", "fault_injector"}
+GRAPH = {"recorder", "container"}  # the lock-step loop's three nodes share the container's process
 
 
 def test_socket_audit_of_a_scenario_run(tmp_path):

@@ -58,12 +58,16 @@ def run_nodes(makers: list[Callable[[], Node]], name: str, args: list[str] | Non
         return 1
     rclpy.init(args=args)
     nodes: list[Node] = []
+    building = ""  # which of several nodes is being built, for a refusal's message
     code = 0
     try:
         for make_node in makers:
+            if len(makers) > 1:
+                building = f" {getattr(make_node, '__name__', make_node)}"
             node = make_node()
             nodes.append(node)
             refuse_undeclared_overrides(node)
+        building = ""
         exposed = transport.exposure()
         if exposed:
             nodes[0].get_logger().warning(f"reachable from other hosts - {exposed}; anyone there can read and "
@@ -80,7 +84,7 @@ def run_nodes(makers: list[Callable[[], Node]], name: str, args: list[str] | Non
         pass
     except (ParameterException, UsvError, ValueError) as exc:
         if rclpy.ok():
-            print(f"[FATAL] [{name}]: refusing to start: {exc}", file=sys.stderr, flush=True)
+            print(f"[FATAL] [{name}]: refusing to start{building}: {exc}", file=sys.stderr, flush=True)
             code = 1
         # else: SIGINT / SIGTERM shut the context down while the node was being built (clean stop)
     except Exception:
