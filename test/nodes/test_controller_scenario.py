@@ -2,8 +2,12 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -85,3 +89,51 @@ def test_the_loop_in_one_process_runs_exactly_as_in_separate_processes(ros_env, 
     assert any(f for f in one["/usv/fault"].values())  # the fault fired in the run
     for topic in topics:
         assert one[topic] == separate[topic], topic
+
+
+def _pids_with(*parts: str) -> list[int]:
+    """PIDs of live processes whose command line contains every one of `parts`."""
+    found = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                cmdline = Path(f"/proc/{entry}/cmdline").read_bytes()
+            except OSError:
+                continue
+            if all(p.encode() in cmdline for p in parts):
+                found.append(int(entry))
+    return found
+
+
+@pytest.mark.slow
+def test_a_killed_loop_process_fails_the_run_and_the_bag_keeps_the_run_up_to_it(ros_env, tmp_path):
+    """kill -9 of the container (plant, controller and injector at once): the script fails naming
+    it, tears the graph down, and the recorder closes a bag that holds the run up to the kill."""
+    run = tmp_path / "killed"
+    proc = subprocess.Popen([str(REPO / "scripts" / "run_scenario.sh"), "s3", "traditional", "--duration", "5000",
+                             "--out", str(run), "--no-metrics"], env=ros_env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    try:
+        log = run / "logs" / "loop.log"
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and not (log.is_file() and "answering odometry" in log.read_text()):
+            assert proc.poll() is None, proc.communicate()[0][-2000:]
+            time.sleep(0.2)  # polling another process's log file, not waiting for ROS messages
+        time.sleep(1.0)   # some hundred steps
+        (pid,) = _pids_with("usv_common/container", str(run))
+        os.kill(pid, signal.SIGKILL)
+        out = proc.communicate(timeout=120)[0]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 1 and "loop exited with code 137" in out, out[-2000:]
+    assert _pids_with(str(run)) == []
+    assert "bag closed" in (run / "logs" / "recorder.log").read_text()
+    with BagReader(run / "bag") as bag:
+        odom = sorted({msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+                       for _, _, msg in bag.decoded(["/usv/odom"])})
+        cmds = {msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+                for _, _, msg in bag.decoded(["/usv/thrust_cmd"])}
+    assert odom[0] == 0 and odom[-1] >= 10 * 10**9 and np.all(np.diff(odom) == 100_000_000)
+    # every step up to the kill has its command (the last odometry may have been unanswered)
+    assert set(odom[:-1]) <= cmds
