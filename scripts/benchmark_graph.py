@@ -171,8 +171,7 @@ def run_graph(checkout: Path, scenario: str, controller: str, out: Path, separat
     cpu0: dict[str, float] = {}    # node -> CPU s when tracking started
     t_start, t_end = None, None
     ctrl_log, plant_log = out / "logs/controller.log", out / "logs/plant.log"
-    if not separate and (checkout / "usv_common/usv_common/container.py").exists():
-        ctrl_log = plant_log = out / "logs/loop.log"   # the loop's nodes in one container process
+    loop_log = out / "logs/loop.log"   # the loop's nodes in one container process (that checkout's script)
     try:
         while proc.poll() is None:
             table = processes()
@@ -180,6 +179,8 @@ def run_graph(checkout: Path, scenario: str, controller: str, out: Path, separat
                 name = table[pid][1]
                 if name:
                     cpu[name] = table[pid][2]
+            if loop_log.exists():
+                ctrl_log = plant_log = loop_log
             if t_start is None and ctrl_log.exists() and TRACKING_STARTED in ctrl_log.read_text(errors="replace"):
                 t_start, cpu0 = time.perf_counter(), dict(cpu)
             if t_start is not None and t_end is None:

@@ -25,20 +25,22 @@
 #   --separate-processes  the lock-step loop's nodes each as its own process, not together in
 #                 one container process (usv_common.container; same nodes, parameters and topics);
 #                 implied by --fault-source estimated: the estimator, a process of its own, must
-#                 hear the loop from its first step, which only the one-by-one start guarantees
+#                 hear the loop from its first step, and nothing in the container waits for it
+#                 (the one-by-one start gives it the seconds it needs)
 #
 # Processes, each started with `ros2 run` and torn down on exit, Ctrl-C or any failure:
 #   recorder (bag in DIR/bag); map_loader and planner when the file has sections for them, then
 #   one /plan_path request (scripts/plan_request.py; result in DIR/plan.yaml, the path latched on
 #   /usv/reference_path in the bag) - or, with a mission_manager section, the mission_manager
 #   (the planner's output remapped to /planner/path; it plans from the first odometry, replans,
-#   and feeds /usv/reference_path); fault_injector (if the file has a section for it),
-#   fault_estimator (--fault-source estimated), then the lock-step loop: fault_injector,
+#   and feeds /usv/reference_path); fault_estimator (--fault-source estimated), then the
+#   lock-step loop: fault_injector (if the file has a section for it),
 #   plant_simulator (exits at max_sim_time) and controller as one process `loop` (the
 #   container: each message between them is handed over within the process, no wake-up of
-#   another; the plant's first step waits until it holds the /map and the recorder hears it),
-#   or with --separate-processes the fault_injector first, then the plant, then the
-#   controller. Logs in DIR/logs/<process>.log, the parameter file and a manifest in DIR.
+#   another; the plant's first step waits until it holds the /map and the recorder hears it;
+#   the process ends with the plant), or with --separate-processes the fault_injector first,
+#   then the plant, then the controller. Logs in DIR/logs/<process>.log, the parameter file and
+#   a manifest in DIR (`layout: one-process | separate-processes`).
 # While the plant runs, scripts/lib/progress.py shows sim time / duration, real-time factor and ETA
 # (in place on a terminal, plain lines otherwise; prefixed with $USV_PROGRESS_LABEL if set).
 # At the end, scripts/scenario_metrics.py prints the tracking metrics of the bag.
@@ -73,6 +75,7 @@ while [ $# -gt 0 ]; do
 done
 case $FAULT_SOURCE in announced|estimated) ;; *)
   echo "run_scenario.sh: --fault-source must be announced or estimated, got '$FAULT_SOURCE'" >&2; exit 2;; esac
+[ "$FAULT_SOURCE" = estimated ] && SEPARATE=1  # see --separate-processes
 if [[ $SCENARIO == *.yaml ]]; then  # a scenario file anywhere (e.g. a campaign run's)
   CONFIG=$(cd "$(dirname "$SCENARIO")" 2>/dev/null && pwd)/$(basename "$SCENARIO")
   SCENARIO=$(basename "$SCENARIO" .yaml)
@@ -136,7 +139,7 @@ DURATION=$(python -c "import sys; d = float(sys.argv[1]); assert d > 0 or (d == 
 
 STAMP=$(date +%Y%m%d-%H%M%S)
 RUN=${OUT:-$ROOT/runs/$SCENARIO-$CONTROLLER-$STAMP}
-# Process management (one `ros2 run` per node, teardown on exit / Ctrl-C / any failure, a held
+# Process management (`ros2 run` processes, teardown on exit / Ctrl-C / any failure, a held
 # ROS_DOMAIN_ID): scripts/lib/graph.sh.
 GRAPH_PROG=run_scenario.sh
 source "$ROOT/scripts/lib/graph.sh"
@@ -170,7 +173,8 @@ duration: $DURATION
 started: "$(date -Iseconds)"
 git_commit: $GIT$(git -C "$ROOT" diff --quiet HEAD 2>/dev/null || echo " (with local changes)")
 ros_domain_id: $ROS_DOMAIN_ID
-command: "scripts/run_scenario.sh $SCENARIO $CONTROLLER --duration $DURATION$([ "$FAULT_SOURCE" = announced ] || echo " --fault-source $FAULT_SOURCE")"
+command: "scripts/run_scenario.sh $SCENARIO $CONTROLLER --duration $DURATION$([ "$FAULT_SOURCE" = announced ] || echo " --fault-source $FAULT_SOURCE")$([ "$SEPARATE" = 0 ] || [ "$FAULT_SOURCE" = estimated ] || echo " --separate-processes")"
+$([ "$TRACKING" = 1 ] && echo "layout: $([ "$SEPARATE" = 1 ] && echo separate-processes || echo one-process)")
 params: params.yaml
 bag: bag
 EOF
@@ -261,7 +265,6 @@ if [ "$FAULT_SOURCE" = estimated ]; then
   node_arg -r controller /usv/fault:=/usv/fault_estimate
   node_arg -p controller wait_for_estimator:=true
 fi
-[ "$FAULT_SOURCE" = estimated ] && SEPARATE=1  # see --separate-processes
 if [ "$SEPARATE" = 0 ]; then
   # One process. The plant takes its first step once it holds the /map (collision checking from
   # t = 0) and the recorder hears its outputs (the bag holds the run from t = 0); the controller
@@ -275,6 +278,14 @@ if [ "$SEPARATE" = 0 ]; then
   graph_start loop usv_common container "${LOOP[@]}" --ros-args --params-file "$RUN/params.yaml" \
     "${VESSEL_ARGS[@]}" "${NODE_ARGS[@]}"
   graph_wait_log loop "\\[controller\\]: .*controller \\(" 60
+  # The plant holds its first step by itself; these bounded waits turn a start that cannot
+  # complete (a refused /map; a recorder `topics` list without one of the plant's per-step
+  # topics, which wait_for_subscriber would wait for: use --separate-processes then) into a
+  # named failure.
+  if has_node map_loader; then graph_wait_log loop "\\[plant_simulator\\]: collision checking against" 120; fi
+  for topic in /clock /usv/odom /tf /usv/thrust_actual /usv/disturbance /usv/collision; do
+    graph_wait_log recorder "recording $topic " 60
+  done
   PLANT=loop
 else
   if has_node fault_injector; then start fault_injector usv_sim_pkg fault_injector; graph_wait_log fault_injector "scheduled fault" 60; fi

@@ -1,4 +1,4 @@
-# Process management for scripts that run the node graph, one process per node (source me).
+# Process management for scripts that run the node graph as `ros2 run` processes (source me).
 #
 #   source "$ROOT/scripts/lib/graph.sh"
 #   graph_setup RUN_DIR                 # set-up + env, LOCALHOST discovery, a ROS_DOMAIN_ID, RUN_DIR/logs, traps

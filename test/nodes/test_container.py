@@ -39,7 +39,8 @@ def _container(ros_env, *args, timeout=60):
 
 
 def test_without_a_node_or_with_a_bad_one_it_refuses_to_start_with_the_usage(ros_env):
-    for args, why in (([], "no node class given"), ([PLANT, "nonsense"], "'nonsense' is not MODULE:CLASS")):
+    for args, why in (([], "no node class given"), ([PLANT, "nonsense"], "'nonsense' is not MODULE:CLASS"),
+                      ([PLANT, "--ros-args", "-p", "max_sim_time"], "bad ROS arguments")):
         proc = _container(ros_env, *args)
         assert proc.returncode == 2 and why in proc.stderr and "usage: container" in proc.stderr
 

@@ -309,6 +309,17 @@ def test_with_wait_for_map_the_first_step_waits_for_a_map(harness):
     assert h.spin_until(lambda: h.plant.steps == 2)
 
 
+@pytest.mark.parametrize("harness", [dict(odom_republish_period=0.05, command_timeout=0.05, wait_for_map=True,
+                                          first_command_timeout=0.3, max_sim_time=0.2)], indirect=True)
+def test_first_command_timeout_starts_without_the_map_it_waits_for_and_says_so(harness):
+    h = harness
+    assert h.spin_until(lambda: len(h.odom) >= 1)
+    h.command(0, 80.0, 80.0)   # held back: no map
+    assert h.spin_until(lambda: h.plant.steps >= 1, timeout=5.0)
+    assert h.spin_until(lambda: len(h.actual) >= 1) and (h.actual[0].left, h.actual[0].right) == (0.0, 0.0)
+    assert h.spin_until(lambda: any("advancing with zero thrust, without a /map" in m for m in h.logs)), h.logs
+
+
 @pytest.mark.parametrize("harness", [dict(odom_republish_period=0.05, command_timeout=30.0,
                                           wait_for_subscriber="plant_test_listener")], indirect=True)
 def test_with_wait_for_subscriber_the_first_step_waits_until_that_node_hears_every_output(harness, ros_context):

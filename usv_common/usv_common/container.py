@@ -6,7 +6,9 @@ Each MODULE:CLASS is a node class built with no arguments, e.g.
 usv_sim_pkg.plant_simulator_node:PlantSimulatorNode; the nodes are built in the order given and
 keep their names, parameters and topics. Give a parameter or a remapping to one node with its
 name as prefix (`-p controller:mode:=rbf_ftc`, `-r controller:/usv/fault:=/usv/fault_estimate`);
-a bare `-p` reaches every node, and one that does not declare it refuses to start.
+a bare `-p` or `-r` reaches every node: one that does not declare the parameter refuses to start,
+but one every node declares (`use_sim_time`) is taken by all. The process ends when any node
+shuts the context down (the lock-step plant at max_sim_time) or on SIGINT / SIGTERM.
 
 Why: in lock-step the plant, the fault injector and the controller answer one another at every
 control period. As processes, each answer crosses shared memory and wakes two threads of the
@@ -49,8 +51,12 @@ def node_class(spec: str) -> type[Node]:
 
 
 def main(args=None) -> int:
-    argv = sys.argv if args is None else args
-    specs = remove_ros_args(argv)[1:]
+    argv = sys.argv if args is None else args   # the program name first, as sys.argv
+    try:
+        specs = remove_ros_args(argv)[1:]
+    except Exception as exc:  # noqa: BLE001 - rcl's parse error names the argument
+        print(f"[FATAL] [{NAME}]: refusing to start: bad ROS arguments: {exc}\n{USAGE}", file=sys.stderr, flush=True)
+        return 2
     try:
         if not specs:
             raise SpecError("no node class given")

@@ -69,9 +69,9 @@ def run_nodes(makers: list[Callable[[], Node]], name: str, args: list[str] | Non
             refuse_undeclared_overrides(node)
         building = ""
         exposed = transport.exposure()
-        if exposed:
-            nodes[0].get_logger().warning(f"reachable from other hosts - {exposed}; anyone there can read and "
-                                          "command this graph (docs/security.md)")
+        for node in nodes if exposed else ():
+            node.get_logger().warning(f"reachable from other hosts - {exposed}; anyone there can read and "
+                                      "command this graph (docs/security.md)")
         executor = executor_factory()
         for node in nodes:
             executor.add_node(node)
@@ -93,10 +93,15 @@ def run_nodes(makers: list[Callable[[], Node]], name: str, args: list[str] | Non
         # a signal shut the context down while the node was being built: rcl calls then fail
         # with "context is invalid"; that is a clean stop, exit 0
     finally:
-        for node in reversed(nodes):
-            shutdown_hook = getattr(node, "on_shutdown", None)
-            if callable(shutdown_hook):
-                shutdown_hook()
-            node.destroy_node()
+        for node in reversed(nodes):   # each one, whatever another's teardown raised
+            try:
+                shutdown_hook = getattr(node, "on_shutdown", None)
+                if callable(shutdown_hook):
+                    shutdown_hook()
+                node.destroy_node()
+            except Exception as exc:  # noqa: BLE001 - the other nodes and rclpy still shut down
+                print(f"[ERROR] [{name}]: {node.get_name()} did not shut down cleanly: "
+                      f"{type(exc).__name__}: {exc}", file=sys.stderr, flush=True)
+                code = code or 1
         rclpy.try_shutdown()
     return code

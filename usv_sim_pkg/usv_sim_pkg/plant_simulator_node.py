@@ -98,10 +98,12 @@ class PlantNodeSettings:
                                     "scheduled onset is the same control period however loaded the "
                                     "machine; at most command_timeout, then the step goes on")
     wait_for_map: bool = param(False, "Lock-step: take the first step only once a /map is held, so "
-                               "collision checking covers the run from t = 0")
+                               "collision checking covers the run from t = 0 (first_command_timeout, "
+                               "if set, starts without it)")
     wait_for_subscriber: str = param("", "Lock-step: take the first step only once this node (e.g. "
                                      "'recorder') hears every output of the plant, so a recording holds "
-                                     "the run from t = 0 ('' = do not wait)")
+                                     "the run from t = 0 ('' = do not wait; first_command_timeout, if set, "
+                                     "starts without it)")
 
 
 #: Everything the node declares: (config class, parameter-name prefix).
@@ -269,8 +271,10 @@ class PlantSimulatorNode(Node):
 
     def _on_first_timeout(self) -> None:
         if not self._got_command and not self.finished:
-            self.get_logger().warning(f"no command within first_command_timeout = "
-                                      f"{self.first_command_timeout} s: advancing with zero thrust")
+            missing = self._start_missing()   # first_command_timeout wins over the start conditions
+            self.get_logger().warning(f"no command taken within first_command_timeout = "
+                                      f"{self.first_command_timeout} s: advancing with zero thrust"
+                                      + (f", without {'; '.join(missing)}" if missing else ""))
             self._got_command = True
             for timer in (self._republish_timer, self._first_timer):
                 timer.cancel()
