@@ -55,3 +55,8 @@ def not_heard(node, publisher, is_named: Callable[[object], bool]) -> str:
     if matched < len(listed):
         return f"{publisher.topic_name}: {matched} of {len(listed)} subscribers matched"
     return ""
+
+
+def unheard(node, publishers, is_named: Callable[[object], bool]) -> list[str]:
+    """What is missing (not_heard) for each of `publishers` the named node does not hear yet."""
+    return [why for why in (not_heard(node, pub, is_named) for pub in publishers) if why]

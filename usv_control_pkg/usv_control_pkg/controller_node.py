@@ -56,7 +56,7 @@ from usv_common.params import declare_config, refuse_run_time_changes, vessel_co
 from usv_common.path_cdr import PathArrays, PathMessageError, path_points, serialize_planar_path
 from usv_common.qos import LATCHED, RELIABLE
 from usv_common.sampled_clock import SampledSimClock
-from usv_common.subscribers import node_matcher, not_heard
+from usv_common.subscribers import node_matcher, unheard
 from usv_core.control.controller import ControllerConfig, ControlOutput, TrackingController
 from usv_core.control.reference import PolylinePath
 from usv_core.control.reference_switch import ReferenceSwitches
@@ -268,8 +268,7 @@ class ControllerNode(Node):
         does not stand in for it."""
         if self._outputs_ready:
             return True
-        missing = [why for why in (not_heard(self, pub, self._is_awaited)
-                                   for pub in (self._cmd_pub, self._status_pub, self._pred_pub)) if why]
+        missing = unheard(self, (self._cmd_pub, self._status_pub, self._pred_pub), self._is_awaited)
         self._outputs_ready = not missing
         name = self.settings.wait_for_subscriber
         if missing:

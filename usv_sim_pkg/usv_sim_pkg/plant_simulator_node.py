@@ -52,7 +52,7 @@ from usv_common.params import declare_config, vessel_config_param
 from usv_common.plant_cdr import (serialize_clock, serialize_collision_status,
                                   serialize_planar_transform, serialize_planar_wrench)
 from usv_common.qos import CLOCK, LATCHED, RELIABLE
-from usv_common.subscribers import node_matcher, not_heard
+from usv_common.subscribers import node_matcher, unheard
 from usv_core.maps.occupancy import MapError
 from usv_core.params import param
 from usv_core.plant import CommandError, PlantConfig, StepResult
@@ -207,7 +207,10 @@ class PlantSimulatorNode(Node):
             self.get_logger().debug(f"ignoring stale command stamped {stamp} ns (now {self.plant.time_ns} ns)")
             return
         if not self._got_command:
-            if self._start_missing():
+            missing = self._start_missing()
+            if missing:
+                self.get_logger().info(f"first command held back: waiting for {'; '.join(missing)}",
+                                       throttle_duration_sec=5.0)
                 return  # answered again at the next republication of the initial odometry
             self._got_command = True
             for timer in (self._republish_timer, self._first_timer):
@@ -219,18 +222,15 @@ class PlantSimulatorNode(Node):
         self._advance((left, right))
 
     def _start_missing(self) -> list[str]:
-        """What the first step still waits for (wait_for_map, wait_for_subscriber); logged."""
+        """What the first step still waits for (wait_for_map, wait_for_subscriber)."""
         missing = ["a /map"] if self.settings.wait_for_map and self.plant.occupancy is None else []
         if self._is_awaited is not None:
             outputs = (self._clock_pub, self._odom_pub, self._tf_pub, self._actual_pub, self._dist_pub,
                        self._collision_pub)
-            unheard = [why for why in (not_heard(self, pub, self._is_awaited) for pub in outputs) if why]
-            if not unheard:
+            not_yet = unheard(self, outputs, self._is_awaited)
+            if not not_yet:
                 self._is_awaited = None  # heard once: the check is not repeated
-            missing += unheard
-        if missing:
-            self.get_logger().info(f"first command held back: waiting for {'; '.join(missing)}",
-                                   throttle_duration_sec=5.0)
+            missing += not_yet
         return missing
 
     def _missing_peers(self) -> list[str]:
